@@ -1,0 +1,48 @@
+/* status.h: the status codes every fallible pulsefit function returns, and
+ * the optional error record that carries the details (file, line, key and a
+ * message) to the caller. The library never prints; the CLI formats this. */
+#ifndef PULSEFIT_STATUS_H
+#define PULSEFIT_STATUS_H
+
+#include <stddef.h>
+
+/* Status of a library call. PF_OK is zero; everything else is a failure. */
+enum pf_status {
+  PF_OK = 0,          /* success */
+  PF_ERR_NOMEM,       /* an allocation failed */
+  PF_ERR_IO,          /* a file could not be opened, read or written */
+  PF_ERR_PARSE,       /* malformed input: syntax, unknown key, bad number */
+  PF_ERR_INVALID,     /* well-formed input with a value outside its domain */
+  PF_ERR_DOMAIN,      /* the model cannot be evaluated at these parameters */
+  PF_ERR_NOCONV,      /* an iterative method did not converge */
+  PF_ERR_INTERNAL     /* a foreign library failed unexpectedly */
+};
+
+#define PF_ERROR_TEXT_MAX 512
+
+/* Details of a failure. Every field is optional: empty string / 0 = unknown. */
+struct pf_error {
+  char file[PF_ERROR_TEXT_MAX]; /* input file the problem is in */
+  long line;                    /* 1-based line (or sample) number, 0 = none */
+  char key[64];                 /* parameter key or column, "" = none */
+  char msg[PF_ERROR_TEXT_MAX];  /* one line saying what is wrong */
+};
+
+/* Fills err (if non-NULL) with file, line and a printf-style message, and
+ * returns status so a caller can write `return pf_error_set(...)`.
+ * file may be NULL. */
+enum pf_status pf_error_set(struct pf_error *err, enum pf_status status,
+                            const char *file, long line, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+
+/* Clears err (if non-NULL). */
+void pf_error_clear(struct pf_error *err);
+
+/* Formats err as "FILE:LINE: msg" (omitting what is unknown) into buf.
+ * Returns buf. */
+char *pf_error_format(const struct pf_error *err, char *buf, size_t size);
+
+/* A short constant name for a status ("ok", "out of memory", ...). */
+const char *pf_status_string(enum pf_status status);
+
+#endif

@@ -1,0 +1,37 @@
+/* units.h: physical dimensions, the unit names accepted in parameter files
+ * and on the command line, and their conversion to SI. */
+#ifndef PULSEFIT_UNITS_H
+#define PULSEFIT_UNITS_H
+
+/* Dimension of a quantity. Each has one SI unit. */
+enum pf_dim {
+  PF_DIM_NONE = 0,   /* dimensionless */
+  PF_DIM_LENGTH,     /* m */
+  PF_DIM_TIME,       /* s */
+  PF_DIM_PRESSURE,   /* Pa */
+  PF_DIM_VELOCITY,   /* m/s */
+  PF_DIM_DENSITY,    /* kg/m^3 */
+  PF_DIM_P_TIME,     /* Pa*s: b1 of Eq. (59) */
+  PF_DIM_P_RATE,     /* Pa/s: b2 of Eq. (59) */
+  PF_DIM_P_RATE2     /* Pa/s^2: b3 of Eq. (59) */
+};
+
+/* One accepted unit. */
+struct pf_unit {
+  const char *name;  /* as written, e.g. "cm/s" */
+  enum pf_dim dim;   /* what it measures */
+  double to_si;      /* SI value of 1 of this unit */
+};
+
+#define PF_PA_PER_MMHG 133.322387415 /* conventional millimetre of mercury */
+
+/* Looks up a unit by exact name. Returns NULL when unknown. */
+const struct pf_unit *pf_unit_find(const char *name);
+
+/* The SI unit name of a dimension ("" for dimensionless). */
+const char *pf_dim_si_name(enum pf_dim dim);
+
+/* A human name of a dimension ("length", "time", ...). */
+const char *pf_dim_name(enum pf_dim dim);
+
+#endif
