@@ -34,17 +34,14 @@ static double psi_product_form(double nu, double d, double sum, double s,
   return e * pow(0.5 * d, nu) * bessel_reduced_series(nu, s);
 }
 
-enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
-                             double eta, double psi[3]) {
-  psi[0] = psi[1] = psi[2] = 0.0;
+enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]) {
+  b[0] = b[1] = b[2] = 0.0;
   double d = tau - eta;
   if (!(d > 0.0)) return PF_OK; /* before the front, Eq. (29) with tau >= eta */
   double sum = tau + eta;
   double s = sqrt(d * sum);
-  double expo = (k * eta - tau) / eps; /* exponent of Eq. (29) */
   if (s <= SERIES_MAX_S) {
-    double e = exp(expo);
-    for (int i = 0; i < 3; i++) psi[i] = psi_product_form(q - 1.0 + i, d, sum, s, e);
+    for (int i = 0; i < 3; i++) b[i] = psi_product_form(q - 1.0 + i, d, sum, s, 1.0);
     return PF_OK;
   }
   /* Two GSL calls; J_{q-1} by the downward recurrence
@@ -54,11 +51,20 @@ enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
   if (st != PF_OK) return st;
   double jqm1 = (2.0 * q / s) * jq - jq1;
   double log_r = log(d) - log(sum); /* r = (tau-eta)/(tau+eta) */
-  double base = exp(expo + 0.5 * q * log_r); /* e^(...) r^(q/2) */
-  double sr = exp(0.5 * log_r);              /* r^(1/2) */
-  psi[0] = base / sr * jqm1;
-  psi[1] = base * jq;
-  psi[2] = base * sr * jq1;
+  double base = exp(0.5 * q * log_r); /* r^(q/2) */
+  double sr = exp(0.5 * log_r);       /* r^(1/2) */
+  b[0] = base / sr * jqm1;
+  b[1] = base * jq;
+  b[2] = base * sr * jq1;
+  return PF_OK;
+}
+
+enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
+                             double eta, double psi[3]) {
+  enum pf_status st = pf_eigen_bessel3(q, tau, eta, psi);
+  if (st != PF_OK || !(tau > eta)) return st;
+  double e = exp((k * eta - tau) / eps); /* the exponential of Eq. (29) */
+  for (int i = 0; i < 3; i++) psi[i] *= e;
   return PF_OK;
 }
 

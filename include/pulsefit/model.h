@@ -63,6 +63,12 @@ double pf_solitary_Pa(const struct pf_solitary *sol, double t_s);
 enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
                              double eta, double psi[3]);
 
+/* The Bessel part of Eq. (29) without its exponential:
+ * b[i] = ((tau-eta)/(tau+eta))^(nu/2) J_nu(sqrt(tau^2-eta^2)), nu = q-1+i,
+ * so psi_nu = e^((k eta - tau)/eps) b[i]. Same domain and front rule as
+ * pf_eigen_psi3. The fitter caches these while t_b and amplitudes move. */
+enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]);
+
 /* Eq. (30): Psi_q = d psi_q/d tau from psi3 = {psi_{q-1}, psi_q, psi_{q+1}}. */
 double pf_eigen_dtau(const double psi3[3], double eps);
 
