@@ -7,7 +7,7 @@
 
 BUILD   ?= build
 CC      ?= gcc
-PKGS    := gsl nlopt inih libcjson
+PKGS    := gsl nlopt inih libcjson plplot
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo pkg-config \
             python3-scipy python3-numpy
