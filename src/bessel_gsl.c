@@ -9,8 +9,13 @@
 
 #include "bessel.h"
 
-/* GSL's J_nu for nu >= 0; an underflow is a true zero for our purposes. */
+/* GSL's J_nu for nu >= 0; an underflow is a true zero for our purposes.
+ * GSL 2.7 answers EDOM at x = 0, where J_0 = 1 and J_nu = 0 for nu > 0. */
 static enum pf_status jnu_nonneg(double nu, double x, double *out) {
+  if (x == 0.0) {
+    *out = nu == 0.0 ? 1.0 : 0.0;
+    return PF_OK;
+  }
   gsl_sf_result r;
   int st = gsl_sf_bessel_Jnu_e(nu, x, &r);
   if (st == GSL_SUCCESS || st == GSL_EUNDRFLW) {
