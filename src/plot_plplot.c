@@ -46,11 +46,16 @@ struct range {
   double lo, hi; /* limits, data units */
 };
 
-static void range_add(struct range *r, const double *v, size_t n) {
+/* Widens rx and ry to the points (x[i], y[i]) whose both coordinates are
+ * finite; a point with a non-finite coordinate is skipped entirely. */
+static void range_add(struct range *rx, struct range *ry, const double *x,
+                      const double *y, size_t n) {
   for (size_t i = 0; i < n; i++)
-    if (isfinite(v[i])) {
-      if (v[i] < r->lo) r->lo = v[i];
-      if (v[i] > r->hi) r->hi = v[i];
+    if (isfinite(x[i]) && isfinite(y[i])) {
+      rx->lo = fmin(rx->lo, x[i]);
+      rx->hi = fmax(rx->hi, x[i]);
+      ry->lo = fmin(ry->lo, y[i]);
+      ry->hi = fmax(ry->hi, y[i]);
     }
 }
 
@@ -153,8 +158,7 @@ static void compute_ranges(const struct pf_plot_panel *panels, int n_panels,
     lay->y[p] = (struct range){INFINITY, -INFINITY};
     for (int s = 0; s < panels[p].n_series; s++) {
       const struct pf_plot_series *se = &panels[p].series[s];
-      range_add(&lay->x[p], se->x, se->n);
-      range_add(&lay->y[p], se->y, se->n);
+      range_add(&lay->x[p], &lay->y[p], se->x, se->y, se->n);
     }
     if (!panels[p].own_x) {
       if (lay->x[p].lo < shared.lo) shared.lo = lay->x[p].lo;
