@@ -34,11 +34,12 @@ static const PLINT PALETTE_B[] = {255, 0, 225, 180, 14, 44, 40, 189, 75, 194, 12
 #define MARGIN_T 50.0        /* top margin with a title, px */
 #define MARGIN_T0 20.0       /* top margin without a title, px */
 #define MARGIN_B 65.0        /* bottom margin (x numbers and label), px */
-#define PANEL_GAP 18.0       /* gap between panels sharing x, px */
+#define PANEL_GAP 24.0       /* gap between panels sharing x, px */
 #define PANEL_GAP_OWN 70.0   /* gap under a panel with its own x numbers, px */
-#define LEGEND_CHAR_W 8.5    /* legend text width per character, px */
-#define LEGEND_EXTRA 90.0    /* legend sample line, padding and gap, px */
+#define LEGEND_CHAR_W 7.5    /* legend text width per character, px */
+#define LEGEND_EXTRA 80.0    /* legend sample line, padding and gap, px */
 #define TEXT_SCALE 0.62      /* character size relative to PLplot's default */
+#define AXIS_DIGITS 7        /* longest axis number before PLplot uses an exponent */
 #define POINT_SCALE 0.8      /* size of a point marker, same reference */
 
 /* Axis range [lo, hi] of finite values; lo > hi while empty. */
@@ -270,6 +271,8 @@ static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layou
   char buf[256];
   plvpor(lay->x0, lay->x1, lay->y0[p], lay->y1[p]);
   plwind(lay->x[p].lo, lay->x[p].hi, lay->y[p].lo, lay->y[p].hi);
+  plsxax(AXIS_DIGITS, 0); /* numbers like 0.0005 in full, no "(x10^-4)" */
+  plsyax(AXIS_DIGITS, 0);
   plcol0(COL_GRID);
   plbox("g", 0, 0, "g", 0, 0);
   plcol0(COL_AXES);

@@ -8,6 +8,7 @@
 #include "pulsefit/model.h"
 #include "pulsefit/output.h"
 #include "pulsefit/params.h"
+#include "pulsefit/plot.h"
 
 static const struct cli_opt model_opts[] = {
     {"site", 0, "NAME", "site to evaluate (default: the only site)"},
@@ -15,6 +16,8 @@ static const struct cli_opt model_opts[] = {
     {"dt", 0, "S", "time step, s unless a unit is given (default 1 ms)"},
     {"output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
     {"summary", 0, NULL, "print a short summary of the curve on stderr"},
+    {"plot", 0, "FILE", "draw the curve into FILE.png or FILE.svg"},
+    {"quantity", 0, "Q", "what --plot draws: P (default), u, tau_s or R"},
     {NULL, 0, NULL, NULL}};
 
 static int run_model(int argc, char **argv);
@@ -25,7 +28,9 @@ const struct cli_command cmd_model = {
     "Evaluates pressure (Eq. 21), its parts, the flow pulse and each flow term\n"
     "(Eq. 60), the radius pulse (Eq. 57) and the wall shear stress (Eq. 61)\n"
     "from t = 0 to --t-end, and writes them as CSV with the header\n"
-    "t_s,P_mmHg,Ps_mmHg,Pb_mmHg,Pc_mmHg,u_m_s,u_<TERM>_m_s...,R_m,tau_s_Pa.",
+    "t_s,P_mmHg,Ps_mmHg,Pb_mmHg,Pc_mmHg,u_m_s,u_<TERM>_m_s...,R_m,tau_s_Pa.\n"
+    "--plot draws the chosen --quantity: for P, the pressure with P_s + P_ref,\n"
+    "its flow parts (P_c, -P_b) and the flow pulse with each term below.",
     model_opts, run_model};
 
 /* Options of one run. */
@@ -35,13 +40,33 @@ struct model_args {
   double dt_s;         /* --dt */
   const char *output;  /* -o, NULL = stdout */
   int summary;         /* --summary */
+  const char *plot;    /* --plot FILE, NULL = no plot */
+  int quantity;        /* --quantity, enum quantity */
 };
+
+/* What --plot draws. */
+enum quantity { Q_P, Q_U, Q_TAU_S, Q_R };
+
+/* --quantity names, by enum quantity. */
+static const char *const QUANTITY_NAMES[] = {"P", "u", "tau_s", "R"};
 
 static int handle(void *user, const char *name, const char *arg) {
   struct model_args *a = user;
   if (strcmp(name, "site") == 0) a->site = arg;
   if (strcmp(name, "output") == 0) a->output = arg;
   if (strcmp(name, "summary") == 0) a->summary = 1;
+  if (strcmp(name, "plot") == 0) {
+    if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
+      return cli_usage_error(&cmd_model, "--plot needs a .png or .svg file, got '%s'", arg);
+    a->plot = arg;
+  }
+  if (strcmp(name, "quantity") == 0) {
+    a->quantity = -1;
+    for (int i = 0; i < 4; i++)
+      if (strcmp(arg, QUANTITY_NAMES[i]) == 0) a->quantity = i;
+    if (a->quantity < 0)
+      return cli_usage_error(&cmd_model, "--quantity is P, u, tau_s or R, got '%s'", arg);
+  }
   if (strcmp(name, "t-end") == 0 &&
       (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->t_end_s) != 0 ||
        !(a->t_end_s > 0)))
@@ -121,6 +146,85 @@ static void print_summary(FILE *f, const struct columns *c,
   }
 }
 
+/* Axis label of each quantity (enum quantity), with its unit. */
+static const char *const QUANTITY_LABELS[] = {"P (mmHg)", "⟨u⟩ (m/s)", "τ_s (Pa)",
+                                              "R (mm)"};
+/* Legend name of each quantity (enum quantity). */
+static const char *const QUANTITY_SYMBOLS[] = {"P", "⟨u⟩", "τ_s", "R"};
+
+/* The column of quantity q in c, in the unit of its axis label; R is
+ * converted to mm into scratch (c->n long). */
+static const double *quantity_column(const struct columns *c, int q, double *scratch) {
+  if (q == Q_U) return c->u;
+  if (q == Q_TAU_S) return c->tau;
+  if (q == Q_R) {
+    for (size_t j = 0; j < c->n; j++) scratch[j] = c->R[j] * 1e3;
+    return scratch;
+  }
+  return c->P;
+}
+
+/* Plot title: the parameter file and the site. */
+static void plot_title(char *buf, size_t size, const struct pf_params *p,
+                       const struct pf_model *m) {
+  snprintf(buf, size, "%s, site %s", p->file, p->site[m->site].name);
+}
+
+/* Draws the pressure of one evaluation in three panels: P with P_s + P_ref;
+ * the flow parts P_c, -P_b and their sum; the flow pulse and each term. */
+static enum pf_status plot_pressure(const char *path, const struct columns *c,
+                                    const struct pf_params *p, const struct pf_model *m,
+                                    double *scratch, struct pf_error *err) {
+  size_t n = c->n;
+  double *base = scratch, *mPb = scratch + n, *flow = scratch + 2 * n;
+  for (size_t j = 0; j < n; j++) {
+    base[j] = c->Ps[j] + m->P_ref_Pa / PF_PA_PER_MMHG;
+    mPb[j] = -c->Pb[j];
+    flow[j] = c->P[j] - base[j];
+  }
+  struct pf_plot_series top[] = {{"P", c->t, c->P, n, PF_PLOT_LINE, 1},
+                                 {"P_s + P_ref", c->t, base, n, PF_PLOT_DASHED, -1}};
+  struct pf_plot_series mid[] = {{"P − (P_s + P_ref)", c->t, flow, n, PF_PLOT_LINE, 1},
+                                 {"P_c = ρ u_c ⟨u⟩", c->t, c->Pc, n, PF_PLOT_DASHED, 2},
+                                 {"−P_b = −ρ ⟨u⟩²/2", c->t, mPb, n, PF_PLOT_DASHED, 3}};
+  struct pf_plot_series low[1 + PF_MAX_TERMS];
+  char names[PF_MAX_TERMS][PF_NAME_MAX + 8];
+  low[0] = (struct pf_plot_series){"⟨u⟩", c->t, c->u, n, PF_PLOT_LINE, 1};
+  for (int i = 0; i < c->n_terms && i + 1 < PF_PLOT_MAX_SERIES; i++) {
+    snprintf(names[i], sizeof names[i], "term %s", p->term[m->term[i]].name);
+    low[i + 1] = (struct pf_plot_series){names[i], c->t, c->u_term[i], n,
+                                         PF_PLOT_DASHED, 2 + i % (PF_PLOT_N_COLORS - 1)};
+  }
+  int n_low = c->n_terms + 1 < PF_PLOT_MAX_SERIES ? c->n_terms + 1 : PF_PLOT_MAX_SERIES;
+  struct pf_plot_panel panels[] = {{NULL, "P (mmHg)", top, 2, 2.2, 0},
+                                   {NULL, "flow part (mmHg)", mid, 3, 1.2, 0},
+                                   {"t (s)", "⟨u⟩ (m/s)", low, n_low, 1.2, 0}};
+  char title[320];
+  plot_title(title, sizeof title, p, m);
+  return pf_plot_write(path, pf_plot_format_from_path(path), title, panels, 3, err);
+}
+
+/* Draws quantity q of one evaluation (P in three panels, else one). */
+static enum pf_status plot_single(const char *path, int q, const struct columns *c,
+                                  const struct pf_params *p, const struct pf_model *m,
+                                  struct pf_error *err) {
+  double *scratch = malloc(sizeof(double) * 3 * c->n);
+  if (scratch == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  enum pf_status st;
+  if (q == Q_P) {
+    st = plot_pressure(path, c, p, m, scratch, err);
+  } else {
+    struct pf_plot_series s = {QUANTITY_SYMBOLS[q], c->t, quantity_column(c, q, scratch),
+                               c->n, PF_PLOT_LINE, 1};
+    struct pf_plot_panel panel = {"t (s)", QUANTITY_LABELS[q], &s, 1, 1, 0};
+    char title[320];
+    plot_title(title, sizeof title, p, m);
+    st = pf_plot_write(path, pf_plot_format_from_path(path), title, &panel, 1, err);
+  }
+  free(scratch);
+  return st;
+}
+
 /* Picks the site: --site NAME, or the only one. Returns -1 after an error. */
 static int choose_site(const struct pf_params *p, const char *name) {
   if (name == NULL) {
@@ -165,13 +269,18 @@ static int evaluate_and_write(const struct model_args *a, const struct pf_params
       rc = CLI_EXIT_RUNTIME;
     }
   }
+  if (rc == CLI_EXIT_OK && a->plot != NULL &&
+      (st = plot_single(a->plot, a->quantity, &c, p, m, &err)) != PF_OK) {
+    cli_fail(st, &err);
+    rc = CLI_EXIT_RUNTIME;
+  }
   if (rc == CLI_EXIT_OK && a->summary) print_summary(stderr, &c, p, m);
   free(c.block);
   return rc;
 }
 
 static int run_model(int argc, char **argv) {
-  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0};
+  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0, NULL, Q_P};
   int first, r = cli_parse(&cmd_model, argc, argv, handle, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
@@ -181,6 +290,9 @@ static int run_model(int argc, char **argv) {
   if (a.output != NULL && pf_same_file(a.output, path))
     return cli_usage_error(&cmd_model, "-o %s would overwrite the parameter file",
                            a.output);
+  if (a.plot != NULL && pf_same_file(a.plot, path))
+    return cli_usage_error(&cmd_model, "--plot %s would overwrite the parameter file",
+                           a.plot);
   struct pf_params *p = malloc(sizeof *p);
   if (p == NULL) return CLI_EXIT_RUNTIME;
   struct pf_error err = {0};
