@@ -1,0 +1,119 @@
+/* fit.h: fitting the quasi-lumped model to measured beats with NLopt
+ * (multi-start global stage) and a GSL Levenberg-Marquardt polish, with
+ * standard errors, confidence intervals, correlations, a profile-likelihood
+ * interval for u_c, start statistics and the dense-grid check against the
+ * aliasing trap (model-notes §4). docs/fitting.md explains the method. */
+#ifndef PULSEFIT_FIT_H
+#define PULSEFIT_FIT_H
+
+#include <stddef.h>
+
+#include "pulsefit/params.h"
+#include "pulsefit/status.h"
+#include "pulsefit/waveform.h"
+
+#define PF_FIT_MAX_FREE 96      /* free parameters of one fit */
+#define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
+#define PF_FIT_DENSE_MIN 8      /* dense grid at least 8x the data rate */
+
+/* One measured beat and the site of the parameter file it belongs to. */
+struct pf_fit_data {
+  int site;                     /* index of the site in the params */
+  const struct pf_beat *beat;   /* uniform beat from the foot, mmHg */
+};
+
+/* Options of a fit; pf_fit_options_init sets the documented defaults. */
+struct pf_fit_options {
+  unsigned long seed;           /* seed of the start points and NLopt */
+  int n_starts;                 /* multi-start count, >= 1 */
+  int local_maxeval;            /* evaluations of each NLopt local run */
+  int polish_count;             /* best starts polished by Levenberg-Marquardt */
+  int polish_maxiter;           /* LM iterations of one polish */
+  long maxeval;                 /* cap on all evaluations of the fit */
+  double ftol_rel;              /* relative tolerance on the sum of squares */
+  double xtol_rel;              /* relative tolerance on the coordinates */
+  char algorithm[32];           /* NLopt algorithm of the global stage */
+  double max_omega_rad_s;       /* cap on eps_b/(2 t_b); 0 = Nyquist/8 */
+  int dense_factor;             /* dense check grid factor (>= 8) */
+  int profile_u_c;              /* 1: profile-likelihood interval of u_c */
+};
+
+void pf_fit_options_init(struct pf_fit_options *o);
+
+/* 1 when name is an accepted --algorithm value. */
+int pf_fit_algorithm_known(const char *name);
+
+/* Names of the accepted --algorithm values, comma separated. */
+const char *pf_fit_algorithm_list(void);
+
+/* Outcome of a fit. */
+enum pf_fit_status {
+  PF_FIT_OK = 0,            /* converged (incl. NLopt ROUNDOFF_LIMITED) */
+  PF_FIT_NOT_CONVERGED,     /* iteration or evaluation limit reached */
+  PF_FIT_FAILED             /* data cannot be fitted (flat, non-systemic, ...) */
+};
+
+/* One free parameter in the result. Values are SI. */
+struct pf_fit_param {
+  char qname[PF_NAME_MAX + 16]; /* "SECTION.KEY", e.g. "radial.u_c" */
+  double value;                 /* fitted value */
+  double stderr_;               /* standard error (NaN when not estimable) */
+  double ci95_lo, ci95_hi;      /* 95% confidence interval (Student t) */
+  double lo, hi;                /* bounds */
+  int at_bound;                 /* 1 when within 1e-6 of a bound (relative) */
+  int outside_bounds;           /* 1 when the mapped value left its bounds */
+  const struct pf_key_info *info; /* key description (units) */
+};
+
+/* Fit quality of one site. */
+struct pf_fit_site {
+  int site;                     /* index in the params */
+  size_t n;                     /* samples fitted */
+  double rmse_mmhg;             /* RMSE at the samples */
+  double max_abs_residual_mmhg; /* largest |residual| at the samples */
+  double dense_max_dev_mmhg;    /* max |model - interpolant| on the dense grid */
+  double r2;                    /* coefficient of determination */
+  double sbp_err_mmhg;          /* fitted - measured systolic pressure */
+  double dbp_err_mmhg;          /* fitted - measured diastolic pressure */
+  double pp_err_mmhg;           /* fitted - measured pulse pressure */
+  double u_c_profile_lo;        /* profile-likelihood 95% interval of u_c, m/s */
+  double u_c_profile_hi;        /*   (NaN when not computed) */
+};
+
+/* Everything a fit reports. Large: allocate it (pf_fit_result_alloc). */
+struct pf_fit_result {
+  enum pf_fit_status status;    /* ok / not converged / failed */
+  char message[512];            /* why, for not_converged and failed */
+  struct pf_params fitted;      /* the parameter set with fitted values */
+  int n_free;                   /* free parameters */
+  struct pf_fit_param param[PF_FIT_MAX_FREE];        /* in file order */
+  double corr[PF_FIT_MAX_FREE * PF_FIT_MAX_FREE];    /* correlation, row-major */
+  int n_sites;                  /* sites fitted */
+  struct pf_fit_site site[PF_FIT_MAX_DATA];          /* per site */
+  long evaluations;             /* model evaluations in all */
+  double time_s;                /* wall time of the fit */
+  int starts;                   /* starts run */
+  int starts_at_best;           /* starts whose optimum is within 1% of the best RMSE */
+  double start_rmse_min, start_rmse_median, start_rmse_max; /* optima spread, mmHg */
+  char local_result[48];        /* NLopt result of the best start */
+  char polish_result[48];       /* LM outcome */
+  char degeneracy[512];         /* flat directions found, "" = none */
+  double rank_cond;             /* condition number of the Jacobian */
+  int n_data_total;             /* samples in all */
+  int dof;                      /* degrees of freedom N - n_free */
+};
+
+struct pf_fit_result *pf_fit_result_alloc(void);
+void pf_fit_result_free(struct pf_fit_result *r);
+
+/* Fits the free parameters of start to the data sets. A data set per
+ * site; several sites share [solitary] and P_ref (a joint fit). Returns
+ * PF_ERR_INVALID for unusable input (no free parameter, bad bounds, a site
+ * without data, ...) with err set; otherwise PF_OK with res->status
+ * telling whether the fit converged. Reentrant: no global state. */
+enum pf_status pf_fit_run(const struct pf_params *start,
+                          const struct pf_fit_data *data, int n_data,
+                          const struct pf_fit_options *opt,
+                          struct pf_fit_result *res, struct pf_error *err);
+
+#endif

@@ -1,0 +1,111 @@
+/* fit_problem.h: the least-squares problem behind pf_fit_run (internal).
+ * It maps the free parameters to well-conditioned internal coordinates,
+ * caches each term's Bessel values, solves the linear parameters by
+ * variable projection and evaluates residuals. fit_problem.c. */
+#ifndef PULSEFIT_FIT_PROBLEM_H
+#define PULSEFIT_FIT_PROBLEM_H
+
+#include "pulsefit/fit.h"
+#include "pulsefit/model.h"
+
+/* Kind of an internal coordinate. Per-term shape coordinates follow
+ * model-notes §2: the amplitude A = c u_A e^(k eta/eps) (Eqs. 29, 38),
+ * the front arrival T = z/u_b (stands for gamma via Eq. 58) and the
+ * oscillation rate w = eps_b/(2 t_b) (stands for kappa via Eq. 24). */
+enum fp_kind {
+  FP_AMP,    /* A of a structured term, m/s (stands for c) */
+  FP_Q,      /* q */
+  FP_TB,     /* t_b, s */
+  FP_FRONT,  /* T = z/u_b, s (stands for gamma) */
+  FP_OMEGA,  /* w = eps_b/(2 t_b), rad/s (stands for kappa) */
+  FP_PAPER   /* a paper parameter used as it is */
+};
+
+/* One coordinate the optimiser moves. */
+struct fp_coord {
+  enum fp_kind kind;       /* what it is */
+  int term;                /* term index, -1 for site/solitary ones */
+  struct pf_param *param;  /* the paper parameter it stands for (in p) */
+  double lo, hi;           /* bounds in internal units */
+  int log;                 /* 1: searched on a log scale */
+};
+
+/* Kind of a linear parameter (solved by variable projection). */
+enum fl_kind { FL_B1, FL_B2, FL_B3, FL_PREF, FL_UC };
+
+/* One linear parameter: a column of the design matrix when free. */
+struct fp_linear {
+  enum fl_kind kind;       /* which */
+  int data;                /* data set (site) for FL_UC, else -1 */
+  int free;                /* 1: solved; 0: fixed at value */
+  double lo, hi;           /* bounds, SI */
+  double value;            /* current value, SI */
+  struct pf_param *param;  /* paper parameter (in p) */
+};
+
+/* A term's current shape and its Bessel cache at its site's times. */
+struct fp_term {
+  int structured;          /* 1: shape coordinates; 0: derived from p */
+  int data;                /* data set of its site */
+  double A, q, t_b, T, w;  /* current shape, SI */
+  double key_q, key_T, key_w; /* what the cache holds */
+  int cache_valid;         /* 1 when B0..B2 hold key_* */
+  double *B0, *B1, *B2;    /* Bessel parts of orders q-1, q, q+1 */
+  double *g;               /* current unit-amplitude flow shape */
+};
+
+/* One data set. */
+struct fp_data {
+  int site;                /* site index in p */
+  size_t n;                /* samples */
+  size_t row;              /* first row in the residual vector */
+  const double *t_s;       /* times */
+  const double *p_mmhg;    /* measured pressure */
+  double *u;               /* current flow pulse at t_s */
+  double rho;              /* blood density of the site */
+};
+
+/* The problem. */
+struct fit_problem {
+  struct pf_params p;                       /* working parameter set */
+  int n_data;                               /* data sets */
+  struct fp_data data[PF_FIT_MAX_DATA];     /* per site */
+  size_t n_rows;                            /* residuals in all */
+  int n_terms;                              /* terms of the fitted sites */
+  int term_index[PF_MAX_TERMS];             /* fp term -> p term */
+  struct fp_term term[PF_MAX_TERMS];        /* shapes and caches */
+  int n_coord;                              /* nonlinear coordinates */
+  struct fp_coord coord[PF_FIT_MAX_FREE];   /* in order */
+  int n_lin;                                /* linear parameters */
+  struct fp_linear lin[4 + PF_FIT_MAX_DATA];/* b1, b2, b3, P_ref, u_c per site */
+  int lin_eligible;                         /* P_ref, u_c linear (all structured) */
+  double w_max;                             /* cap on the oscillation rate */
+  double *design;                           /* n_rows x n_lin, column-major */
+  double *target;                           /* n_rows */
+  double *block;                            /* one allocation for arrays */
+  long evals;                               /* residual evaluations */
+};
+
+/* Builds the problem. Allocates its arrays (fp_free releases them). */
+enum pf_status fp_init(struct fit_problem *fp, const struct pf_params *start,
+                       const struct pf_fit_data *data, int n_data,
+                       double w_max, struct pf_error *err);
+void fp_free(struct fit_problem *fp);
+
+/* Internal value x of coordinate i <-> optimiser unit y in [0, 1]. */
+double fp_to_unit(const struct fit_problem *fp, int i, double x);
+double fp_from_unit(const struct fit_problem *fp, int i, double y);
+
+/* The start point (the parameter file's values) in unit coordinates. */
+void fp_start_unit(const struct fit_problem *fp, double *y);
+
+/* Residuals (model - data, mmHg) at unit point y into r (n_rows).
+ * Returns PF_ERR_DOMAIN at an infeasible point (r is then undefined). */
+enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r);
+
+/* Writes the current point (after fp_residuals at y) into p's paper
+ * parameters: c, gamma, kappa of structured terms, P_ref, u_c, b1..b3.
+ * Returns PF_ERR_DOMAIN when a mapped value is not real. */
+enum pf_status fp_write_params(struct fit_problem *fp, struct pf_params *out);
+
+#endif

@@ -1,0 +1,167 @@
+/* lsq_gsl.c: the GSL linear-algebra, nonlinear least-squares and
+ * distribution adapter of the fitter (gsl_linalg, gsl_multifit_nlinear,
+ * gsl_cdf). GSL status codes become enum pf_status here. */
+#include <math.h>
+#include <string.h>
+
+#include <gsl/gsl_blas.h>
+#include <gsl/gsl_cdf.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_multifit_nlinear.h>
+
+#include "lsq.h"
+
+#define LSQ_MAX_M 16
+
+/* Unconstrained solve over the variables with free[k] = 1; the others are
+ * held at z[k]. Scaled normal equations and Cholesky. */
+static enum pf_status solve_subset(const double *D, const double *y, size_t n,
+                                   int m, const int *free, double *z) {
+  int idx[LSQ_MAX_M], f = 0;
+  for (int k = 0; k < m; k++)
+    if (free[k]) idx[f++] = k;
+  if (f == 0) return PF_OK;
+  double A[LSQ_MAX_M * LSQ_MAX_M] = {0}, b[LSQ_MAX_M] = {0}, sc[LSQ_MAX_M];
+  for (int a = 0; a < f; a++) {
+    const double *ca = D + (size_t)idx[a] * n;
+    double nn = 0;
+    for (size_t i = 0; i < n; i++) nn += ca[i] * ca[i];
+    sc[a] = nn > 0 ? 1.0 / sqrt(nn) : 0.0;
+    if (sc[a] == 0.0) return PF_ERR_DOMAIN;
+  }
+  for (size_t i = 0; i < n; i++) {
+    double ri = y[i];
+    for (int k = 0; k < m; k++)
+      if (!free[k]) ri -= D[(size_t)k * n + i] * z[k];
+    for (int a = 0; a < f; a++) {
+      double da = D[(size_t)idx[a] * n + i] * sc[a];
+      b[a] += da * ri;
+      for (int c = 0; c <= a; c++) A[a * f + c] += da * D[(size_t)idx[c] * n + i] * sc[c];
+    }
+  }
+  for (int a = 0; a < f; a++)
+    for (int c = a + 1; c < f; c++) A[a * f + c] = A[c * f + a];
+  gsl_matrix_view Am = gsl_matrix_view_array(A, (size_t)f, (size_t)f);
+  gsl_vector_view bv = gsl_vector_view_array(b, (size_t)f);
+  if (gsl_linalg_cholesky_decomp1(&Am.matrix) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+  if (gsl_linalg_cholesky_svx(&Am.matrix, &bv.vector) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+  for (int a = 0; a < f; a++) z[idx[a]] = b[a] * sc[a];
+  return PF_OK;
+}
+
+enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
+                              int m, const double *lo, const double *hi,
+                              double *z) {
+  if (m > LSQ_MAX_M) return PF_ERR_INTERNAL;
+  int free[LSQ_MAX_M];
+  for (int k = 0; k < m; k++) free[k] = 1;
+  for (int pass = 0; pass <= m; pass++) {
+    enum pf_status st = solve_subset(D, y, n, m, free, z);
+    if (st != PF_OK) return st;
+    int worst = -1;
+    double wv = 0;
+    for (int k = 0; k < m; k++) {
+      if (!free[k]) continue;
+      double v = z[k] < lo[k] ? lo[k] - z[k] : z[k] > hi[k] ? z[k] - hi[k] : 0;
+      double scale = fmax(fabs(z[k]), 1e-300);
+      if (v / scale > wv) { wv = v / scale; worst = k; }
+    }
+    if (worst < 0) return PF_OK;
+    z[worst] = z[worst] < lo[worst] ? lo[worst] : hi[worst];
+    free[worst] = 0;
+  }
+  return PF_OK;
+}
+
+/* User data of the GSL callback. */
+struct lm_user {
+  pf_lsq_fn f;   /* residual function */
+  void *user;    /* its data */
+};
+
+static int lm_f(const gsl_vector *x, void *params, gsl_vector *r) {
+  struct lm_user *u = params;
+  return u->f(x->data, r->data, u->user) == 0 ? GSL_SUCCESS : GSL_EDOM;
+}
+
+enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
+                         int maxiter, double xtol, double ftol, int *iters,
+                         char *reason, size_t reason_size) {
+  struct lm_user u = {f, user};
+  gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
+  prm.trs = gsl_multifit_nlinear_trs_lm;
+  prm.h_df = 1e-7;
+  gsl_multifit_nlinear_workspace *w =
+      gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p);
+  if (w == NULL) return PF_ERR_NOMEM;
+  gsl_multifit_nlinear_fdf fdf = {lm_f, NULL, NULL, n, p, &u, 0, 0, 0};
+  gsl_vector_view xv = gsl_vector_view_array(v, p);
+  int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w);
+  if (st == GSL_SUCCESS)
+    st = gsl_multifit_nlinear_driver((size_t)maxiter, xtol, 1e-12, ftol, NULL, NULL,
+                                     &info, w);
+  *iters = (int)gsl_multifit_nlinear_niter(w);
+  if (st == GSL_SUCCESS || st == GSL_ENOPROG)
+    memcpy(v, gsl_multifit_nlinear_position(w)->data, p * sizeof *v);
+  snprintf(reason, reason_size, "%s", st == GSL_SUCCESS ? (info == 1 ? "small step" : "small gradient/ftol")
+                                     : gsl_strerror(st));
+  gsl_multifit_nlinear_free(w);
+  if (st == GSL_SUCCESS || st == GSL_ENOPROG) return PF_OK;
+  if (st == GSL_EMAXITER) return PF_ERR_NOCONV;
+  return PF_ERR_DOMAIN;
+}
+
+enum pf_status pf_lsq_covariance(const double *J, size_t n, size_t p, double s2,
+                                 double rcond, double *cov, int *degenerate,
+                                 double *cond) {
+  if (n < p || p == 0) return PF_ERR_INVALID;
+  gsl_matrix *A = gsl_matrix_alloc(n, p), *V = gsl_matrix_alloc(p, p);
+  gsl_vector *S = gsl_vector_alloc(p), *work = gsl_vector_alloc(p);
+  gsl_vector *scale = gsl_vector_alloc(p);
+  enum pf_status st = A && V && S && work && scale ? PF_OK : PF_ERR_NOMEM;
+  if (st == PF_OK) {
+    for (size_t j = 0; j < p; j++) {
+      double nn = 0;
+      for (size_t i = 0; i < n; i++) nn += J[i * p + j] * J[i * p + j];
+      double s = nn > 0 ? 1.0 / sqrt(nn) : 1.0;
+      gsl_vector_set(scale, j, s);
+      for (size_t i = 0; i < n; i++) gsl_matrix_set(A, i, j, J[i * p + j] * s);
+    }
+    if (gsl_linalg_SV_decomp(A, V, S, work) != GSL_SUCCESS) st = PF_ERR_DOMAIN;
+  }
+  if (st == PF_OK) {
+    double smax = gsl_vector_get(S, 0), smin = gsl_vector_get(S, p - 1);
+    *cond = smin > 0 ? smax / smin : INFINITY;
+    memset(cov, 0, p * p * sizeof *cov);
+    memset(degenerate, 0, p * sizeof *degenerate);
+    for (size_t k = 0; k < p; k++) {
+      double sk = gsl_vector_get(S, k);
+      if (!(sk > rcond * smax)) {
+        for (size_t j = 0; j < p; j++)
+          if (fabs(gsl_matrix_get(V, j, k)) > 0.3) degenerate[j] = 1;
+        continue;
+      }
+      for (size_t a = 0; a < p; a++)
+        for (size_t b = 0; b < p; b++)
+          cov[a * p + b] += gsl_matrix_get(V, a, k) * gsl_matrix_get(V, b, k) / (sk * sk);
+    }
+    for (size_t a = 0; a < p; a++)
+      for (size_t b = 0; b < p; b++)
+        cov[a * p + b] *= s2 * gsl_vector_get(scale, a) * gsl_vector_get(scale, b);
+  }
+  gsl_matrix_free(A);
+  gsl_matrix_free(V);
+  gsl_vector_free(S);
+  gsl_vector_free(work);
+  gsl_vector_free(scale);
+  return st;
+}
+
+double pf_lsq_t_quantile(double prob, double dof) {
+  return dof > 0 ? gsl_cdf_tdist_Pinv(prob, dof) : NAN;
+}
+
+double pf_lsq_f1_quantile(double prob, double dof) {
+  return dof > 0 ? gsl_cdf_fdist_Pinv(prob, 1.0, dof) : NAN;
+}
