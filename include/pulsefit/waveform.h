@@ -90,6 +90,7 @@ struct pf_recording {
   size_t n;          /* samples */
   double rate_hz;    /* sampling rate, Hz */
   double t0_s;       /* time of sample 0, s from the start of the file */
+  int single_beat;   /* 1: the file holds one (averaged) beat: no detection */
   double *p_mmhg;    /* n pressures, mmHg */
 };
 
