@@ -1,14 +1,17 @@
 /* cmd_model.c: `pulsefit model PARAMS.ini`: evaluates the forward model of
- * one site on a uniform time grid and writes every column as CSV. */
+ * one site on a uniform time grid and writes every column as CSV, once or
+ * for each value of a --vary sweep, with an optional plot. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
+#include "model_curves.h"
 #include "pulsefit/model.h"
 #include "pulsefit/output.h"
 #include "pulsefit/params.h"
 #include "pulsefit/plot.h"
+#include "vary.h"
 
 static const struct cli_opt model_opts[] = {
     {"site", 0, "NAME", "site to evaluate (default: the only site)"},
@@ -16,7 +19,8 @@ static const struct cli_opt model_opts[] = {
     {"dt", 0, "S", "time step, s unless a unit is given (default 1 ms)"},
     {"output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
     {"summary", 0, NULL, "print a short summary of the curve on stderr"},
-    {"plot", 0, "FILE", "draw the curve into FILE.png or FILE.svg"},
+    {"vary", 0, "NAME=LIST", "one run per value, e.g. radial.u_c=4,5,8m/s or F.q=2,4"},
+    {"plot", 0, "FILE", "draw the curve(s) into FILE.png or FILE.svg"},
     {"quantity", 0, "Q", "what --plot draws: P (default), u, tau_s or R"},
     {NULL, 0, NULL, NULL}};
 
@@ -29,8 +33,13 @@ const struct cli_command cmd_model = {
     "(Eq. 60), the radius pulse (Eq. 57) and the wall shear stress (Eq. 61)\n"
     "from t = 0 to --t-end, and writes them as CSV with the header\n"
     "t_s,P_mmHg,Ps_mmHg,Pb_mmHg,Pc_mmHg,u_m_s,u_<TERM>_m_s...,R_m,tau_s_Pa.\n"
+    "--vary NAME=V1,V2,... evaluates once per value of the parameter NAME\n"
+    "(SECTION.KEY, e.g. radial.u_c, F.q, solitary.b2; a unit after the last\n"
+    "value applies to all) and writes one long CSV whose first column is the\n"
+    "varied value in SI, e.g. radial.u_c_m_s.\n"
     "--plot draws the chosen --quantity: for P, the pressure with P_s + P_ref,\n"
-    "its flow parts (P_c, -P_b) and the flow pulse with each term below.",
+    "its flow parts (P_c, -P_b) and the flow pulse with each term below; for a\n"
+    "sweep, one labelled curve per value (and, for P, P - (P_s + P_ref)).",
     model_opts, run_model};
 
 /* Options of one run. */
@@ -40,21 +49,12 @@ struct model_args {
   double dt_s;         /* --dt */
   const char *output;  /* -o, NULL = stdout */
   int summary;         /* --summary */
+  const char *vary;    /* --vary spec, NULL = one evaluation */
   const char *plot;    /* --plot FILE, NULL = no plot */
   int quantity;        /* --quantity, enum quantity */
 };
 
-/* What --plot draws. */
-enum quantity { Q_P, Q_U, Q_TAU_S, Q_R };
-
-/* --quantity names, by enum quantity. */
-static const char *const QUANTITY_NAMES[] = {"P", "u", "tau_s", "R"};
-
-static int handle(void *user, const char *name, const char *arg) {
-  struct model_args *a = user;
-  if (strcmp(name, "site") == 0) a->site = arg;
-  if (strcmp(name, "output") == 0) a->output = arg;
-  if (strcmp(name, "summary") == 0) a->summary = 1;
+static int handle_plot(struct model_args *a, const char *name, const char *arg) {
   if (strcmp(name, "plot") == 0) {
     if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
       return cli_usage_error(&cmd_model, "--plot needs a .png or .svg file, got '%s'", arg);
@@ -62,10 +62,22 @@ static int handle(void *user, const char *name, const char *arg) {
   }
   if (strcmp(name, "quantity") == 0) {
     a->quantity = -1;
-    for (int i = 0; i < 4; i++)
-      if (strcmp(arg, QUANTITY_NAMES[i]) == 0) a->quantity = i;
+    for (int i = 0; i < Q_COUNT; i++)
+      if (strcmp(arg, model_quantity_names[i]) == 0) a->quantity = i;
     if (a->quantity < 0)
       return cli_usage_error(&cmd_model, "--quantity is P, u, tau_s or R, got '%s'", arg);
+  }
+  return 0;
+}
+
+static int handle(void *user, const char *name, const char *arg) {
+  struct model_args *a = user;
+  if (strcmp(name, "site") == 0) a->site = arg;
+  if (strcmp(name, "output") == 0) a->output = arg;
+  if (strcmp(name, "summary") == 0) a->summary = 1;
+  if (strcmp(name, "vary") == 0) {
+    if (a->vary != NULL) return cli_usage_error(&cmd_model, "--vary may be given once");
+    a->vary = arg;
   }
   if (strcmp(name, "t-end") == 0 &&
       (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->t_end_s) != 0 ||
@@ -74,17 +86,8 @@ static int handle(void *user, const char *name, const char *arg) {
   if (strcmp(name, "dt") == 0 &&
       (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->dt_s) != 0 || !(a->dt_s > 0)))
     return cli_usage_error(&cmd_model, "--dt needs a positive time, got '%s'", arg);
-  return 0;
+  return handle_plot(a, name, arg);
 }
-
-/* Column arrays of one evaluation: t, then the model outputs. */
-struct columns {
-  size_t n;                        /* samples */
-  int n_terms;                     /* flow terms */
-  double *block;                   /* one allocation for all columns */
-  double *t, *P, *Ps, *Pb, *Pc, *u, *R, *tau; /* the fixed columns */
-  double *u_term[PF_MAX_TERMS];    /* one per term */
-};
 
 static int alloc_columns(struct columns *c, size_t n, int n_terms) {
   c->n = n;
@@ -97,10 +100,12 @@ static int alloc_columns(struct columns *c, size_t n, int n_terms) {
   return 0;
 }
 
-static void write_csv(FILE *f, const struct columns *c, const struct pf_params *p,
-                      const struct pf_model *m) {
+/* The header row; `first` (may be NULL) is an extra leading column. */
+static void write_header(FILE *f, const char *first, const struct pf_params *p,
+                         const struct pf_model *m) {
+  if (first != NULL) pf_csv_put_text(f, first, 1);
   const char *head[] = {"t_s", "P_mmHg", "Ps_mmHg", "Pb_mmHg", "Pc_mmHg", "u_m_s"};
-  for (int i = 0; i < 6; i++) pf_csv_put_text(f, head[i], i == 0);
+  for (int i = 0; i < 6; i++) pf_csv_put_text(f, head[i], i == 0 && first == NULL);
   char name[PF_NAME_MAX + 16];
   for (int i = 0; i < m->n_terms; i++) {
     snprintf(name, sizeof name, "u_%s_m_s", p->term[m->term[i]].name);
@@ -109,9 +114,14 @@ static void write_csv(FILE *f, const struct columns *c, const struct pf_params *
   pf_csv_put_text(f, "R_m", 0);
   pf_csv_put_text(f, "tau_s_Pa", 0);
   pf_csv_end_row(f);
+}
+
+/* The rows of c; with_value adds `value` as a leading column. */
+static void write_rows(FILE *f, const struct columns *c, int with_value, double value) {
   for (size_t j = 0; j < c->n; j++) {
+    if (with_value) pf_csv_put_number(f, value, 1);
     const double row[] = {c->t[j], c->P[j], c->Ps[j], c->Pb[j], c->Pc[j], c->u[j]};
-    for (int i = 0; i < 6; i++) pf_csv_put_number(f, row[i], i == 0);
+    for (int i = 0; i < 6; i++) pf_csv_put_number(f, row[i], i == 0 && !with_value);
     for (int i = 0; i < c->n_terms; i++) pf_csv_put_number(f, c->u_term[i][j], 0);
     pf_csv_put_number(f, c->R[j], 0);
     pf_csv_put_number(f, c->tau[j], 0);
@@ -146,85 +156,6 @@ static void print_summary(FILE *f, const struct columns *c,
   }
 }
 
-/* Axis label of each quantity (enum quantity), with its unit. */
-static const char *const QUANTITY_LABELS[] = {"P (mmHg)", "⟨u⟩ (m/s)", "τ_s (Pa)",
-                                              "R (mm)"};
-/* Legend name of each quantity (enum quantity). */
-static const char *const QUANTITY_SYMBOLS[] = {"P", "⟨u⟩", "τ_s", "R"};
-
-/* The column of quantity q in c, in the unit of its axis label; R is
- * converted to mm into scratch (c->n long). */
-static const double *quantity_column(const struct columns *c, int q, double *scratch) {
-  if (q == Q_U) return c->u;
-  if (q == Q_TAU_S) return c->tau;
-  if (q == Q_R) {
-    for (size_t j = 0; j < c->n; j++) scratch[j] = c->R[j] * 1e3;
-    return scratch;
-  }
-  return c->P;
-}
-
-/* Plot title: the parameter file and the site. */
-static void plot_title(char *buf, size_t size, const struct pf_params *p,
-                       const struct pf_model *m) {
-  snprintf(buf, size, "%s, site %s", p->file, p->site[m->site].name);
-}
-
-/* Draws the pressure of one evaluation in three panels: P with P_s + P_ref;
- * the flow parts P_c, -P_b and their sum; the flow pulse and each term. */
-static enum pf_status plot_pressure(const char *path, const struct columns *c,
-                                    const struct pf_params *p, const struct pf_model *m,
-                                    double *scratch, struct pf_error *err) {
-  size_t n = c->n;
-  double *base = scratch, *mPb = scratch + n, *flow = scratch + 2 * n;
-  for (size_t j = 0; j < n; j++) {
-    base[j] = c->Ps[j] + m->P_ref_Pa / PF_PA_PER_MMHG;
-    mPb[j] = -c->Pb[j];
-    flow[j] = c->P[j] - base[j];
-  }
-  struct pf_plot_series top[] = {{"P", c->t, c->P, n, PF_PLOT_LINE, 1},
-                                 {"P_s + P_ref", c->t, base, n, PF_PLOT_DASHED, -1}};
-  struct pf_plot_series mid[] = {{"P − (P_s + P_ref)", c->t, flow, n, PF_PLOT_LINE, 1},
-                                 {"P_c = ρ u_c ⟨u⟩", c->t, c->Pc, n, PF_PLOT_DASHED, 2},
-                                 {"−P_b = −ρ ⟨u⟩²/2", c->t, mPb, n, PF_PLOT_DASHED, 3}};
-  struct pf_plot_series low[1 + PF_MAX_TERMS];
-  char names[PF_MAX_TERMS][PF_NAME_MAX + 8];
-  low[0] = (struct pf_plot_series){"⟨u⟩", c->t, c->u, n, PF_PLOT_LINE, 1};
-  for (int i = 0; i < c->n_terms && i + 1 < PF_PLOT_MAX_SERIES; i++) {
-    snprintf(names[i], sizeof names[i], "term %s", p->term[m->term[i]].name);
-    low[i + 1] = (struct pf_plot_series){names[i], c->t, c->u_term[i], n,
-                                         PF_PLOT_DASHED, 2 + i % (PF_PLOT_N_COLORS - 1)};
-  }
-  int n_low = c->n_terms + 1 < PF_PLOT_MAX_SERIES ? c->n_terms + 1 : PF_PLOT_MAX_SERIES;
-  struct pf_plot_panel panels[] = {{NULL, "P (mmHg)", top, 2, 2.2, 0},
-                                   {NULL, "flow part (mmHg)", mid, 3, 1.2, 0},
-                                   {"t (s)", "⟨u⟩ (m/s)", low, n_low, 1.2, 0}};
-  char title[320];
-  plot_title(title, sizeof title, p, m);
-  return pf_plot_write(path, pf_plot_format_from_path(path), title, panels, 3, err);
-}
-
-/* Draws quantity q of one evaluation (P in three panels, else one). */
-static enum pf_status plot_single(const char *path, int q, const struct columns *c,
-                                  const struct pf_params *p, const struct pf_model *m,
-                                  struct pf_error *err) {
-  double *scratch = malloc(sizeof(double) * 3 * c->n);
-  if (scratch == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
-  enum pf_status st;
-  if (q == Q_P) {
-    st = plot_pressure(path, c, p, m, scratch, err);
-  } else {
-    struct pf_plot_series s = {QUANTITY_SYMBOLS[q], c->t, quantity_column(c, q, scratch),
-                               c->n, PF_PLOT_LINE, 1};
-    struct pf_plot_panel panel = {"t (s)", QUANTITY_LABELS[q], &s, 1, 1, 0};
-    char title[320];
-    plot_title(title, sizeof title, p, m);
-    st = pf_plot_write(path, pf_plot_format_from_path(path), title, &panel, 1, err);
-  }
-  free(scratch);
-  return st;
-}
-
 /* Picks the site: --site NAME, or the only one. Returns -1 after an error. */
 static int choose_site(const struct pf_params *p, const char *name) {
   if (name == NULL) {
@@ -238,49 +169,123 @@ static int choose_site(const struct pf_params *p, const char *name) {
   return s;
 }
 
-static int evaluate_and_write(const struct model_args *a, const struct pf_params *p,
-                              const struct pf_model *m) {
-  double nd = floor(a->t_end_s / a->dt_s + 0.5) + 1;
-  if (nd > 1e7 || nd < 2)
-    return cli_usage_error(&cmd_model, "--t-end/--dt gives %.0f samples (2 .. 1e7)", nd);
-  struct columns c = {0};
-  if (alloc_columns(&c, (size_t)nd, m->n_terms) != 0) {
-    cli_error("out of memory for %.0f samples", nd);
+/* Everything one run evaluates: a curve per value (one without --vary). */
+struct run {
+  const struct model_args *a;     /* the options */
+  const struct pf_params *p;      /* the parameter file as read */
+  int site;                       /* evaluated site */
+  struct cli_vary vary;           /* the sweep, when a->vary is set */
+  int n;                          /* number of curves */
+  struct curve *cv;               /* n curves */
+};
+
+/* Evaluates curve k of r at parameters q. Returns an exit code. */
+static int evaluate(struct run *r, int k, const struct pf_params *q, size_t n) {
+  struct curve *cv = &r->cv[k];
+  struct pf_error err = {0};
+  enum pf_status st = pf_model_init(&cv->m, q, r->site, &err);
+  if (st != PF_OK) return cli_fail(st, &err);
+  if (alloc_columns(&cv->c, n, cv->m.n_terms) != 0) {
+    cli_error("out of memory for %zu samples", n);
     return CLI_EXIT_RUNTIME;
   }
-  for (size_t j = 0; j < c.n; j++) c.t[j] = (double)j * a->dt_s;
-  struct pf_model_out out = {c.P, c.Ps, c.Pb, c.Pc, c.u, c.u_term, c.R, c.tau};
-  enum pf_status st = pf_model_eval(m, c.t, c.n, &out);
+  for (size_t j = 0; j < n; j++) cv->c.t[j] = (double)j * r->a->dt_s;
+  struct columns *c = &cv->c;
+  struct pf_model_out out = {c->P, c->Ps, c->Pb, c->Pc, c->u, c->u_term, c->R, c->tau};
+  if ((st = pf_model_eval(&cv->m, c->t, n, &out)) != PF_OK) {
+    pf_error_set(&err, st, q->file, 0, "the model is not finite at these parameters%s%s",
+                 r->a->vary ? " with --vary " : "", r->a->vary ? r->vary.label[k] : "");
+    return cli_fail(st, &err);
+  }
+  return CLI_EXIT_OK;
+}
+
+/* Evaluates every curve of r. Returns an exit code. */
+static int evaluate_all(struct run *r) {
+  double nd = floor(r->a->t_end_s / r->a->dt_s + 0.5) + 1;
+  if (nd > 1e7 || nd * r->n > 2e7 || nd < 2)
+    return cli_usage_error(&cmd_model, "--t-end/--dt gives %.0f samples (2 .. 1e7)", nd);
+  struct pf_params *q = malloc(sizeof *q);
+  if (q == NULL) return CLI_EXIT_RUNTIME;
   int rc = CLI_EXIT_OK;
+  for (int k = 0; k < r->n && rc == CLI_EXIT_OK; k++) {
+    *q = *r->p;
+    if (r->a->vary != NULL) rc = cli_vary_apply(&r->vary, k, q);
+    if (rc == CLI_EXIT_OK) rc = evaluate(r, k, q, (size_t)nd);
+  }
+  free(q);
+  return rc;
+}
+
+/* The CSV of r: the plain table, or the long table of a sweep. */
+static void write_csv(FILE *f, const struct run *r) {
+  int sweep = r->a->vary != NULL;
+  write_header(f, sweep ? r->vary.column : NULL, r->p, &r->cv[0].m);
+  for (int k = 0; k < r->n; k++)
+    write_rows(f, &r->cv[k].c, sweep, sweep ? r->vary.values.si[k] : 0);
+}
+
+/* Writes the CSV (stdout or -o), the plot and the summary. */
+static int write_outputs(const struct run *r) {
+  const struct model_args *a = r->a;
   struct pf_error err = {0};
-  if (st != PF_OK) {
-    pf_error_set(&err, st, p->file, 0, "the model is not finite at these parameters");
-    rc = cli_fail(st, &err);
-  } else if (a->output == NULL) {
-    write_csv(stdout, &c, p, m);
+  enum pf_status st = PF_OK;
+  if (a->output == NULL) {
+    write_csv(stdout, r);
   } else {
     struct pf_out o;
     if ((st = pf_out_open(&o, a->output, &err)) == PF_OK) {
-      write_csv(o.f, &c, p, m);
+      write_csv(o.f, r);
       st = pf_out_commit(&o, &err);
     }
-    if (st != PF_OK) {
-      cli_fail(st, &err);
-      rc = CLI_EXIT_RUNTIME;
-    }
   }
-  if (rc == CLI_EXIT_OK && a->plot != NULL &&
-      (st = plot_single(a->plot, a->quantity, &c, p, m, &err)) != PF_OK) {
+  if (st == PF_OK && a->plot != NULL) {
+    const char *labels[CLI_LIST_MAX];
+    char what[160];
+    for (int k = 0; k < r->n; k++) labels[k] = r->vary.label[k];
+    snprintf(what, sizeof what, "sweep of %s", r->vary.name);
+    st = a->vary == NULL
+             ? model_plot_single(a->plot, a->quantity, &r->cv[0], r->p, &err)
+             : model_plot_sweep(a->plot, a->quantity, r->cv, r->n, labels, what, r->p, &err);
+  }
+  if (st != PF_OK) {
     cli_fail(st, &err);
-    rc = CLI_EXIT_RUNTIME;
+    return CLI_EXIT_RUNTIME;
   }
-  if (rc == CLI_EXIT_OK && a->summary) print_summary(stderr, &c, p, m);
-  free(c.block);
+  for (int k = 0; a->summary && k < r->n; k++) {
+    if (a->vary != NULL) fprintf(stderr, "%s\n", r->vary.label[k]);
+    print_summary(stderr, &r->cv[k].c, r->p, &r->cv[k].m);
+  }
+  return CLI_EXIT_OK;
+}
+
+/* Reads the file, sets up the sweep, evaluates and writes. */
+static int run_file(const struct model_args *a, const char *path, struct pf_params *p) {
+  struct pf_error err = {0};
+  enum pf_status st = pf_params_read_file(path, p, &err);
+  if (st != PF_OK) return cli_fail(st, &err);
+  struct run *r = calloc(1, sizeof *r);
+  if (r == NULL) return CLI_EXIT_RUNTIME;
+  r->a = a;
+  r->p = p;
+  r->site = choose_site(p, a->site);
+  r->n = 1;
+  int rc = r->site < 0 ? CLI_EXIT_USAGE : CLI_EXIT_OK;
+  if (rc == CLI_EXIT_OK && a->vary != NULL &&
+      (rc = cli_vary_parse(&cmd_model, a->vary, p, &r->vary)) == CLI_EXIT_OK)
+    r->n = r->vary.values.n;
+  if (rc == CLI_EXIT_OK && (r->cv = calloc((size_t)r->n, sizeof *r->cv)) == NULL)
+    rc = CLI_EXIT_RUNTIME;
+  if (rc == CLI_EXIT_OK) rc = evaluate_all(r);
+  if (rc == CLI_EXIT_OK) rc = write_outputs(r);
+  for (int k = 0; r->cv != NULL && k < r->n; k++) free(r->cv[k].c.block);
+  free(r->cv);
+  free(r);
   return rc;
 }
 
 static int run_model(int argc, char **argv) {
-  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0, NULL, Q_P};
+  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0, NULL, NULL, Q_P};
   int first, r = cli_parse(&cmd_model, argc, argv, handle, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
@@ -295,19 +300,7 @@ static int run_model(int argc, char **argv) {
                            a.plot);
   struct pf_params *p = malloc(sizeof *p);
   if (p == NULL) return CLI_EXIT_RUNTIME;
-  struct pf_error err = {0};
-  struct pf_model m;
-  enum pf_status st = pf_params_read_file(path, p, &err);
-  int site = st == PF_OK ? choose_site(p, a.site) : 0;
-  if (st != PF_OK) {
-    r = cli_fail(st, &err);
-  } else if (site < 0) {
-    r = CLI_EXIT_USAGE;
-  } else if ((st = pf_model_init(&m, p, site, &err)) != PF_OK) {
-    r = cli_fail(st, &err);
-  } else {
-    r = evaluate_and_write(&a, p, &m);
-  }
+  r = run_file(&a, path, p);
   free(p);
   return r;
 }
