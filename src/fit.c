@@ -1,0 +1,531 @@
+/* fit.c: pf_fit_run. A multi-start global stage (NLopt, from seeded start
+ * points in the unit box of fit_problem.c's coordinates), a
+ * Levenberg-Marquardt polish of the best starts (GSL), then the report:
+ * fit quality per site checked independently with the forward model
+ * (pf_model_eval) at the samples and on a dense grid, standard errors and
+ * correlations from the Jacobian in the paper's parameters, flat
+ * directions, and a profile-likelihood interval for u_c. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fit_problem.h"
+#include "lsq.h"
+#include "optim.h"
+#include "pulsefit/fit.h"
+#include "pulsefit/model.h"
+
+#define MAX_STARTS 256
+
+void pf_fit_options_init(struct pf_fit_options *o) {
+  memset(o, 0, sizeof *o);
+  o->seed = 1;
+  o->n_starts = 0;        /* 0 = 8 + 8 per term */
+  o->local_maxeval = 0;   /* 0 = 25 (n + 1) */
+  o->polish_count = 3;
+  o->polish_maxiter = 60;
+  o->maxeval = 200000;
+  o->ftol_rel = 1e-7;
+  o->xtol_rel = 1e-5;
+  snprintf(o->algorithm, sizeof o->algorithm, "bobyqa");
+  o->max_omega_rad_s = 0;
+  o->dense_factor = PF_FIT_DENSE_MIN;
+  o->profile_u_c = 1;
+}
+
+int pf_fit_algorithm_known(const char *name) { return pf_optim_known(name); }
+const char *pf_fit_algorithm_list(void) { return pf_optim_list(); }
+
+struct pf_fit_result *pf_fit_result_alloc(void) { return calloc(1, sizeof(struct pf_fit_result)); }
+void pf_fit_result_free(struct pf_fit_result *r) { free(r); }
+
+/* A small seeded generator (splitmix64): the fit's own, no global state. */
+static double rng_unit(unsigned long long *s) {
+  unsigned long long z = (*s += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Everything one run carries around. */
+struct run {
+  struct fit_problem fp;        /* the problem */
+  const struct pf_fit_options *opt; /* options */
+  double *r;                    /* residual scratch, n_rows */
+  long budget;                  /* evaluations left */
+  double t_start;               /* monotonic start time */
+};
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Sum of squares at y; infeasible points get a large finite value. */
+static double ssr_at(const double *y, void *user) {
+  struct run *R = user;
+  if (fp_residuals(&R->fp, y, R->r) != PF_OK) return 1e30;
+  double s = 0;
+  for (size_t i = 0; i < R->fp.n_rows; i++) s += R->r[i] * R->r[i];
+  return s;
+}
+
+/* LM works on unbounded v; y = (1 + sin v)/2 keeps it in the unit box. */
+static int lm_residuals(const double *v, double *r, void *user) {
+  struct run *R = user;
+  double y[PF_FIT_MAX_FREE];
+  for (int i = 0; i < R->fp.n_coord; i++) y[i] = 0.5 * (1.0 + sin(v[i]));
+  return fp_residuals(&R->fp, y, r) == PF_OK ? 0 : -1;
+}
+
+/* Polishes y with Levenberg-Marquardt; returns the new sum of squares. */
+static double polish(struct run *R, double *y, int maxiter, char *why, size_t why_size,
+                     int *ok) {
+  int n = R->fp.n_coord, iters = 0;
+  double v[PF_FIT_MAX_FREE];
+  for (int i = 0; i < n; i++) v[i] = asin(fmin(fmax(2 * y[i] - 1, -1), 1));
+  enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v,
+                                        maxiter, 1e-8, 1e-10, &iters,
+                                        why, why_size)
+                            : PF_OK;
+  if (n == 0) snprintf(why, why_size, "linear only");
+  *ok = st == PF_OK;
+  if (st == PF_OK || st == PF_ERR_NOCONV)
+    for (int i = 0; i < n; i++) y[i] = 0.5 * (1.0 + sin(v[i]));
+  return ssr_at(y, R);
+}
+
+/* A random start: log-uniform magnitudes for amplitudes, uniform else. */
+static void random_start(const struct fit_problem *fp, unsigned long long *s, double *y) {
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (c->kind == FP_AMP) {
+      double big = fmax(fabs(c->lo), fabs(c->hi));
+      double mag = big * pow(10.0, -3.0 * rng_unit(s));
+      double a = rng_unit(s) < 0.5 ? -mag : mag;
+      y[i] = fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
+    } else {
+      y[i] = rng_unit(s);
+    }
+  }
+}
+
+/* One start's outcome. */
+struct start {
+  double f;                   /* sum of squares after the local stage */
+  double y[PF_FIT_MAX_FREE];  /* its point */
+  char result[48];            /* NLopt result */
+};
+
+static int cmp_start(const void *a, const void *b) {
+  double fa = ((const struct start *)a)->f, fb = ((const struct start *)b)->f;
+  return (fa > fb) - (fa < fb);
+}
+
+/* Global stage: n starts, each a local NLopt run (or one global run). */
+static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
+                                   struct pf_error *err) {
+  const struct pf_fit_options *o = R->opt;
+  int n = R->fp.n_coord, n_starts = o->n_starts > 0 ? o->n_starts : 8 + 8 * R->fp.n_terms;
+  if (n_starts > MAX_STARTS) n_starts = MAX_STARTS;
+  int local = o->local_maxeval > 0 ? o->local_maxeval : 25 * (n + 1);
+  int global = pf_optim_is_global(o->algorithm);
+  if (global) n_starts = 1;
+  unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
+  for (int s = 0; s < n_starts; s++) {
+    if (s == 0) fp_start_unit(&R->fp, st[s].y);
+    else random_start(&R->fp, &seed, st[s].y);
+    struct pf_optim_result res = {0};
+    int budget = global ? (int)fmin(R->budget, 400.0 * (n + 1)) : local;
+    if (n == 0) {
+      st[s].f = ssr_at(st[s].y, R);
+      snprintf(st[s].result, sizeof st[s].result, "linear only");
+    } else if (pf_optim_minimize(o->algorithm, n, st[s].y, ssr_at, R, budget, o->ftol_rel,
+                                 o->xtol_rel, o->seed + (unsigned long)s, &res) != PF_OK) {
+      return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "NLopt failed: %s", res.result);
+    } else {
+      st[s].f = res.f;
+      snprintf(st[s].result, sizeof st[s].result, "%s", res.result);
+    }
+    R->budget -= res.evals;
+    *n_out = s + 1;
+    if (R->budget <= 0) break;
+  }
+  qsort(st, (size_t)*n_out, sizeof *st, cmp_start);
+  return PF_OK;
+}
+
+/* Fit quality of data set d at params p, with the forward model itself. */
+static enum pf_status site_quality(const struct pf_params *p, const struct pf_fit_data *d,
+                                   int dense_factor, struct pf_fit_site *q) {
+  const struct pf_beat *b = d->beat;
+  struct pf_model m;
+  if (pf_model_init(&m, p, d->site, NULL) != PF_OK) return PF_ERR_DOMAIN;
+  size_t nd = (b->n - 1) * (size_t)dense_factor + 1;
+  double *P = malloc(sizeof(double) * (b->n + 3 * nd));
+  if (P == NULL) return PF_ERR_NOMEM;
+  double *td = P + b->n, *Pd = td + nd, *Id = Pd + nd;
+  struct pf_model_out out = {.P_mmHg = P};
+  enum pf_status st = pf_model_eval(&m, b->t_s, b->n, &out);
+  for (size_t j = 0; j < nd; j++) td[j] = b->t_s[0] + (double)j * (b->t_s[1] - b->t_s[0]) / dense_factor;
+  out.P_mmHg = Pd;
+  if (st == PF_OK) st = pf_model_eval(&m, td, nd, &out);
+  if (st == PF_OK) {
+    pf_beat_eval(b, td, nd, Id);
+    double ss = 0, mean = 0, st2 = 0, maxr = 0, dense = 0;
+    double smax = -INFINITY, smin = INFINITY, fmax_ = -INFINITY, fmin_ = INFINITY;
+    for (size_t j = 0; j < b->n; j++) mean += b->p_mmhg[j] / (double)b->n;
+    for (size_t j = 0; j < b->n; j++) {
+      double r = P[j] - b->p_mmhg[j];
+      ss += r * r;
+      st2 += (b->p_mmhg[j] - mean) * (b->p_mmhg[j] - mean);
+      maxr = fmax(maxr, fabs(r));
+      smax = fmax(smax, b->p_mmhg[j]);
+      smin = fmin(smin, b->p_mmhg[j]);
+      fmax_ = fmax(fmax_, P[j]);
+      fmin_ = fmin(fmin_, P[j]);
+    }
+    for (size_t j = 0; j < nd; j++) dense = fmax(dense, fabs(Pd[j] - Id[j]));
+    q->site = d->site;
+    q->n = b->n;
+    q->rmse_mmhg = sqrt(ss / (double)b->n);
+    q->max_abs_residual_mmhg = maxr;
+    q->dense_max_dev_mmhg = dense;
+    q->r2 = st2 > 0 ? 1 - ss / st2 : NAN;
+    q->sbp_err_mmhg = fmax_ - smax;
+    q->dbp_err_mmhg = fmin_ - smin;
+    q->pp_err_mmhg = (fmax_ - fmin_) - (smax - smin);
+  }
+  free(P);
+  return st;
+}
+
+/* The free parameters reported: file order, P_ref of a joint fit once. */
+static int list_free(struct pf_params *p, const struct fit_problem *fp,
+                     struct pf_param **lst, const struct pf_key_info **info,
+                     char (*names)[PF_NAME_MAX + 16]) {
+  int n = 0, nk;
+  for (int d = 0; d < fp->n_data; d++) {
+    struct pf_site *s = &p->site[fp->data[d].site];
+    const struct pf_key_info *keys = pf_params_keys(PF_SEC_SITE, &nk);
+    for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+      if (!s->p[k].is_free || (k == PF_SITE_P_REF && d > 0)) continue;
+      snprintf(names[n], PF_NAME_MAX + 16, "%s.%s", s->name, keys[k].name);
+      info[n] = &keys[k];
+      lst[n++] = &s->p[k];
+    }
+  }
+  const struct pf_key_info *sk = pf_params_keys(PF_SEC_SOLITARY, &nk);
+  for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+    if (!p->sol.p[k].is_free) continue;
+    snprintf(names[n], PF_NAME_MAX + 16, "solitary.%s", sk[k].name);
+    info[n] = &sk[k];
+    lst[n++] = &p->sol.p[k];
+  }
+  for (int i = 0; i < fp->n_terms; i++) {
+    struct pf_term *t = &p->term[fp->term_index[i]];
+    const struct pf_key_info *keys = pf_params_keys(PF_SEC_TERM, &nk);
+    for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+      if (!t->p[k].is_free) continue;
+      snprintf(names[n], PF_NAME_MAX + 16, "%s.%s", t->name, keys[k].name);
+      info[n] = &keys[k];
+      lst[n++] = &t->p[k];
+    }
+  }
+  return n;
+}
+
+/* Residuals of the forward model at the params p (all data sets). */
+static enum pf_status model_residuals(const struct pf_params *p, const struct pf_fit_data *data,
+                                      int n_data, double *r) {
+  size_t row = 0;
+  for (int d = 0; d < n_data; d++) {
+    struct pf_model m;
+    if (pf_model_init(&m, p, data[d].site, NULL) != PF_OK) return PF_ERR_DOMAIN;
+    struct pf_model_out out = {.P_mmHg = r + row};
+    if (pf_model_eval(&m, data[d].beat->t_s, data[d].beat->n, &out) != PF_OK)
+      return PF_ERR_DOMAIN;
+    for (size_t j = 0; j < data[d].beat->n; j++) r[row + j] -= data[d].beat->p_mmhg[j];
+    row += data[d].beat->n;
+  }
+  return PF_OK;
+}
+
+/* Sets a parameter and, for P_ref, every site's (a joint fit shares it). */
+static void set_param(struct pf_params *p, struct pf_param *q, const struct pf_key_info *info,
+                      double v) {
+  q->value = v;
+  if (strcmp(info->name, "P_ref") == 0)
+    for (int s = 0; s < p->n_sites; s++) p->site[s].p[PF_SITE_P_REF].value = v;
+}
+
+/* Standard errors, CIs, correlations and flat directions from the
+ * central-difference Jacobian of the forward model in the paper's
+ * parameters. */
+static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_problem *fp,
+                                  const struct pf_fit_data *data, int n_data, double ssr) {
+  struct pf_params *work = malloc(sizeof *work);
+  struct pf_param *lst[PF_FIT_MAX_FREE];
+  const struct pf_key_info *info[PF_FIT_MAX_FREE];
+  char names[PF_FIT_MAX_FREE][PF_NAME_MAX + 16];
+  size_t n = fp->n_rows;
+  int p = list_free(&res->fitted, fp, lst, info, names);
+  double *J = malloc(sizeof(double) * (n * (size_t)p + 2 * n + (size_t)p * (size_t)p));
+  int degen[PF_FIT_MAX_FREE] = {0};
+  enum pf_status st = work && J ? PF_OK : PF_ERR_NOMEM;
+  double *rp = J + n * (size_t)p, *rm = rp + n, *cov = rm + n;
+  res->n_free = p;
+  res->n_data_total = (int)n;
+  res->dof = (int)n - p;
+  for (int k = 0; k < p && st == PF_OK; k++) {
+    double v = lst[k]->value, span = lst[k]->hi - lst[k]->lo;
+    double h = 1e-6 * fmax(fabs(v), 1e-3 * span);
+    struct pf_param *q = (struct pf_param *)((char *)work + ((char *)lst[k] - (char *)&res->fitted));
+    *work = res->fitted;
+    set_param(work, q, info[k], v + h);
+    st = model_residuals(work, data, n_data, rp);
+    set_param(work, q, info[k], v - h);
+    if (st == PF_OK) st = model_residuals(work, data, n_data, rm);
+    for (size_t i = 0; i < n && st == PF_OK; i++) J[i * (size_t)p + (size_t)k] = (rp[i] - rm[i]) / (2 * h);
+  }
+  double s2 = res->dof > 0 ? ssr / res->dof : NAN;
+  if (st == PF_OK && res->dof > 0)
+    st = pf_lsq_covariance(J, n, (size_t)p, s2, 1e-9, cov, degen, &res->rank_cond);
+  double tq = pf_lsq_t_quantile(0.975, res->dof);
+  res->degeneracy[0] = '\0';
+  for (int k = 0; k < p; k++) {
+    struct pf_fit_param *fpp = &res->param[k];
+    snprintf(fpp->qname, sizeof fpp->qname, "%s", names[k]);
+    fpp->value = lst[k]->value;
+    fpp->lo = lst[k]->lo;
+    fpp->hi = lst[k]->hi;
+    fpp->info = info[k];
+    double tol = 1e-6 * (fpp->hi - fpp->lo);
+    fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
+    fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
+    double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
+    fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
+    fpp->ci95_lo = fpp->value - tq * fpp->stderr_;
+    fpp->ci95_hi = fpp->value + tq * fpp->stderr_;
+    if (degen[k]) {
+      size_t len = strlen(res->degeneracy);
+      snprintf(res->degeneracy + len, sizeof res->degeneracy - len, "%s%s",
+               len ? ", " : "flat direction among: ", names[k]);
+    }
+    for (int j = 0; j < p; j++) {
+      double c = st == PF_OK ? cov[k * p + j] / sqrt(cov[k * p + k] * cov[j * p + j]) : NAN;
+      res->corr[k * p + j] = degen[k] || degen[j] ? NAN : c;
+    }
+  }
+  free(work);
+  free(J);
+  return st == PF_ERR_INVALID ? PF_OK : st;
+}
+
+/* Sum of squares with u_c (linear parameter l) held at u and the rest
+ * re-polished from y0 by a short LM run. */
+static double ssr_with_uc(struct run *R, struct fp_linear *l, double u, const double *y0) {
+  double y[PF_FIT_MAX_FREE];
+  memcpy(y, y0, sizeof(double) * (size_t)R->fp.n_coord);
+  double keep = l->param->value;
+  l->free = 0;
+  l->param->value = u;
+  char why[64];
+  int ok;
+  double f = polish(R, y, 20, why, sizeof why, &ok);
+  l->free = 1;
+  l->param->value = keep;
+  return f;
+}
+
+/* One end of the profile-likelihood interval: from u0 outwards (dir = +-1)
+ * until the sum of squares passes thr, then bisection. */
+static double profile_end(struct run *R, struct fp_linear *l, double u0, double step,
+                          double dir, double thr, const double *y0) {
+  double inside = u0, outside = NAN, bound = dir > 0 ? l->hi : l->lo;
+  for (int k = 0; k < 8; k++) {
+    double u = u0 + dir * step * pow(2.0, k);
+    if ((dir > 0 && u >= bound) || (dir < 0 && u <= bound)) {
+      if (ssr_with_uc(R, l, bound, y0) <= thr) return bound;
+      outside = bound;
+      break;
+    }
+    if (ssr_with_uc(R, l, u, y0) > thr) {
+      outside = u;
+      break;
+    }
+    inside = u;
+  }
+  if (isnan(outside)) return NAN;
+  for (int k = 0; k < 5; k++) {
+    double mid = 0.5 * (inside + outside);
+    if (ssr_with_uc(R, l, mid, y0) > thr) outside = mid;
+    else inside = mid;
+  }
+  return 0.5 * (inside + outside);
+}
+
+/* Profile-likelihood 95% interval of each linear u_c: where the sum of
+ * squares rises to SSR_min (1 + F(0.95; 1, dof)/dof). */
+static void profile_u_c(struct run *R, struct pf_fit_result *res, const double *y, double ssr) {
+  double thr = ssr * (1.0 + pf_lsq_f1_quantile(0.95, res->dof) / res->dof);
+  for (int k = 0; k < R->fp.n_lin; k++) {
+    struct fp_linear *l = &R->fp.lin[k];
+    if (l->kind != FL_UC || !l->free || res->dof <= 0) continue;
+    double u0 = l->value, se = NAN;
+    char q[PF_NAME_MAX + 16];
+    snprintf(q, sizeof q, "%s.u_c", R->fp.p.site[R->fp.data[l->data].site].name);
+    for (int i = 0; i < res->n_free; i++)
+      if (strcmp(res->param[i].qname, q) == 0) se = res->param[i].stderr_;
+    double step = isfinite(se) && se > 0 ? se : fmax(1e-3, 0.05 * fabs(u0));
+    struct pf_fit_site *s = &res->site[l->data];
+    s->u_c_profile_lo = profile_end(R, l, u0, step, -1, thr, y);
+    s->u_c_profile_hi = profile_end(R, l, u0, step, +1, thr, y);
+  }
+  ssr_at(y, R); /* leave the problem at the optimum */
+}
+
+/* Data a fit cannot use: a flat line or a non-systemic pressure. */
+static int unfittable(const struct pf_params *p, const struct pf_fit_data *data, int n_data,
+                      char *msg, size_t size) {
+  for (int d = 0; d < n_data; d++) {
+    const struct pf_beat *b = data[d].beat;
+    if (b == NULL || b->n < 8) continue;
+    double lo = INFINITY, hi = -INFINITY, mean = 0;
+    for (size_t j = 0; j < b->n; j++) {
+      lo = fmin(lo, b->p_mmhg[j]);
+      hi = fmax(hi, b->p_mmhg[j]);
+      mean += b->p_mmhg[j] / (double)b->n;
+    }
+    const char *site = data[d].site >= 0 && data[d].site < p->n_sites ? p->site[data[d].site].name : "?";
+    if (hi - lo < 2.0) {
+      snprintf(msg, size, "site %s: flat line (pulse pressure %.3g mmHg); nothing to fit", site, hi - lo);
+      return 1;
+    }
+    if (mean < 40.0 || hi < 50.0) {
+      snprintf(msg, size, "site %s: not a systemic arterial pressure (mean %.1f mmHg, "
+               "max %.1f mmHg); the model describes systemic arteries", site, mean, hi);
+      return 1;
+    }
+  }
+  return 0;
+}
+
+/* Start statistics of the local stage. */
+static void start_stats(struct pf_fit_result *res, const struct start *st, int n, size_t rows) {
+  double rm[MAX_STARTS];
+  int k = 0;
+  for (int s = 0; s < n; s++)
+    if (st[s].f < 1e29) rm[k++] = sqrt(st[s].f / (double)rows);
+  res->starts = n;
+  if (k == 0) return;
+  /* st is sorted: rm is ascending. */
+  res->start_rmse_min = rm[0];
+  res->start_rmse_median = rm[k / 2];
+  res->start_rmse_max = rm[k - 1];
+  for (int s = 0; s < k; s++) res->starts_at_best += rm[s] <= 1.01 * rm[0];
+}
+
+/* Local stage done: polish the best few and keep the best. */
+static void polish_best(struct run *R, struct start *st, int n_starts, double *y_best,
+                        double *f_best, struct pf_fit_result *res) {
+  int K = R->opt->polish_count < n_starts ? R->opt->polish_count : n_starts;
+  if (K < 1) K = 1;
+  int n = R->fp.n_coord, ok_best = 0;
+  *f_best = INFINITY;
+  for (int k = 0; k < K; k++) {
+    double y[PF_FIT_MAX_FREE];
+    char why[48];
+    int ok;
+    memcpy(y, st[k].y, sizeof(double) * (size_t)n);
+    double f = polish(R, y, R->opt->polish_maxiter, why, sizeof why, &ok);
+    if (st[k].f < f) { /* LM made it worse (should not): keep the start */
+      memcpy(y, st[k].y, sizeof(double) * (size_t)n);
+      f = ssr_at(y, R);
+    }
+    if (f < *f_best) {
+      *f_best = f;
+      ok_best = ok;
+      memcpy(y_best, y, sizeof(double) * (size_t)n);
+      snprintf(res->local_result, sizeof res->local_result, "%s", st[k].result);
+      snprintf(res->polish_result, sizeof res->polish_result, "%s", why);
+    }
+  }
+  res->status = ok_best ? PF_FIT_OK : PF_FIT_NOT_CONVERGED;
+  if (!ok_best)
+    snprintf(res->message, sizeof res->message,
+             "Levenberg-Marquardt polish did not converge (%s)", res->polish_result);
+}
+
+/* Quality of every site at the fitted parameters. */
+static enum pf_status all_quality(struct pf_fit_result *res, const struct pf_fit_data *data,
+                                  int n_data, int dense) {
+  res->n_sites = n_data;
+  for (int d = 0; d < n_data; d++) {
+    res->site[d].u_c_profile_lo = res->site[d].u_c_profile_hi = NAN;
+    enum pf_status st = site_quality(&res->fitted, &data[d], dense, &res->site[d]);
+    if (st != PF_OK) return st;
+  }
+  return PF_OK;
+}
+
+enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
+                          int n_data, const struct pf_fit_options *opt,
+                          struct pf_fit_result *res, struct pf_error *err) {
+  double t0 = now_s();
+  memset(res, 0, sizeof *res);
+  res->fitted = *start;
+  if (!pf_optim_known(opt->algorithm))
+    return pf_error_set(err, PF_ERR_INVALID, NULL, 0, "unknown algorithm '%s' (known: %s)",
+                        opt->algorithm, pf_optim_list());
+  if (unfittable(start, data, n_data, res->message, sizeof res->message)) {
+    res->status = PF_FIT_FAILED;
+    res->time_s = now_s() - t0;
+    return PF_OK;
+  }
+  struct run *R = calloc(1, sizeof *R);
+  struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
+  if (st == NULL) {
+    free(R);
+    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  }
+  R->opt = opt;
+  R->budget = opt->maxeval;
+  double rate = data[0].beat->rate_hz;
+  double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
+  enum pf_status s = fp_init(&R->fp, start, data, n_data, w_max, err);
+  R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
+  if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  int n_starts = 0;
+  if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
+  double y[PF_FIT_MAX_FREE], f = INFINITY;
+  if (s == PF_OK) {
+    polish_best(R, st, n_starts, y, &f, res);
+    start_stats(res, st, n_starts, R->fp.n_rows);
+    if (f < 1e29) f = ssr_at(y, R); /* the problem's state is the best point */
+    if (!(f < 1e29) || fp_write_params(&R->fp, &res->fitted) != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "no feasible point was found");
+    }
+  }
+  if (s == PF_OK && res->status != PF_FIT_FAILED) {
+    s = all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
+    if (s == PF_OK) s = uncertainty(res, &R->fp, data, n_data, f);
+    if (s == PF_OK && opt->profile_u_c) profile_u_c(R, res, y, f);
+    if (s != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "the fitted parameters cannot be evaluated");
+      s = PF_OK;
+    }
+  }
+  res->evaluations = R->fp.evals;
+  res->time_s = now_s() - t0;
+  fp_free(&R->fp);
+  free(R->r);
+  free(R);
+  free(st);
+  return s;
+}
