@@ -7,9 +7,9 @@
 
 #include "cli.h"
 
-extern const struct cli_command cmd_model, cmd_derive;
+extern const struct cli_command cmd_model, cmd_derive, cmd_inspect;
 
-const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, NULL};
+const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,
