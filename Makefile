@@ -7,10 +7,10 @@
 
 BUILD   ?= build
 CC      ?= gcc
-PKGS    := gsl nlopt inih libcjson plplot
+PKGS    := gsl nlopt inih libcjson plplot nettle
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo pkg-config \
-            python3-scipy python3-numpy
+            python3-scipy python3-numpy nettle-dev
 
 OPT     ?= -O2 -g
 WARN    := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wstrict-prototypes \
