@@ -7,9 +7,10 @@
 
 #include "cli.h"
 
-extern const struct cli_command cmd_model, cmd_derive, cmd_inspect;
+extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile;
 
-const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect, NULL};
+const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect,
+                                                   &cmd_profile, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,
