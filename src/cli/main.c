@@ -7,10 +7,10 @@
 
 #include "cli.h"
 
-extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile;
+extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit;
 
 const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect,
-                                                   &cmd_profile, NULL};
+                                                   &cmd_profile, &cmd_fit, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,

@@ -1,0 +1,278 @@
+/* cmd_fit.c: `pulsefit fit DATA... --params P.ini -o OUTDIR`: fits the
+ * model to one recording, or jointly to an aortic-radial pair given as
+ * SITE=FILE, and writes the report, fitted parameters, residuals and plot. */
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "pulsefit/fit.h"
+#include "pulsefit/fit_output.h"
+#include "pulsefit/waveform.h"
+
+static const struct cli_opt fit_opts[] = {
+    {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
+    {"output", 'o', "DIR", "output directory (created if missing); required"},
+    {"seed", 0, "N", "seed of the start points (default 1)"},
+    {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
+    {"starts", 0, "N", "multi-start count (default 8 + 8 per term)"},
+    {"maxeval", 0, "N", "cap on model evaluations (default 200000)"},
+    {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
+    {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
+    {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"},
+    {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},
+    {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"},
+    {"rate", 0, "HZ", "sampling rate of a one-column CSV"},
+    {"plot-format", 0, "png|svg", "format of the plot (default png)"},
+    {"quiet", 'q', NULL, "print nothing but errors"},
+    {NULL, 0, NULL, NULL}};
+
+static int run_fit(int argc, char **argv);
+
+const struct cli_command cmd_fit = {
+    "fit", "fit the model to a recording or an aortic-radial pair",
+    "[SITE=]FILE [SITE=FILE] --params P.ini -o OUTDIR [OPTIONS]",
+    "Fits the free parameters of P.ini (those marked 'fit LO HI') to the\n"
+    "representative beat of FILE (see 'pulsefit inspect'). With several\n"
+    "SITE=FILE arguments the sites are fitted jointly: they share the solitary\n"
+    "pulse P_s and P_ref, and keep their own terms and u_c. Writes\n"
+    "OUTDIR/STEM.json, STEM.ini, STEM.residuals.csv and STEM.png.\n"
+    "Exit status 0 ok, 3 invalid input, 4 not converged or not fittable\n"
+    "(the report is still written).",
+    fit_opts, run_fit};
+
+/* Options of one run. */
+struct fit_args {
+  const char *params, *outdir;   /* --params, -o */
+  struct pf_fit_options fo;      /* fit options */
+  struct pf_read_opts ro;        /* input options */
+  double resample_hz;            /* --resample; < 0 = automatic */
+  enum pf_plot_format plot_fmt;  /* --plot-format */
+  int quiet;                     /* --quiet */
+};
+
+static int parse_count_opt(const char *name, const char *arg, long min, long *out) {
+  if (cli_parse_count(arg, out) != 0 || *out < min)
+    return cli_usage_error(&cmd_fit, "--%s needs a whole number >= %ld, got '%s'", name, min, arg);
+  return 0;
+}
+
+static int parse_format(struct fit_args *a, const char *arg) {
+  const char *names[] = {"auto", "csv", "sphygmocor", "sphygmocor-summary", "wfdb"};
+  const enum pf_input_format f[] = {PF_FMT_AUTO, PF_FMT_CSV, PF_FMT_SPHYGMOCOR_PWA,
+                                    PF_FMT_SPHYGMOCOR_SUMMARY, PF_FMT_WFDB};
+  for (int i = 0; i < 5; i++)
+    if (strcmp(arg, names[i]) == 0) { a->ro.format = f[i]; return 0; }
+  return cli_usage_error(&cmd_fit, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
+}
+
+static int handle(void *user, const char *name, const char *arg) {
+  struct fit_args *a = user;
+  long v;
+  int r = 0;
+  if (strcmp(name, "params") == 0) a->params = arg;
+  else if (strcmp(name, "output") == 0) a->outdir = arg;
+  else if (strcmp(name, "quiet") == 0) a->quiet = 1;
+  else if (strcmp(name, "no-profile") == 0) a->fo.profile_u_c = 0;
+  else if (strcmp(name, "signal") == 0) a->ro.signal = arg;
+  else if (strcmp(name, "format") == 0) r = parse_format(a, arg);
+  else if (strcmp(name, "seed") == 0) { if (!(r = parse_count_opt(name, arg, 0, &v))) a->fo.seed = (unsigned long)v; }
+  else if (strcmp(name, "starts") == 0) { if (!(r = parse_count_opt(name, arg, 1, &v))) a->fo.n_starts = (int)fmin(v, 256); }
+  else if (strcmp(name, "maxeval") == 0) { if (!(r = parse_count_opt(name, arg, 10, &v))) a->fo.maxeval = v; }
+  else if (strcmp(name, "algorithm") == 0) {
+    if (!pf_fit_algorithm_known(arg))
+      return cli_usage_error(&cmd_fit, "unknown --algorithm '%s' (known: %s)", arg, pf_fit_algorithm_list());
+    snprintf(a->fo.algorithm, sizeof a->fo.algorithm, "%s", arg);
+  } else if (strcmp(name, "plot-format") == 0) {
+    a->plot_fmt = strcmp(arg, "svg") == 0 ? PF_PLOT_SVG : strcmp(arg, "png") == 0 ? PF_PLOT_PNG : PF_PLOT_NONE;
+    if (a->plot_fmt == PF_PLOT_NONE) return cli_usage_error(&cmd_fit, "--plot-format is png or svg");
+  } else {
+    double *dst = strcmp(name, "max-omega") == 0 ? &a->fo.max_omega_rad_s
+                  : strcmp(name, "resample") == 0 ? &a->resample_hz : &a->ro.rate_hz;
+    char *end = NULL;
+    errno = 0;
+    double d = strtod(arg, &end);
+    if (end == arg || *end != '\0' || errno || !isfinite(d) || d < 0 ||
+        (d == 0 && strcmp(name, "resample") != 0))
+      return cli_usage_error(&cmd_fit, "--%s needs a positive number, got '%s'", name, arg);
+    *dst = d;
+  }
+  return r;
+}
+
+/* One SITE=FILE argument resolved. */
+struct input {
+  const char *path;            /* the file */
+  int site;                    /* its site */
+  struct pf_beat *beat;        /* its beat */
+  struct pf_input_report rep;  /* what the reader found */
+};
+
+/* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */
+static int resolve_site(const struct pf_params *p, const char *arg, const char **path) {
+  const char *eq = strchr(arg, '=');
+  if (eq != NULL && (size_t)(eq - arg) < PF_NAME_MAX) {
+    char name[PF_NAME_MAX];
+    memcpy(name, arg, (size_t)(eq - arg));
+    name[eq - arg] = '\0';
+    int s = pf_params_site_index(p, name);
+    if (s >= 0) { *path = eq + 1; return s; }
+  }
+  *path = arg;
+  if (p->n_sites == 1) return 0;
+  cli_usage_error(&cmd_fit, "%s has %d sites: name the site of %s as SITE=%s", p->file,
+                  p->n_sites, arg, arg);
+  return -1;
+}
+
+/* Reads and (if asked) resamples one input's beat. Returns an exit code. */
+static int load_input(const struct fit_args *a, struct input *in) {
+  struct pf_error err = {0};
+  enum pf_status st = pf_beat_read(in->path, &a->ro, &in->beat, &in->rep, &err);
+  if (st != PF_OK) return cli_fail(st, &err);
+  if (!a->quiet)
+    for (int k = 0; k < in->rep.n_warnings; k++) cli_warn("%s: %s", in->path, in->rep.warning[k]);
+  double target = a->resample_hz < 0 ? (in->beat->rate_hz > 192 ? 128 : 0) : a->resample_hz;
+  if (target > 0 && fabs(target - in->beat->rate_hz) > 1e-9 * target) {
+    struct pf_beat *r = NULL;
+    if ((st = pf_beat_resample(in->beat, target, &r)) != PF_OK) {
+      pf_error_set(&err, st, in->path, 0, "cannot resample to %g Hz", target);
+      return cli_fail(st, &err);
+    }
+    pf_beat_free(in->beat);
+    in->beat = r;
+  }
+  return CLI_EXIT_OK;
+}
+
+/* STEM: the first file's name without directory and extension; a joint
+ * fit joins the stems with '+'. */
+static void make_stem(const struct input *in, int n, char *stem, size_t size) {
+  stem[0] = '\0';
+  for (int i = 0; i < n; i++) {
+    const char *b = strrchr(in[i].path, '/');
+    b = b ? b + 1 : in[i].path;
+    char part[256];
+    snprintf(part, sizeof part, "%s", b);
+    char *dot = strrchr(part, '.');
+    if (dot && dot != part) *dot = '\0';
+    size_t len = strlen(stem);
+    snprintf(stem + len, size - len, "%s%s", i ? "+" : "", part);
+  }
+}
+
+/* The terminal summary: status, quality, parameters with CIs. */
+static void print_summary(FILE *f, const struct pf_fit_result *res, const char *outdir,
+                          const char *stem) {
+  fprintf(f, "status: %s%s%s\n", pf_fit_status_name(res->status), res->message[0] ? " — " : "",
+          res->message);
+  for (int d = 0; d < res->n_sites; d++) {
+    const struct pf_fit_site *s = &res->site[d];
+    fprintf(f, "site %-8s RMSE %.3f mmHg, max |res| %.3f, dense-grid max dev %.3f, R² %.4f\n",
+            res->fitted.site[s->site].name, s->rmse_mmhg, s->max_abs_residual_mmhg,
+            s->dense_max_dev_mmhg, s->r2);
+    if (!isnan(s->u_c_profile_lo))
+      fprintf(f, "         u_c profile-likelihood 95%% interval [%.4g, %.4g] m/s\n",
+              s->u_c_profile_lo, s->u_c_profile_hi);
+  }
+  fprintf(f, "%-16s %14s %12s   %-27s %s\n", "parameter", "value", "stderr", "95% CI", "unit");
+  for (int i = 0; i < res->n_free; i++) {
+    const struct pf_fit_param *p = &res->param[i];
+    fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %s%s\n", p->qname, p->value, p->stderr_,
+            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->at_bound ? "  (at bound)" : "");
+  }
+  if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
+  fprintf(f, "starts %d (%d at the best optimum), %ld evaluations, %.2f s\n", res->starts,
+          res->starts_at_best, res->evaluations, res->time_s);
+  fprintf(f, "wrote %s/%s.{json,ini,residuals.csv,png}\n", outdir, stem);
+}
+
+/* mkdir DIR unless it exists. Returns an exit code. */
+static int ensure_dir(const char *dir) {
+  struct stat st;
+  if (stat(dir, &st) == 0) {
+    if (S_ISDIR(st.st_mode)) return CLI_EXIT_OK;
+    cli_error("%s: output path exists and is not a directory", dir);
+    return CLI_EXIT_RUNTIME;
+  }
+  if (mkdir(dir, 0755) != 0) {
+    cli_error("%s: cannot create output directory: %s", dir, strerror(errno));
+    return CLI_EXIT_RUNTIME;
+  }
+  return CLI_EXIT_OK;
+}
+
+/* Fits and writes; the inputs are loaded. Returns the exit code. */
+static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct input *in, int n) {
+  struct pf_fit_run_info *info = calloc(1, sizeof *info);
+  struct pf_fit_result *res = pf_fit_result_alloc();
+  struct pf_fit_data data[PF_FIT_MAX_DATA];
+  struct pf_error err = {0};
+  int rc = info && res ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
+  enum pf_status st = PF_OK;
+  if (rc == CLI_EXIT_OK) {
+    info->tool_version = PF_VERSION;
+    info->params_path = a->params;
+    info->opt = &a->fo;
+    info->n_inputs = n;
+    st = pf_sha256_file(a->params, info->params_sha256, &err);
+    for (int i = 0; i < n && st == PF_OK; i++) {
+      data[i] = (struct pf_fit_data){in[i].site, in[i].beat};
+      info->input[i] = (struct pf_fit_input){in[i].path, "", in[i].site, in[i].beat, &in[i].rep};
+      st = pf_sha256_file(in[i].path, info->input[i].sha256, &err);
+    }
+    if (st == PF_OK) st = pf_fit_run(p, data, n, &a->fo, res, &err);
+    if (st != PF_OK) rc = cli_fail(st, &err);
+  }
+  char stem[512];
+  make_stem(in, n, stem, sizeof stem);
+  if (rc == CLI_EXIT_OK) rc = ensure_dir(a->outdir);
+  if (rc == CLI_EXIT_OK &&
+      (st = pf_fit_write_all(a->outdir, stem, a->plot_fmt, res, info, &err)) != PF_OK)
+    rc = st == PF_ERR_INVALID ? cli_fail(st, &err) : (cli_fail(st, &err), CLI_EXIT_RUNTIME);
+  if (rc == CLI_EXIT_OK) {
+    if (!a->quiet) print_summary(stdout, res, a->outdir, stem);
+    if (res->status != PF_FIT_OK) {
+      if (!a->quiet) cli_error("fit %s: %s", pf_fit_status_name(res->status), res->message);
+      rc = CLI_EXIT_NOCONV;
+    }
+  }
+  free(info);
+  pf_fit_result_free(res);
+  return rc;
+}
+
+static int run_fit(int argc, char **argv) {
+  struct fit_args a = {0};
+  pf_fit_options_init(&a.fo);
+  pf_read_opts_init(&a.ro);
+  a.resample_hz = -1;
+  a.plot_fmt = PF_PLOT_PNG;
+  int first, r = cli_parse(&cmd_fit, argc, argv, handle, &a, &first);
+  if (r >= 0) return r;
+  int n = argc - first;
+  if (a.params == NULL) return cli_usage_error(&cmd_fit, "--params FILE is required");
+  if (a.outdir == NULL) return cli_usage_error(&cmd_fit, "-o OUTDIR is required");
+  if (n < 1 || n > PF_FIT_MAX_DATA)
+    return cli_usage_error(&cmd_fit, "expected 1 to %d recordings, got %d", PF_FIT_MAX_DATA, n);
+  struct pf_params *p = malloc(sizeof *p);
+  struct input in[PF_FIT_MAX_DATA] = {0};
+  struct pf_error err = {0};
+  enum pf_status st = p ? pf_params_read_file(a.params, p, &err) : PF_ERR_NOMEM;
+  int rc = st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
+  for (int i = 0; i < n && rc == CLI_EXIT_OK; i++) {
+    in[i].site = resolve_site(p, argv[first + i], &in[i].path);
+    for (int j = 0; j < i && in[i].site >= 0; j++)
+      if (in[j].site == in[i].site) {
+        cli_usage_error(&cmd_fit, "site %s is given twice", p->site[in[i].site].name);
+        in[i].site = -1;
+      }
+    rc = in[i].site < 0 ? CLI_EXIT_USAGE : load_input(&a, &in[i]);
+  }
+  if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
+  for (int i = 0; i < n; i++) pf_beat_free(in[i].beat);
+  free(p);
+  return rc;
+}
