@@ -24,7 +24,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->n_starts = 0;        /* 0 = 8 + 8 per term */
   o->local_maxeval = 0;   /* 0 = 25 (n + 1) */
   o->polish_count = 3;
-  o->polish_maxiter = 60;
+  o->polish_maxiter = 200;
   o->maxeval = 200000;
   o->ftol_rel = 1e-7;
   o->xtol_rel = 1e-5;
@@ -88,14 +88,30 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
   double v[PF_FIT_MAX_FREE];
   for (int i = 0; i < n; i++) v[i] = asin(fmin(fmax(2 * y[i] - 1, -1), 1));
   enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v,
-                                        maxiter, 1e-8, 1e-10, &iters,
+                                        maxiter, 1e-7, 1e-10, &iters,
                                         why, why_size)
                             : PF_OK;
   if (n == 0) snprintf(why, why_size, "linear only");
   *ok = st == PF_OK;
   if (st == PF_OK || st == PF_ERR_NOCONV)
     for (int i = 0; i < n; i++) y[i] = 0.5 * (1.0 + sin(v[i]));
-  return ssr_at(y, R);
+  double f = ssr_at(y, R);
+  if (st == PF_ERR_NOCONV) {
+    /* Out of iterations: converged in value if 20 more barely help. */
+    char again[48];
+    st = pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
+                   again, sizeof again);
+    double y2[PF_FIT_MAX_FREE];
+    for (int i = 0; i < n; i++) y2[i] = 0.5 * (1.0 + sin(v[i]));
+    double f2 = ssr_at(y2, R);
+    if (f2 <= f) {
+      *ok = st == PF_OK || (f - f2) <= 1e-6 * f;
+      if (st != PF_OK && *ok) snprintf(why, why_size, "sum of squares stalled (rel. change < 1e-6)");
+      memcpy(y, y2, sizeof(double) * (size_t)n);
+      f = f2;
+    }
+  }
+  return f;
 }
 
 /* A random start: log-uniform magnitudes for amplitudes, uniform else. */

@@ -99,7 +99,7 @@ enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
   gsl_vector_view xv = gsl_vector_view_array(v, p);
   int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w);
   if (st == GSL_SUCCESS)
-    st = gsl_multifit_nlinear_driver((size_t)maxiter, xtol, 1e-12, ftol, NULL, NULL,
+    st = gsl_multifit_nlinear_driver((size_t)maxiter, xtol, 1e-7, ftol, NULL, NULL,
                                      &info, w);
   *iters = (int)gsl_multifit_nlinear_niter(w);
   if (st == GSL_SUCCESS || st == GSL_ENOPROG)
