@@ -6,6 +6,7 @@
 #include <gsl/gsl_errno.h>
 
 #include "cli.h"
+#include "man.h"
 
 extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit;
 
@@ -36,6 +37,10 @@ int main(int argc, char **argv) {
   const char *name = argv[1];
   if (strcmp(name, "--help") == 0 || strcmp(name, "-h") == 0) {
     print_help(stdout);
+    return CLI_EXIT_OK;
+  }
+  if (strcmp(name, "--man") == 0) { /* hidden: the man page, for make install */
+    cli_print_man(stdout);
     return CLI_EXIT_OK;
   }
   if (strcmp(name, "--version") == 0 || strcmp(name, "-V") == 0) {
