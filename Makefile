@@ -33,7 +33,7 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
-.PHONY: all test sanitize valgrind demo deps bench clean format lint
+.PHONY: all test sanitize valgrind demo deps bench clean format lint install uninstall
 all: $(BIN)
 
 $(LIB): $(LIB_OBJ)
@@ -74,6 +74,38 @@ valgrind: $(BIN) $(TEST_BIN)
 
 bench: $(BENCH_BIN)
 	$(BUILD)/bench/bench_model fits/paper-radial.ini
+
+# make install [PREFIX=/usr/local] [DESTDIR=]: the binary, libpulsefit.a with
+# the public headers and pulsefit.pc, and the man page generated from the
+# option tables (pulsefit --man). make uninstall removes exactly those.
+PREFIX  ?= /usr/local
+VERSION := $(shell sed -n 's/^\#define PF_VERSION "\(.*\)"/\1/p' src/cli/cli.h)
+HEADERS := $(notdir $(wildcard include/pulsefit/*.h))
+INST_FILES := bin/pulsefit lib/libpulsefit.a lib/pkgconfig/pulsefit.pc \
+              share/man/man1/pulsefit.1 $(HEADERS:%=include/pulsefit/%)
+
+$(BUILD)/pulsefit.1: $(BIN)
+	$(BIN) --man > $@.tmp && mv $@.tmp $@
+
+# pulsefit.pc names PREFIX, so it is written at install time.
+PC_LINES := 'prefix=$(PREFIX)' 'libdir=$${prefix}/lib' 'includedir=$${prefix}/include' \
+  '' 'Name: pulsefit' 'Description: quasi-lumped arterial pulse model and fitter' \
+  'Version: $(VERSION)' 'Requires: $(PKGS)' 'Cflags: -I$${includedir}' \
+  'Libs: -L$${libdir} -lpulsefit -lcsv -lm -lpthread'
+
+install: $(BIN) $(LIB) $(BUILD)/pulsefit.1
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/pkgconfig \
+	  $(DESTDIR)$(PREFIX)/include/pulsefit $(DESTDIR)$(PREFIX)/share/man/man1
+	install -m 755 $(BIN) $(DESTDIR)$(PREFIX)/bin/pulsefit
+	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/libpulsefit.a
+	printf '%s\n' $(PC_LINES) > $(DESTDIR)$(PREFIX)/lib/pkgconfig/pulsefit.pc
+	chmod 644 $(DESTDIR)$(PREFIX)/lib/pkgconfig/pulsefit.pc
+	install -m 644 $(BUILD)/pulsefit.1 $(DESTDIR)$(PREFIX)/share/man/man1/pulsefit.1
+	install -m 644 include/pulsefit/*.h $(DESTDIR)$(PREFIX)/include/pulsefit/
+
+uninstall:
+	rm -f $(INST_FILES:%=$(DESTDIR)$(PREFIX)/%)
+	-rmdir $(DESTDIR)$(PREFIX)/include/pulsefit 2>/dev/null
 
 # Installs only the Debian packages that are missing (apt-get update first).
 deps:
