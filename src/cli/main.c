@@ -8,10 +8,11 @@
 #include "cli.h"
 #include "man.h"
 
-extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit;
+extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit,
+    cmd_synth, cmd_recover;
 
 const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect,
-                                                   &cmd_profile, &cmd_fit, NULL};
+                                                   &cmd_profile, &cmd_fit, &cmd_synth, &cmd_recover, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,

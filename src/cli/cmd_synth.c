@@ -1,0 +1,177 @@
+/* cmd_synth.c: `pulsefit synth` (synthetic beats) and `pulsefit recover`
+ * (the recovery study), both over include/pulsefit/synth.h. */
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "pulsefit/output.h"
+#include "pulsefit/recover.h"
+#include "pulsefit/synth.h"
+
+static const struct cli_opt synth_opts[] = {
+    {"site", 0, "NAME", "site to synthesise (default: the only site)"},
+    {"rate", 0, "HZ", "sampling rate (default 128)"},
+    {"duration", 0, "S", "beat length in s (default 0.8)"},
+    {"noise-mmhg", 0, "SD", "Gaussian noise SD in mmHg (default 0)"},
+    {"seed", 0, "N", "noise seed (default 1)"},
+    {"output", 'o', "FILE", "write time_s,pressure_mmHg CSV to FILE (default stdout)"},
+    {NULL, 0, NULL, NULL}};
+
+static const struct cli_opt recover_opts[] = {
+    {"site", 0, "NAME", "site (default: the only site)"},
+    {"trials", 0, "N", "replicates (default 20)"},
+    {"rate", 0, "HZ", "sampling rate (default 128)"},
+    {"duration", 0, "S", "beat length in s (default 0.8)"},
+    {"noise-mmhg", 0, "SD", "noise SD in mmHg (default 0.5)"},
+    {"seed", 0, "N", "seed (default 1)"},
+    {"perturb", 0, "REL", "log-scale SD of the start perturbation (default 0.2)"},
+    {"starts", 0, "N", "multi-start count of each fit"},
+    {"no-profile", 0, NULL, "skip the u_c profile likelihood in each fit"},
+    {NULL, 0, NULL, NULL}};
+
+static int run_synth(int argc, char **argv);
+static int run_recover(int argc, char **argv);
+
+const struct cli_command cmd_synth = {
+    "synth", "synthetic data from a parameter file, with seeded noise",
+    "PARAMS.ini [--rate HZ] [--noise-mmhg SD] [--seed N] [-o FILE.csv]",
+    "Samples the pressure P (Eq. 21) of one site from t = 0 and adds Gaussian\n"
+    "noise. The CSV (time_s,pressure_mmHg) is a valid input of 'pulsefit fit'.",
+    synth_opts, run_synth};
+
+const struct cli_command cmd_recover = {
+    "recover", "recovery study: fit N seeded synthetic replicates",
+    "PARAMS.ini [--trials N] [--rate HZ] [--noise-mmhg SD] [--seed N]",
+    "Generates N noisy replicates from PARAMS.ini, fits each from a perturbed\n"
+    "start with the file's free parameters, and reports per parameter the bias,\n"
+    "RMSE, 95% CI coverage and the share of estimates within 5% of the truth.",
+    recover_opts, run_recover};
+
+/* Options of both commands. */
+struct synth_args {
+  const char *site, *output;      /* --site, -o */
+  struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
+};
+
+static int number(const char *cmdname, const char *name, const char *arg, double *out) {
+  char *end = NULL;
+  errno = 0;
+  double v = strtod(arg, &end);
+  if (end == arg || *end != '\0' || errno || !isfinite(v) || v < 0) {
+    cli_error("--%s needs a number >= 0, got '%s'", name, arg);
+    fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmdname);
+    return CLI_EXIT_USAGE;
+  }
+  *out = v;
+  return 0;
+}
+
+static int handle(void *user, const char *name, const char *arg) {
+  struct synth_args *a = user;
+  const char *cmd = a->ro.trials >= 0 ? "recover" : "synth";
+  double v = 0;
+  int r = 0;
+  if (strcmp(name, "site") == 0) a->site = arg;
+  else if (strcmp(name, "output") == 0) a->output = arg;
+  else if (strcmp(name, "no-profile") == 0) a->ro.fit.profile_u_c = 0;
+  else if ((r = number(cmd, name, arg, &v)) != 0) return r;
+  else if (strcmp(name, "rate") == 0) a->ro.rate_hz = v;
+  else if (strcmp(name, "duration") == 0) a->ro.duration_s = v;
+  else if (strcmp(name, "noise-mmhg") == 0) a->ro.noise_mmhg = v;
+  else if (strcmp(name, "seed") == 0) a->ro.seed = (unsigned long long)v;
+  else if (strcmp(name, "perturb") == 0) a->ro.perturb = v;
+  else if (strcmp(name, "trials") == 0) a->ro.trials = (int)fmin(v, 100000);
+  else if (strcmp(name, "starts") == 0) a->ro.fit.n_starts = (int)fmin(fmax(v, 1), 256);
+  return 0;
+}
+
+/* Reads the parameter file and picks the site; returns an exit code. */
+static int load(const struct cli_command *cmd, const char *path, const char *site_name,
+                struct pf_params *p, int *site) {
+  struct pf_error err = {0};
+  enum pf_status st = pf_params_read_file(path, p, &err);
+  if (st != PF_OK) return cli_fail(st, &err);
+  if (site_name == NULL && p->n_sites != 1)
+    return cli_usage_error(cmd, "%s has %d sites; choose one with --site", path, p->n_sites);
+  *site = site_name ? pf_params_site_index(p, site_name) : 0;
+  if (*site < 0) return cli_usage_error(cmd, "%s has no site '%s'", path, site_name);
+  return CLI_EXIT_OK;
+}
+
+static void write_beat(FILE *f, const struct pf_beat *b) {
+  pf_csv_put_text(f, "time_s", 1);
+  pf_csv_put_text(f, "pressure_mmHg", 0);
+  pf_csv_end_row(f);
+  for (size_t j = 0; j < b->n; j++) {
+    pf_csv_put_number(f, b->t_s[j], 1);
+    pf_csv_put_number(f, b->p_mmhg[j], 0);
+    pf_csv_end_row(f);
+  }
+}
+
+static int run_synth(int argc, char **argv) {
+  struct synth_args a = {0};
+  a.ro = (struct pf_recover_opts){.trials = -1, .rate_hz = 128, .duration_s = 0.8, .seed = 1};
+  int first, r = cli_parse(&cmd_synth, argc, argv, handle, &a, &first);
+  if (r >= 0) return r;
+  if (argc - first != 1) return cli_usage_error(&cmd_synth, "expected one parameter file");
+  if (a.output && pf_same_file(a.output, argv[first]))
+    return cli_usage_error(&cmd_synth, "-o %s would overwrite the parameter file", a.output);
+  struct pf_params *p = malloc(sizeof *p);
+  int site = 0, rc = p ? load(&cmd_synth, argv[first], a.site, p, &site) : CLI_EXIT_RUNTIME;
+  struct pf_beat *b = NULL;
+  struct pf_error err = {0};
+  enum pf_status st = PF_OK;
+  if (rc == CLI_EXIT_OK &&
+      (st = pf_synth_beat(p, site, a.ro.rate_hz, a.ro.duration_s, a.ro.noise_mmhg, a.ro.seed,
+                          &b, &err)) != PF_OK)
+    rc = cli_fail(st, &err);
+  if (rc == CLI_EXIT_OK && a.output == NULL) write_beat(stdout, b);
+  if (rc == CLI_EXIT_OK && a.output != NULL) {
+    struct pf_out o;
+    if ((st = pf_out_open(&o, a.output, &err)) == PF_OK) {
+      write_beat(o.f, b);
+      st = pf_out_commit(&o, &err);
+    }
+    if (st != PF_OK) { cli_fail(st, &err); rc = CLI_EXIT_RUNTIME; }
+  }
+  pf_beat_free(b);
+  free(p);
+  return rc;
+}
+
+static void print_study(const struct pf_recover_result *res) {
+  printf("trials %d, converged %d, median RMSE %.3f mmHg, %.1f s\n", res->trials, res->ok,
+         res->rmse_mmhg_median, res->time_s);
+  printf("%-16s %13s %13s %13s %11s %9s %9s\n", "parameter", "truth", "bias", "rmse",
+         "coverage95", "within5%", "rel.bias");
+  for (int k = 0; k < res->n_param; k++) {
+    const struct pf_recover_param *q = &res->param[k];
+    printf("%-16s %13.6g %13.4g %13.4g %10.0f%% %8.0f%% %8.1f%%\n", q->qname, q->truth, q->bias,
+           q->rmse, 100.0 * q->covered / fmax(res->ok, 1), 100.0 * q->within5 / fmax(res->ok, 1),
+           100.0 * q->bias / fabs(q->truth));
+  }
+}
+
+static int run_recover(int argc, char **argv) {
+  struct synth_args a = {0};
+  a.ro = (struct pf_recover_opts){.trials = 20, .rate_hz = 128, .duration_s = 0.8,
+                                  .noise_mmhg = 0.5, .seed = 1, .perturb = 0.2};
+  pf_fit_options_init(&a.ro.fit);
+  int first, r = cli_parse(&cmd_recover, argc, argv, handle, &a, &first);
+  if (r >= 0) return r;
+  if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
+  struct pf_params *p = malloc(sizeof *p);
+  struct pf_recover_result *res = malloc(sizeof *res);
+  int site = 0, rc = p && res ? load(&cmd_recover, argv[first], a.site, p, &site) : CLI_EXIT_RUNTIME;
+  struct pf_error err = {0};
+  enum pf_status st;
+  if (rc == CLI_EXIT_OK && (st = pf_recover_run(p, site, &a.ro, res, &err)) != PF_OK)
+    rc = cli_fail(st, &err);
+  if (rc == CLI_EXIT_OK) print_study(res);
+  free(p);
+  free(res);
+  return rc;
+}
