@@ -75,24 +75,30 @@ static size_t arg_ext(const double *v, size_t a, size_t b, int sign) {
   return k;
 }
 
-/* The notch (fractional sample) or -1: the first local minimum of P after
- * the steepest fall following the peak that is followed by a rise; without
- * one, the largest d2P there (the incisura). */
+/* The notch (fractional sample) or -1: the lowest local minimum of P
+ * after the steepest fall following the peak (up to 75 % of the beat) that
+ * is followed by a rise; without one, the largest local maximum of d2P
+ * there (the incisura as an inflection). */
 static double find_notch(const struct shape *s, size_t i_sys) {
   size_t end = (size_t)(NOTCH_SEARCH_END * (double)s->n);
   if (end + 2 > s->n) end = s->n - 2;
   if (i_sys + 2 >= end) return -1;
   size_t i_fall = arg_ext(s->d1, i_sys + 1, end, -1);
   size_t rise = (size_t)(RISE_WINDOW_S * s->rate) + 1;
+  size_t best = 0;
   for (size_t i = i_fall + 1; i <= end; i++) {
     if (!(s->p[i] < s->p[i - 1] && s->p[i] <= s->p[i + 1])) continue;
     size_t e = i + rise < s->n ? i + rise : s->n - 1;
-    if (s->p[arg_ext(s->p, i, e, +1)] > s->p[i] + 2e-3 * s->pp)
-      return refine(s->p, s->n, i);
+    if (s->p[arg_ext(s->p, i, e, +1)] > s->p[i] + 2e-3 * s->pp &&
+        (best == 0 || s->p[i] < s->p[best]))
+      best = i;
   }
+  if (best != 0) return refine(s->p, s->n, best);
   if (i_fall + 1 >= end) return -1;
   size_t k = arg_ext(s->d2, i_fall + 1, end, +1);
-  return s->d2[k] > 0 ? refine(s->d2, s->n, k) : -1;
+  int inside = k > i_fall + 1 && k < end && s->d2[k] > s->d2[k - 1] &&
+               s->d2[k] >= s->d2[k + 1];
+  return inside && s->d2[k] > 0 ? refine(s->d2, s->n, k) : -1;
 }
 
 /* A local maximum of P strictly inside (a, b), or 0. */
@@ -142,14 +148,23 @@ static int find_p1_p2(const struct shape *s, size_t i_sys, size_t i_notch,
     *t2 = refine(s->p, s->n, k);
     return 0;
   }
-  size_t i_fall = arg_ext(s->d1, i_sys + 1, e, -1);
-  k = shoulder_in(s, i_sys, i_fall, +1, -1, up);
+  k = shoulder_in(s, i_sys, e, +1, -1, up);
   *t2 = k ? refine(s->d1, s->n, k) : -1;
   return 0;
 }
 
-/* Pressure of the beat at fractional sample x. */
+/* Pressure of the beat at fractional sample x: at a local extremum of P
+ * the vertex of the parabola through the three nearest samples (PCHIP is
+ * flat at a sampled extremum), elsewhere the PCHIP interpolant. */
 static double p_at(const struct shape *s, double x) {
+  size_t i = (size_t)lround(x);
+  if (i > 0 && i + 1 < s->n &&
+      (s->p[i] - s->p[i - 1]) * (s->p[i + 1] - s->p[i]) <= 0) {
+    double a = 0.5 * (s->p[i + 1] + s->p[i - 1]) - s->p[i];
+    double b = 0.5 * (s->p[i + 1] - s->p[i - 1]);
+    double u = x - (double)i;
+    return s->p[i] + b * u + a * u * u;
+  }
   return pf_pchip(NULL, s->p, s->n, x);
 }
 
