@@ -23,7 +23,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->seed = 1;
   o->n_starts = 0;        /* 0 = 8 + 8 per term */
   o->local_maxeval = 0;   /* 0 = 25 (n + 1) */
-  o->polish_count = 3;
+  o->polish_count = 8;
   o->polish_maxiter = 200;
   o->maxeval = 200000;
   o->ftol_rel = 1e-7;

@@ -17,7 +17,7 @@
 #include "pulsefit/units.h"
 
 #define MMHG PF_PA_PER_MMHG
-#define W_MIN 1e-3   /* smallest oscillation rate searched, rad/s */
+#define W_MIN 0.5    /* smallest oscillation rate searched, rad/s */
 
 /* 1 when a term can use shape coordinates: c, gamma and kappa free, z > 0,
  * and nothing else free but q and t_b. */
@@ -90,7 +90,7 @@ static enum pf_status add_structured(struct fit_problem *fp, int i,
   const struct pf_param *c = &t->p[PF_TERM_C], *kap = &t->p[PF_TERM_KAPPA];
   double a_lo = fmin(c->lo * amp_scale, c->hi * amp_scale);
   double a_hi = fmax(c->lo * amp_scale, c->hi * amp_scale);
-  double w_lo = omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0);
+  double w_lo = fmax(omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0), W_MIN);
   double w_hi = fmin(omega_of_kappa(kap->hi, d.u_b_m_s, t_b, d.k, R0), fp->w_max);
   if (!(w_lo < fp->w_max))
     return pf_error_set(err, PF_ERR_INVALID, fp->p.file, kap->line,

@@ -57,13 +57,19 @@ static double objective(unsigned n, const double *y, double *grad, void *data) {
   return c->f(y, c->user);
 }
 
-/* Sets bounds and tolerances common to the main and a local optimiser. */
-static int configure(nlopt_opt o, int n, int maxeval, double ftol, double xtol) {
+/* Sets bounds and tolerances common to the main and a local optimiser.
+ * The initial step of each coordinate is at most 0.15 of the box and less
+ * than its distance to the nearer bound (BOBYQA would otherwise move a
+ * start near a bound inwards by a whole step, away from a good start). */
+static int configure(nlopt_opt o, int n, double *y, int maxeval, double ftol, double xtol) {
   int bad = nlopt_set_lower_bounds1(o, 0.0) < 0 || nlopt_set_upper_bounds1(o, 1.0) < 0;
   bad |= nlopt_set_maxeval(o, maxeval) < 0 || nlopt_set_ftol_rel(o, ftol) < 0;
   bad |= nlopt_set_xtol_rel(o, xtol) < 0 || nlopt_set_ftol_abs(o, 1e-14) < 0;
   double dx[128];
-  for (int i = 0; i < n && i < 128; i++) dx[i] = 0.15;
+  for (int i = 0; i < n && i < 128; i++) {
+    y[i] = fmin(fmax(y[i], 0.01), 0.99);
+    dx[i] = fmax(0.009, fmin(0.15, 0.9 * fmin(y[i], 1.0 - y[i])));
+  }
   if (n <= 128) bad |= nlopt_set_initial_step(o, dx) < 0;
   return bad;
 }
@@ -78,10 +84,10 @@ enum pf_status pf_optim_minimize(const char *algorithm, int n, double *y,
   nlopt_opt o = nlopt_create(a->alg, (unsigned)n), local = NULL;
   if (o == NULL) return PF_ERR_NOMEM;
   struct cb c = {f, user, 0};
-  int bad = configure(o, n, maxeval, ftol_rel, xtol_rel);
+  int bad = configure(o, n, y, maxeval, ftol_rel, xtol_rel);
   if (a->alg == NLOPT_G_MLSL_LDS) {
     local = nlopt_create(NLOPT_LN_BOBYQA, (unsigned)n);
-    bad |= local == NULL || configure(local, n, maxeval / 10 + 1, ftol_rel, xtol_rel) ||
+    bad |= local == NULL || configure(local, n, y, maxeval / 10 + 1, ftol_rel, xtol_rel) ||
            nlopt_set_local_optimizer(o, local) < 0;
   }
   bad |= nlopt_set_min_objective(o, objective, &c) < 0;
