@@ -189,34 +189,43 @@ static int has_hea_sibling(const char *path) {
   return stat(buf, &st) == 0;
 }
 
-/* Classifies the first lines of a text file: SphygmoCor summary (a tab
- * header with SP and DP columns), SphygmoCor waveform export (several
- * non-numeric header lines before tab-separated numeric rows), else CSV. */
+/* 1 when the tab- or comma-separated line has the fields SP and DP. */
+static int has_sp_dp(char *line) {
+  int sp = 0, dp = 0;
+  for (char *tok = strtok(line, "\t"); tok; tok = strtok(NULL, "\t")) {
+    while (*tok == ' ') tok++;
+    sp |= pf_streq_ci(tok, "SP");
+    dp |= pf_streq_ci(tok, "DP");
+  }
+  return sp && dp;
+}
+
+/* Classifies the first lines of a text file: SphygmoCor waveform export
+ * (two or more non-numeric header lines, then tab-separated numeric rows),
+ * SphygmoCor summary export (a tab header with SP and DP columns and no
+ * such numeric block after further header lines), else CSV. */
 static enum pf_input_format sniff_text(FILE *f) {
   char line[8192];
-  int header_lines = 0, tabs = 0;
-  while (fgets(line, sizeof line, f) != NULL) {
+  int header_lines = 0, tabs = 0, sp_dp = 0, numeric_row = 0, seen = 0;
+  while (seen < 64 && fgets(line, sizeof line, f) != NULL) {
     line[strcspn(line, "\r\n")] = '\0';
     if (pf_blank(line)) continue;
+    seen++;
     if (strchr(line, '\t') != NULL) tabs = 1;
     double v;
     char *tab = strchr(line, '\t');
     if (tab) *tab = '\0';
-    int numeric = pf_parse_number(line, 0, &v) == 0;
+    int numeric = pf_parse_number(line, 0, &v) == 0 || pf_streq_ci(line, "nan");
     if (tab) *tab = '\t';
-    if (numeric) break;
-    if (header_lines == 0 && tabs) {
-      int sp = 0, dp = 0;
-      for (char *tok = strtok(line, "\t"); tok; tok = strtok(NULL, "\t")) {
-        while (*tok == ' ') tok++;
-        sp |= pf_streq_ci(tok, "SP");
-        dp |= pf_streq_ci(tok, "DP");
-      }
-      if (sp && dp) return PF_FMT_SPHYGMOCOR_SUMMARY;
+    if (numeric) {
+      numeric_row = 1;
+      break;
     }
+    if (header_lines == 0 && tabs) sp_dp = has_sp_dp(line);
     header_lines++;
   }
-  return tabs && header_lines >= 2 ? PF_FMT_SPHYGMOCOR_PWA : PF_FMT_CSV;
+  if (sp_dp && (header_lines == 1 || !numeric_row)) return PF_FMT_SPHYGMOCOR_SUMMARY;
+  return tabs && header_lines >= 2 && numeric_row ? PF_FMT_SPHYGMOCOR_PWA : PF_FMT_CSV;
 }
 
 enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
