@@ -663,6 +663,88 @@ static void test_inspect_prints_table_json_and_beat_out(void **state) {
   pf_run_free(&r);
 }
 
+/* ---- SphygmoCor ----------------------------------------------------- */
+
+/* The synthetic radial pulse of datasets/README.md (same formula). */
+static double radial(double t) {
+  double u = fmod(t, 0.8);
+  return 80 + 30 * gauss(u, 0.15, 0.05) + 10 * gauss(u, 0.42, 0.05);
+}
+
+static void test_sphygmocor_named_columns_nan_padding_9999(void **state) {
+  (void)state;
+  struct pf_input_report rep;
+  struct pf_beat *b = read_beat("datasets/sphygmocor_named_pwa.txt", NULL, &rep);
+  assert_int_equal(rep.format, PF_FMT_SPHYGMOCOR_PWA);
+  assert_string_equal(rep.signal, "radial-avg");
+  assert_false(rep.continuous);
+  assert_int_equal(b->n, 102); /* NaN padding trimmed */
+  assert_close(b->rate_hz, 128, 1e-12);
+  for (size_t i = 0; i < b->n; i++) assert_near(b->p_mmhg[i], radial(b->t_s[i]), 0.006);
+  assert_true(rep.warnings & PF_WARN_PADDING);
+  pf_beat_free(b);
+  /* the radial signal: 9999 at the start trimmed, 5 beats averaged */
+  b = read_beat("datasets/sphygmocor_named_pwa.txt", "radial", &rep);
+  assert_true(rep.continuous);
+  assert_int_equal(rep.n_samples, 638);
+  assert_near(b->period_s, 0.8, 0.008);
+  pf_beat_free(b);
+}
+
+static void test_sphygmocor_positional_zero_padding(void **state) {
+  (void)state;
+  struct pf_input_report rep;
+  struct pf_beat *b = read_beat("datasets/sphygmocor_positional_pwa.txt", "aortic-avg", &rep);
+  assert_int_equal(rep.format, PF_FMT_SPHYGMOCOR_PWA);
+  assert_int_equal(b->n, 102); /* trailing zeros trimmed */
+  pf_beat_free(b);
+  struct pf_recording *r = NULL;
+  struct pf_read_opts o;
+  pf_read_opts_init(&o);
+  o.signal = "radial";
+  r = read_rec("datasets/sphygmocor_positional_pwa.txt", &o, &rep);
+  assert_int_equal(r->n, 637); /* three 9999 at the end */
+  assert_near(r->p_mmhg[10], radial(10 / 128.0), 0.006);
+  pf_recording_free(r);
+}
+
+static void test_sphygmocor_bad_signal_and_inner_missing(void **state) {
+  (void)state;
+  expect_bad("h1\nh2\nh3\nh4\n80\t1\t2\t3\n9999\t1\t2\t3\n81\t1\t2\t3\n", "_pwa.txt",
+             "--signal=radial", ":6:", "missing value");
+  expect_bad("h1\nh2\nh3\nh4\n80\t1\t2\t3\n", "_pwa.txt", "--signal=brachial", ":",
+             "unknown SphygmoCor signal");
+  expect_bad("h1\nh2\n80\t1\nx\t1\n", "_pwa.txt", "--signal=radial", ":4:", "not a number");
+}
+
+static void test_summary_rows_patient_ids_and_missing(void **state) {
+  (void)state;
+  struct pf_summary *s = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_summary_read("datasets/sphygmocor_summary.txt", &s, &err), PF_OK);
+  assert_int_equal(s->n_rows, 3);
+  assert_string_equal(s->row[1].patient_id, "SYN-002");
+  assert_close(s->row[1].sp_mmhg, 135, 1e-12);
+  assert_close(s->row[1].dp_mmhg, 85, 1e-12);
+  assert_close(s->row[1].aix75_pct, 30.6, 1e-12);
+  assert_int_equal(s->row[2].line, 4);
+  assert_true(isnan(s->row[2].mp_mmhg)); /* 9999 */
+  assert_true(isnan(s->row[2].ed_ms));   /* empty */
+  assert_string_equal(s->cell[0][0], "SYN-001");
+  pf_summary_free(s);
+  pf_summary_free(NULL);
+  struct pf_run r = pf_run_cli("inspect", "datasets/sphygmocor_summary.txt", NULL);
+  assert_int_equal(r.status, 0);
+  assert_non_null(strstr(r.out, "SYN-003"));
+  assert_non_null(strstr(r.out, "sphygmocor-summary"));
+  pf_run_free(&r);
+  const char *bad = pf_test_write_temp("ID\tSP\tDP\nA\t120\tlow\n", ".txt");
+  r = pf_run_cli("inspect", bad, NULL);
+  assert_int_equal(r.status, 3);
+  assert_non_null(strstr(r.err, ":2: column DP: 'low' is not a number"));
+  pf_run_free(&r);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_csv_comma_header_reads_time_and_pressure),
@@ -689,6 +771,10 @@ int main(void) {
       cmocka_unit_test(test_bad_input_errors_name_file_and_line),
       cmocka_unit_test(test_bad_wfdb_errors),
       cmocka_unit_test(test_inspect_prints_table_json_and_beat_out),
+      cmocka_unit_test(test_sphygmocor_named_columns_nan_padding_9999),
+      cmocka_unit_test(test_sphygmocor_positional_zero_padding),
+      cmocka_unit_test(test_sphygmocor_bad_signal_and_inner_missing),
+      cmocka_unit_test(test_summary_rows_patient_ids_and_missing),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
