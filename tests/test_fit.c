@@ -1,0 +1,218 @@
+/* test_fit.c: the fitter (fit.h): recovery of known parameters from
+ * synthetic beats made by the forward model (the independent reference is
+ * the generating parameter set), uncertainty that covers the truth, the
+ * joint aortic-radial fit, unfittable data, determinism, bad input. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_errno.h>
+
+#include "helpers.h"
+#include "pulsefit/fit.h"
+#include "pulsefit/synth.h"
+
+#define RECOVERY "tests/data/recovery-aorta.ini"
+
+static struct pf_params *load(const char *path) {
+  struct pf_params *p = malloc(sizeof *p);
+  struct pf_error err;
+  assert_non_null(p);
+  if (pf_params_read_file(path, p, &err) != PF_OK) print_error("%s\n", err.msg);
+  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
+  return p;
+}
+
+static const struct pf_fit_param *param(const struct pf_fit_result *r, const char *q) {
+  for (int i = 0; i < r->n_free; i++)
+    if (strcmp(r->param[i].qname, q) == 0) return &r->param[i];
+  fail_msg("no free parameter %s", q);
+  return NULL;
+}
+
+/* Fits beat b of site 0 of p from p's own values. */
+static struct pf_fit_result *fit_one(const struct pf_params *p, const struct pf_beat *b,
+                                     int starts, int profile) {
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.n_starts = starts;
+  o.profile_u_c = profile;
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b};
+  struct pf_error err;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+  return r;
+}
+
+static void test_noise_free_beat_is_recovered_exactly_from_the_truth(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
+  struct pf_fit_result *r = fit_one(p, b, 1, 0);
+  assert_int_equal(r->status, PF_FIT_OK);
+  assert_true(r->site[0].rmse_mmhg < 1e-3);
+  /* The generating parameters are the reference. */
+  assert_close(param(r, "aorta.u_c")->value, 1.5, 1e-3);
+  assert_close(param(r, "F.t_b")->value, 0.08, 1e-3);
+  assert_close(param(r, "F.kappa")->value, 0.1, 1e-3);
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_noisy_beat_gives_noise_level_rmse_and_a_ci_that_covers_u_c(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 7, &b, &err), PF_OK);
+  struct pf_fit_result *r = fit_one(p, b, 4, 1);
+  assert_int_equal(r->status, PF_FIT_OK);
+  /* 102 samples, 11 free parameters: E[RMSE] ~ 0.5 sqrt(91/102) = 0.47. */
+  assert_true(r->site[0].rmse_mmhg > 0.35 && r->site[0].rmse_mmhg < 0.6);
+  const struct pf_fit_param *uc = param(r, "aorta.u_c");
+  assert_true(uc->ci95_lo <= 1.5 && 1.5 <= uc->ci95_hi);
+  assert_true(isfinite(uc->stderr_) && uc->stderr_ > 0);
+  /* The profile interval brackets the estimate. */
+  assert_true(r->site[0].u_c_profile_lo < uc->value && uc->value < r->site[0].u_c_profile_hi);
+  /* The dense-grid check sees no oscillation between samples. */
+  assert_true(r->site[0].dense_max_dev_mmhg < r->site[0].max_abs_residual_mmhg + 1.0);
+  for (int i = 0; i < r->n_free; i++) assert_true(isfinite(r->param[i].value));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_same_seed_gives_identical_parameters(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 3, &b, &err), PF_OK);
+  struct pf_fit_result *r1 = fit_one(p, b, 6, 0), *r2 = fit_one(p, b, 6, 0);
+  assert_int_equal(r1->n_free, r2->n_free);
+  for (int i = 0; i < r1->n_free; i++) {
+    assert_true(r1->param[i].value == r2->param[i].value);
+    assert_true(r1->param[i].stderr_ == r2->param[i].stderr_ ||
+                (isnan(r1->param[i].stderr_) && isnan(r2->param[i].stderr_)));
+  }
+  assert_int_equal(r1->evaluations, r2->evaluations);
+  pf_fit_result_free(r1);
+  pf_fit_result_free(r2);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_joint_fit_recovers_shared_solitary_pulse_and_both_u_c(void **state) {
+  (void)state;
+  struct pf_params *p = load("fits/pair.ini");
+  /* Make the truth identifiable: a visible flow pulse at both sites. */
+  pf_params_find(p, "AF.c", NULL)->value = 0.01;
+  pf_params_find(p, "AF.kappa", NULL)->value = 0.1;
+  pf_params_find(p, "aorta.u_c", NULL)->value = 1.5;
+  pf_params_find(p, "radial.u_c", NULL)->value = 3.0;
+  struct pf_beat *ba = NULL, *br = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.2, 11, &ba, &err), PF_OK);
+  assert_int_equal(pf_synth_beat(p, 1, 128, 0.8, 0.2, 12, &br, &err), PF_OK);
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.n_starts = 2;
+  o.profile_u_c = 0;
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d[2] = {{0, ba}, {1, br}};
+  assert_int_equal(pf_fit_run(p, d, 2, &o, r, &err), PF_OK);
+  assert_int_equal(r->n_sites, 2);
+  assert_true(r->site[0].rmse_mmhg < 0.3 && r->site[1].rmse_mmhg < 0.3);
+  const struct pf_fit_param *ua = param(r, "aorta.u_c"), *ur = param(r, "radial.u_c");
+  assert_true(ua->ci95_lo <= 1.5 && 1.5 <= ua->ci95_hi);
+  assert_true(ur->ci95_lo <= 3.0 && 3.0 <= ur->ci95_hi);
+  /* P_ref is shared: reported once, equal at both sites. */
+  assert_true(r->fitted.site[0].p[PF_SITE_P_REF].value == r->fitted.site[1].p[PF_SITE_P_REF].value);
+  assert_close(param(r, "aorta.P_ref")->value, 80 * 133.322387415, 0.01);
+  pf_fit_result_free(r);
+  pf_beat_free(ba);
+  pf_beat_free(br);
+  free(p);
+}
+
+static void test_flat_line_is_reported_failed_not_fitted(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = pf_beat_alloc(100, 128);
+  for (size_t j = 0; j < b->n; j++) b->p_mmhg[j] = 90.0;
+  struct pf_fit_result *r = fit_one(p, b, 2, 0);
+  assert_int_equal(r->status, PF_FIT_FAILED);
+  assert_non_null(strstr(r->message, "flat line"));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_pulmonary_pressure_is_not_systemic(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = pf_beat_alloc(100, 128);
+  for (size_t j = 0; j < b->n; j++) b->p_mmhg[j] = 12 + 10 * sin(3.14159 * (double)j / 100);
+  struct pf_fit_result *r = fit_one(p, b, 2, 0);
+  assert_int_equal(r->status, PF_FIT_FAILED);
+  assert_non_null(strstr(r->message, "not a systemic"));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_no_free_parameter_is_invalid_input(void **state) {
+  (void)state;
+  struct pf_params *p = load("fits/paper-aorta.ini");
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b};
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
+  assert_non_null(strstr(err.msg, "no free parameter"));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  /* kappa >= 1 forces eps_b/(2 t_b) ~ u_b kappa/R0 ~ 360 rad/s > Nyquist/8. */
+  struct pf_param *k = pf_params_find(p, "F.kappa", NULL);
+  k->lo = 1.0;
+  k->value = 1.0;
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b};
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
+  assert_non_null(strstr(err.msg, "above the"));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
+int main(void) {
+  gsl_set_error_handler_off();
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_noise_free_beat_is_recovered_exactly_from_the_truth),
+      cmocka_unit_test(test_noisy_beat_gives_noise_level_rmse_and_a_ci_that_covers_u_c),
+      cmocka_unit_test(test_same_seed_gives_identical_parameters),
+      cmocka_unit_test(test_joint_fit_recovers_shared_solitary_pulse_and_both_u_c),
+      cmocka_unit_test(test_flat_line_is_reported_failed_not_fitted),
+      cmocka_unit_test(test_pulmonary_pressure_is_not_systemic),
+      cmocka_unit_test(test_no_free_parameter_is_invalid_input),
+      cmocka_unit_test(test_kappa_bounds_above_the_data_rate_are_refused),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
