@@ -33,7 +33,7 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
-.PHONY: all test sanitize valgrind demo deps bench clean format lint install uninstall
+.PHONY: all test sanitize valgrind demo deps bench bench-input clean format lint install uninstall
 all: $(BIN)
 
 $(LIB): $(LIB_OBJ)
@@ -74,6 +74,10 @@ valgrind: $(BIN) $(TEST_BIN)
 
 bench: $(BENCH_BIN)
 	$(BUILD)/bench/bench_model fits/paper-radial.ini
+
+# Input layer: read + validate + beat-average the 600 s ABP of 03700181.
+bench-input: $(BUILD)/bench/bench_input
+	$(BUILD)/bench/bench_input ../shared/datasets/raw/physionet-mimicdb/03700181 20
 
 # make install [PREFIX=/usr/local] [DESTDIR=]: the binary, libpulsefit.a with
 # the public headers and pulsefit.pc, and the man page generated from the
