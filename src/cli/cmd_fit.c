@@ -5,10 +5,10 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "cli.h"
 #include "pulsefit/fit.h"
+#include "pulsefit/fit_job.h"
 #include "pulsefit/fit_output.h"
 #include "pulsefit/waveform.h"
 
@@ -102,14 +102,6 @@ static int handle(void *user, const char *name, const char *arg) {
   return r;
 }
 
-/* One SITE=FILE argument resolved. */
-struct input {
-  const char *path;            /* the file */
-  int site;                    /* its site */
-  struct pf_beat *beat;        /* its beat */
-  struct pf_input_report rep;  /* what the reader found */
-};
-
 /* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */
 static int resolve_site(const struct pf_params *p, const char *arg, const char **path) {
   const char *eq = strchr(arg, '=');
@@ -128,39 +120,13 @@ static int resolve_site(const struct pf_params *p, const char *arg, const char *
 }
 
 /* Reads and (if asked) resamples one input's beat. Returns an exit code. */
-static int load_input(const struct fit_args *a, struct input *in) {
+static int load_input(const struct fit_args *a, struct pf_job_input *in) {
   struct pf_error err = {0};
-  enum pf_status st = pf_beat_read(in->path, &a->ro, &in->beat, &in->rep, &err);
+  enum pf_status st = pf_fit_job_load(in, &a->ro, a->resample_hz, &err);
   if (st != PF_OK) return cli_fail(st, &err);
   if (!a->quiet)
     for (int k = 0; k < in->rep.n_warnings; k++) cli_warn("%s: %s", in->path, in->rep.warning[k]);
-  double target = a->resample_hz < 0 ? (in->beat->rate_hz > 192 ? 128 : 0) : a->resample_hz;
-  if (target > 0 && fabs(target - in->beat->rate_hz) > 1e-9 * target) {
-    struct pf_beat *r = NULL;
-    if ((st = pf_beat_resample(in->beat, target, &r)) != PF_OK) {
-      pf_error_set(&err, st, in->path, 0, "cannot resample to %g Hz", target);
-      return cli_fail(st, &err);
-    }
-    pf_beat_free(in->beat);
-    in->beat = r;
-  }
   return CLI_EXIT_OK;
-}
-
-/* STEM: the first file's name without directory and extension; a joint
- * fit joins the stems with '+'. */
-static void make_stem(const struct input *in, int n, char *stem, size_t size) {
-  stem[0] = '\0';
-  for (int i = 0; i < n; i++) {
-    const char *b = strrchr(in[i].path, '/');
-    b = b ? b + 1 : in[i].path;
-    char part[256];
-    snprintf(part, sizeof part, "%s", b);
-    char *dot = strrchr(part, '.');
-    if (dot && dot != part) *dot = '\0';
-    size_t len = strlen(stem);
-    snprintf(stem + len, size - len, "%s%s", i ? "+" : "", part);
-  }
 }
 
 /* The terminal summary: status, quality, parameters with CIs. */
@@ -189,57 +155,35 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   fprintf(f, "wrote %s/%s.{json,ini,residuals.csv,png}\n", outdir, stem);
 }
 
-/* mkdir DIR unless it exists. Returns an exit code. */
-static int ensure_dir(const char *dir) {
-  struct stat st;
-  if (stat(dir, &st) == 0) {
-    if (S_ISDIR(st.st_mode)) return CLI_EXIT_OK;
-    cli_error("%s: output path exists and is not a directory", dir);
-    return CLI_EXIT_RUNTIME;
-  }
-  if (mkdir(dir, 0755) != 0) {
-    cli_error("%s: cannot create output directory: %s", dir, strerror(errno));
-    return CLI_EXIT_RUNTIME;
-  }
-  return CLI_EXIT_OK;
-}
-
-/* Fits and writes; the inputs are loaded. Returns the exit code. */
-static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct input *in, int n) {
-  struct pf_fit_run_info *info = calloc(1, sizeof *info);
+/* Fits and writes (pf_fit_job_fit_write); the inputs are loaded. Returns
+ * the exit code. */
+static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct pf_job_input *in,
+                         int n) {
+  struct pf_fit_job *job = calloc(1, sizeof *job);
   struct pf_fit_result *res = pf_fit_result_alloc();
-  struct pf_fit_data data[PF_FIT_MAX_DATA];
   struct pf_error err = {0};
-  int rc = info && res ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
-  enum pf_status st = PF_OK;
+  enum pf_job_stage stage = PF_JOB_DONE;
+  int rc = job && res ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
   if (rc == CLI_EXIT_OK) {
-    info->tool_version = PF_VERSION;
-    info->params_path = a->params;
-    info->opt = &a->fo;
-    info->n_inputs = n;
-    st = pf_sha256_file(a->params, info->params_sha256, &err);
-    for (int i = 0; i < n && st == PF_OK; i++) {
-      data[i] = (struct pf_fit_data){in[i].site, in[i].beat};
-      info->input[i] = (struct pf_fit_input){in[i].path, "", in[i].site, in[i].beat, &in[i].rep};
-      st = pf_sha256_file(in[i].path, info->input[i].sha256, &err);
-    }
-    if (st == PF_OK) st = pf_fit_run(p, data, n, &a->fo, res, &err);
-    if (st != PF_OK) rc = cli_fail(st, &err);
+    *job = (struct pf_fit_job){.params_path = a->params, .params = p, .fo = &a->fo,
+                               .ro = &a->ro, .resample_hz = a->resample_hz,
+                               .outdir = a->outdir, .plot_fmt = a->plot_fmt,
+                               .tool_version = PF_VERSION, .n_inputs = n};
+    memcpy(job->input, in, (size_t)n * sizeof *in);
+    enum pf_status st = pf_fit_job_fit_write(job, res, &stage, &err);
+    if (st != PF_OK)
+      rc = stage == PF_JOB_OUTDIR || (stage == PF_JOB_WRITE && st != PF_ERR_INVALID)
+               ? (cli_fail(st, &err), CLI_EXIT_RUNTIME)
+               : cli_fail(st, &err);
   }
-  char stem[512];
-  make_stem(in, n, stem, sizeof stem);
-  if (rc == CLI_EXIT_OK) rc = ensure_dir(a->outdir);
-  if (rc == CLI_EXIT_OK &&
-      (st = pf_fit_write_all(a->outdir, stem, a->plot_fmt, res, info, &err)) != PF_OK)
-    rc = st == PF_ERR_INVALID ? cli_fail(st, &err) : (cli_fail(st, &err), CLI_EXIT_RUNTIME);
   if (rc == CLI_EXIT_OK) {
-    if (!a->quiet) print_summary(stdout, res, a->outdir, stem);
+    if (!a->quiet) print_summary(stdout, res, a->outdir, job->stem);
     if (res->status != PF_FIT_OK) {
       if (!a->quiet) cli_error("fit %s: %s", pf_fit_status_name(res->status), res->message);
       rc = CLI_EXIT_NOCONV;
     }
   }
-  free(info);
+  free(job);
   pf_fit_result_free(res);
   return rc;
 }
@@ -258,7 +202,7 @@ static int run_fit(int argc, char **argv) {
   if (n < 1 || n > PF_FIT_MAX_DATA)
     return cli_usage_error(&cmd_fit, "expected 1 to %d recordings, got %d", PF_FIT_MAX_DATA, n);
   struct pf_params *p = malloc(sizeof *p);
-  struct input in[PF_FIT_MAX_DATA] = {0};
+  struct pf_job_input in[PF_FIT_MAX_DATA] = {0};
   struct pf_error err = {0};
   enum pf_status st = p ? pf_params_read_file(a.params, p, &err) : PF_ERR_NOMEM;
   int rc = st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
