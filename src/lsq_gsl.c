@@ -2,6 +2,7 @@
  * distribution adapter of the fitter (gsl_linalg, gsl_multifit_nlinear,
  * gsl_cdf). GSL status codes become enum pf_status here. */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <gsl/gsl_blas.h>
@@ -78,23 +79,38 @@ enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
 struct lm_user {
   pf_lsq_fn f;   /* residual function */
   void *user;    /* its data */
+  double *x, *r; /* contiguous copies of x (p) and r (n) */
 };
 
+/* GSL passes strided views (a column of J in the finite-difference
+ * Jacobian), so x and r go through contiguous buffers. */
 static int lm_f(const gsl_vector *x, void *params, gsl_vector *r) {
   struct lm_user *u = params;
-  return u->f(x->data, r->data, u->user) == 0 ? GSL_SUCCESS : GSL_EDOM;
+  for (size_t i = 0; i < x->size; i++) u->x[i] = gsl_vector_get(x, i);
+  int bad = u->f(u->x, u->r, u->user) != 0;
+  for (size_t i = 0; i < r->size; i++) gsl_vector_set(r, i, u->r[i]);
+  return bad ? GSL_EDOM : GSL_SUCCESS;
 }
 
 enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
                          int maxiter, double xtol, double ftol, int *iters,
                          char *reason, size_t reason_size) {
-  struct lm_user u = {f, user};
+  struct lm_user u = {f, user, malloc(p * sizeof(double)), malloc(n * sizeof(double))};
+  if (u.x == NULL || u.r == NULL) {
+    free(u.x);
+    free(u.r);
+    return PF_ERR_NOMEM;
+  }
   gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
   prm.trs = gsl_multifit_nlinear_trs_lm;
   prm.h_df = 1e-7;
   gsl_multifit_nlinear_workspace *w =
       gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p);
-  if (w == NULL) return PF_ERR_NOMEM;
+  if (w == NULL) {
+    free(u.x);
+    free(u.r);
+    return PF_ERR_NOMEM;
+  }
   gsl_multifit_nlinear_fdf fdf = {lm_f, NULL, NULL, n, p, &u, 0, 0, 0};
   gsl_vector_view xv = gsl_vector_view_array(v, p);
   int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w);
@@ -107,6 +123,8 @@ enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
   snprintf(reason, reason_size, "%s", st == GSL_SUCCESS ? (info == 1 ? "small step" : "small gradient/ftol")
                                      : gsl_strerror(st));
   gsl_multifit_nlinear_free(w);
+  free(u.x);
+  free(u.r);
   if (st == GSL_SUCCESS || st == GSL_ENOPROG) return PF_OK;
   if (st == GSL_EMAXITER) return PF_ERR_NOCONV;
   return PF_ERR_DOMAIN;
