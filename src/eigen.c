@@ -14,7 +14,18 @@
 /* G_nu(s) = sum_m (-s^2/4)^m / (m! Gamma(m+nu+1)) = J_nu(s) / (s/2)^nu,
  * an entire function of s for every real nu. */
 static double bessel_reduced_series(double nu, double s) {
-  double x = -0.25 * s * s, pw = 1.0, sum = 0.0;
+  double x = -0.25 * s * s, sum = 0.0;
+  if (nu > -1.0) {
+    /* term_m = term_{m-1} x / (m (m + nu)): one 1/Gamma for the series. */
+    double term = pf_gammainv(nu + 1.0);
+    for (int m = 0; m < SERIES_MAX_TERMS; m++) {
+      if (m > 0) term *= x / (m * (m + nu));
+      sum += term;
+      if (m >= 2 && fabs(term) <= 1e-17 * fabs(sum)) break;
+    }
+    return sum;
+  }
+  double pw = 1.0; /* nu <= -1: 1/Gamma vanishes at the poles, term by term */
   for (int m = 0; m < SERIES_MAX_TERMS; m++) {
     double term = pw * pf_gammainv(m + nu + 1.0);
     sum += term;

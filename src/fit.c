@@ -115,12 +115,11 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
 }
 
 /* A random start: log-uniform magnitudes for amplitudes, uniform else. */
-static void random_start(const struct fit_problem *fp, unsigned long long *s, double *y) {
+static void random_start(struct fit_problem *fp, unsigned long long *s, double *y) {
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
-    if (c->kind == FP_AMP) {
-      double big = fmax(fabs(c->lo), fabs(c->hi));
-      double mag = big * pow(10.0, -3.0 * rng_unit(s));
+    if (c->kind == FP_AMP) { /* peak flow: log-uniform in 0.03 .. 3 m/s */
+      double mag = 3.0 * pow(10.0, -2.0 * rng_unit(s));
       double a = rng_unit(s) < 0.5 ? -mag : mag;
       y[i] = fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
     } else {

@@ -18,6 +18,7 @@
 
 #define MMHG PF_PA_PER_MMHG
 #define W_MIN 0.5    /* smallest oscillation rate searched, rad/s */
+#define A_PEAK_MAX 5.0 /* largest peak flow of a term searched, m/s */
 
 /* 1 when a term can use shape coordinates: c, gamma and kappa free, z > 0,
  * and nothing else free but q and t_b. */
@@ -88,8 +89,11 @@ static enum pf_status add_structured(struct fit_problem *fp, int i,
   double ub_hi = sqrt(h * P_ref * sig / (12 * R0 * fmax(g->lo, 1e-300) * rho));
   double ub_lo = sqrt(h * P_ref * sig / (12 * R0 * g->hi * rho));
   const struct pf_param *c = &t->p[PF_TERM_C], *kap = &t->p[PF_TERM_KAPPA];
-  double a_lo = fmin(c->lo * amp_scale, c->hi * amp_scale);
-  double a_hi = fmax(c->lo * amp_scale, c->hi * amp_scale);
+  /* The amplitude is searched as the term's peak flow (m/s), which keeps
+   * it apart from the shape; |peak| <= A_PEAK_MAX. The bounds of c are
+   * checked on the result (outside_bounds). */
+  (void)c;
+  double a_lo = -A_PEAK_MAX, a_hi = A_PEAK_MAX;
   double w_lo = fmax(omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0), W_MIN);
   double w_hi = fmin(omega_of_kappa(kap->hi, d.u_b_m_s, t_b, d.k, R0), fp->w_max);
   if (!(w_lo < fp->w_max))
@@ -285,13 +289,26 @@ double fp_from_unit(const struct fit_problem *fp, int i, double y) {
                 : c->lo + y * (c->hi - c->lo);
 }
 
-void fp_start_unit(const struct fit_problem *fp, double *y) {
+/* Largest |g| of term i (after term_shape). */
+static double shape_peak(const struct fit_problem *fp, int i) {
+  const struct fp_term *t = &fp->term[i];
+  double m = 0;
+  for (size_t j = 0; j < fp->data[t->data].n; j++) m = fmax(m, fabs(t->g[j]));
+  return m;
+}
+
+static enum pf_status term_shape(struct fit_problem *fp, int i);
+
+void fp_start_unit(struct fit_problem *fp, double *y) {
+  for (int i = 0; i < fp->n_terms; i++)
+    if (fp->term[i].structured)
+      fp->term[i].a_peak = term_shape(fp, i) == PF_OK ? fp->term[i].A * shape_peak(fp, i) : 0;
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
     const struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
     double x = c->param->value;
     switch (c->kind) {
-      case FP_AMP: x = t->A; break;
+      case FP_AMP: x = t->a_peak; break;
       case FP_FRONT: x = t->T; break;
       case FP_OMEGA: x = t->w; break;
       default: break;
@@ -307,7 +324,7 @@ static void apply_coords(struct fit_problem *fp, const double *y) {
     double x = fp_from_unit(fp, i, y[i]);
     struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
     switch (c->kind) {
-      case FP_AMP: t->A = x; break;
+      case FP_AMP: t->a_peak = x; break;
       case FP_Q: t->q = x; c->param->value = x; break;
       case FP_TB: t->t_b = x; c->param->value = x; break;
       case FP_FRONT: t->T = x; break;
@@ -433,6 +450,10 @@ enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r) 
   for (int i = 0; i < fp->n_terms; i++) {
     if (!fp->term[i].structured && derive_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
     if (term_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
+    if (fp->term[i].structured) {
+      double gm = shape_peak(fp, i);
+      fp->term[i].A = gm > 0 ? fp->term[i].a_peak / gm : 0.0;
+    }
   }
   for (int d = 0; d < fp->n_data; d++) {
     struct fp_data *fd = &fp->data[d];

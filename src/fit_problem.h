@@ -13,7 +13,7 @@
  * the front arrival T = z/u_b (stands for gamma via Eq. 58) and the
  * oscillation rate w = eps_b/(2 t_b) (stands for kappa via Eq. 24). */
 enum fp_kind {
-  FP_AMP,    /* A of a structured term, m/s (stands for c) */
+  FP_AMP,    /* peak flow a = A max|g| of a structured term, m/s (stands for c) */
   FP_Q,      /* q */
   FP_TB,     /* t_b, s */
   FP_FRONT,  /* T = z/u_b, s (stands for gamma) */
@@ -48,6 +48,7 @@ struct fp_term {
   int structured;          /* 1: shape coordinates; 0: derived from p */
   int data;                /* data set of its site */
   double A, q, t_b, T, w;  /* current shape, SI */
+  double a_peak;           /* structured: peak flow max|A g|, m/s (the coordinate) */
   double key_q, key_T, key_w; /* what the cache holds */
   int cache_valid;         /* 1 when B0..B2 hold key_* */
   double *B0, *B1, *B2;    /* Bessel parts of orders q-1, q, q+1 */
@@ -97,7 +98,7 @@ double fp_to_unit(const struct fit_problem *fp, int i, double x);
 double fp_from_unit(const struct fit_problem *fp, int i, double y);
 
 /* The start point (the parameter file's values) in unit coordinates. */
-void fp_start_unit(const struct fit_problem *fp, double *y);
+void fp_start_unit(struct fit_problem *fp, double *y);
 
 /* Residuals (model - data, mmHg) at unit point y into r (n_rows).
  * Returns PF_ERR_DOMAIN at an infeasible point (r is then undefined). */
