@@ -1,0 +1,274 @@
+/* batch_inputs.c: the inputs of `pulsefit batch`: the recordings under a
+ * directory (optionally recursive, narrowed by a glob), aortic-radial pairs
+ * named ID_aortic.* / ID_radial.*, or a manifest CSV (id,aorta,radial);
+ * each input gets a unique id, and the list is sorted by id. */
+#include <dirent.h>
+#include <errno.h>
+#include <fnmatch.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "batch_inputs.h"
+#include "pulsefit/csvio.h"
+#include "pulsefit/waveform.h"
+
+void batch_list_free(struct batch_list *l) {
+  for (size_t i = 0; i < l->n; i++)
+    for (int k = 0; k < 2; k++) free(l->item[i].path[k]);
+  free(l->item);
+  *l = (struct batch_list){0};
+}
+
+static char *dup_text(const char *s) {
+  size_t n = strlen(s) + 1;
+  char *d = malloc(n);
+  if (d) memcpy(d, s, n);
+  return d;
+}
+
+/* Appends an empty item; NULL when out of memory. */
+static struct batch_item *add_item(struct batch_list *l) {
+  if (l->n == l->cap) {
+    size_t cap = l->cap ? 2 * l->cap : 64;
+    struct batch_item *it = realloc(l->item, cap * sizeof *it);
+    if (it == NULL) return NULL;
+    l->item = it;
+    l->cap = cap;
+  }
+  struct batch_item *it = &l->item[l->n++];
+  *it = (struct batch_item){0};
+  return it;
+}
+
+/* 1 when name ends with suffix (case-insensitive). */
+static int ends_ci(const char *name, const char *suffix) {
+  size_t n = strlen(name), m = strlen(suffix);
+  if (m > n) return 0;
+  for (size_t i = 0; i < m; i++) {
+    char a = name[n - m + i], b = suffix[i];
+    if (a >= 'A' && a <= 'Z') a = (char)(a - 'A' + 'a');
+    if (a != b) return 0;
+  }
+  return 1;
+}
+
+/* 1 when name has an extension of a recording (.csv .tsv .txt .hea). */
+static int recording_name(const char *name) {
+  return ends_ci(name, ".csv") || ends_ci(name, ".tsv") || ends_ci(name, ".txt") ||
+         ends_ci(name, ".hea");
+}
+
+/* id of rel (a path relative to DIR): without extension, '/' as '_'. */
+static void make_id(const char *rel, char *id, size_t size) {
+  size_t n = strlen(rel) < size ? strlen(rel) : size - 1;
+  memcpy(id, rel, n);
+  id[n] = '\0';
+  char *dot = strrchr(id, '.'), *slash = strrchr(id, '/');
+  if (dot && dot != id && (slash == NULL || dot > slash + 1)) *dot = '\0';
+  for (char *c = id; *c; c++)
+    if (*c == '/') *c = '_';
+}
+
+/* Adds the file dir/rel as a single-recording input. */
+static enum pf_status add_file(struct batch_list *l, const struct batch_scan *sc,
+                               const char *path, const char *rel, struct pf_error *err) {
+  enum pf_input_format f = PF_FMT_CSV;
+  if (!ends_ci(path, ".hea") && pf_input_detect(path, &f, NULL) == PF_OK &&
+      f == PF_FMT_SPHYGMOCOR_SUMMARY) {
+    l->n_summaries++;
+    return PF_OK;
+  }
+  (void)sc;
+  struct batch_item *it = add_item(l);
+  if (it == NULL || (it->path[0] = dup_text(path)) == NULL)
+    return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  it->n = 1;
+  make_id(rel, it->id, sizeof it->id);
+  return PF_OK;
+}
+
+static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc,
+                               const char *dir, const char *rel, int depth,
+                               struct pf_error *err);
+
+/* One directory entry of scan_dir. */
+static enum pf_status scan_entry(struct batch_list *l, const struct batch_scan *sc,
+                                 const char *dir, const char *rel, const char *name,
+                                 int depth, struct pf_error *err) {
+  char path[4096], sub[4096];
+  snprintf(path, sizeof path, "%s/%s", dir, name);
+  snprintf(sub, sizeof sub, "%s%s%s", rel, rel[0] ? "/" : "", name);
+  struct stat st;
+  if (stat(path, &st) != 0) return PF_OK;
+  if (S_ISDIR(st.st_mode)) {
+    if (!sc->recursive || depth > 64) return PF_OK;
+    if (st.st_dev == sc->skip_dev && st.st_ino == sc->skip_ino) return PF_OK;
+    return scan_dir(l, sc, path, sub, depth + 1, err);
+  }
+  if (!S_ISREG(st.st_mode) || !recording_name(name)) return PF_OK;
+  if (sc->pattern && fnmatch(sc->pattern, name, 0) != 0) return PF_OK;
+  return add_file(l, sc, path, sub, err);
+}
+
+/* qsort comparison of strings. */
+static int cmp_name(const void *a, const void *b) {
+  return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+/* Every recording in dir (and below when recursive), in name order. */
+static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc,
+                               const char *dir, const char *rel, int depth,
+                               struct pf_error *err) {
+  DIR *d = opendir(dir);
+  if (d == NULL) return pf_error_set(err, PF_ERR_IO, dir, 0, "cannot open directory: %s", strerror(errno));
+  char **names = NULL;
+  size_t n = 0, cap = 0;
+  enum pf_status st = PF_OK;
+  for (struct dirent *e; st == PF_OK && (e = readdir(d)) != NULL;) {
+    if (e->d_name[0] == '.') continue;
+    if (n == cap) {
+      cap = cap ? 2 * cap : 64;
+      char **nn = realloc(names, cap * sizeof *nn);
+      if (nn == NULL) { st = PF_ERR_NOMEM; break; }
+      names = nn;
+    }
+    if ((names[n] = dup_text(e->d_name)) == NULL) st = PF_ERR_NOMEM;
+    else n++;
+  }
+  closedir(d);
+  if (n) qsort(names, n, sizeof *names, cmp_name);
+  for (size_t i = 0; i < n && st == PF_OK; i++)
+    st = scan_entry(l, sc, dir, rel, names[i], depth, err);
+  for (size_t i = 0; i < n; i++) free(names[i]);
+  free(names);
+  if (st == PF_ERR_NOMEM && err && err->msg[0] == '\0') pf_error_set(err, st, dir, 0, "out of memory");
+  return st;
+}
+
+/* The prefix of an id ending in "_aortic" / "_radial" (len), else 0. */
+static size_t pair_prefix(const char *id, const char *tail) {
+  size_t n = strlen(id), m = strlen(tail);
+  return n > m && strcmp(id + n - m, tail) == 0 ? n - m : 0;
+}
+
+/* Joins ID_aortic and ID_radial items into one pair item ID. */
+static void join_pairs(struct batch_list *l) {
+  for (size_t i = 0; i < l->n; i++) {
+    size_t p = pair_prefix(l->item[i].id, "_aortic");
+    if (p == 0 || l->item[i].n != 1) continue;
+    for (size_t j = 0; j < l->n; j++) {
+      if (j == i || l->item[j].n != 1 || pair_prefix(l->item[j].id, "_radial") != p ||
+          strncmp(l->item[i].id, l->item[j].id, p) != 0)
+        continue;
+      struct batch_item *a = &l->item[i], *r = &l->item[j];
+      a->path[1] = r->path[0];
+      a->n = 2;
+      a->pair = 1;
+      a->id[p] = '\0';
+      r->path[0] = NULL;
+      r->n = 0; /* removed below */
+      l->n_pairs++;
+      break;
+    }
+  }
+  size_t k = 0;
+  for (size_t i = 0; i < l->n; i++)
+    if (l->item[i].n > 0) l->item[k++] = l->item[i];
+  l->n = k;
+}
+
+static int cmp_item(const void *a, const void *b) {
+  return strcmp(((const struct batch_item *)a)->id, ((const struct batch_item *)b)->id);
+}
+
+/* Sorts by id; ids given twice are an error naming both files. */
+static enum pf_status sort_unique(struct batch_list *l, const char *source, struct pf_error *err) {
+  if (l->n) qsort(l->item, l->n, sizeof *l->item, cmp_item);
+  for (size_t i = 1; i < l->n; i++)
+    if (strcmp(l->item[i].id, l->item[i - 1].id) == 0)
+      return pf_error_set(err, PF_ERR_INVALID, source, 0, "id '%s' given twice (%s and %s)",
+                          l->item[i].id, l->item[i - 1].path[0], l->item[i].path[0]);
+  return PF_OK;
+}
+
+enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
+                               struct pf_error *err) {
+  enum pf_status st = scan_dir(l, sc, sc->dir, "", 0, err);
+  if (st == PF_OK && sc->pairs) join_pairs(l);
+  else if (st == PF_OK)
+    for (size_t i = 0; i < l->n; i++)
+      if (pair_prefix(l->item[i].id, "_aortic") || pair_prefix(l->item[i].id, "_radial"))
+        l->n_unpaired++;
+  if (st == PF_OK) st = sort_unique(l, sc->dir, err);
+  return st;
+}
+
+/* State of a manifest read. */
+struct manifest {
+  struct batch_list *l;  /* the list being filled */
+  const char *path;      /* the manifest */
+  char base[4096];       /* its directory, for relative paths */
+  int col[3];            /* columns of id, aorta, radial (-1 = absent) */
+};
+
+/* Finds the columns of the header row. */
+static enum pf_status manifest_header(struct manifest *m, long line, size_t n,
+                                      const char *const *f, struct pf_error *err) {
+  const char *names[3][2] = {{"id", "id"}, {"aorta", "aortic"}, {"radial", "radial"}};
+  for (int c = 0; c < 3; c++) {
+    m->col[c] = -1;
+    for (size_t i = 0; i < n; i++)
+      if (strcmp(f[i], names[c][0]) == 0 || strcmp(f[i], names[c][1]) == 0) m->col[c] = (int)i;
+  }
+  if (m->col[0] < 0 || (m->col[1] < 0 && m->col[2] < 0))
+    return pf_error_set(err, PF_ERR_PARSE, m->path, line,
+                        "the header needs the columns id and aorta and/or radial");
+  return PF_OK;
+}
+
+/* A manifest path: absolute, or relative to the manifest's directory. */
+static char *manifest_path(const struct manifest *m, const char *p) {
+  char buf[8192];
+  if (p[0] == '/' || m->base[0] == '\0') snprintf(buf, sizeof buf, "%s", p);
+  else snprintf(buf, sizeof buf, "%s/%s", m->base, p);
+  return dup_text(buf);
+}
+
+static enum pf_status manifest_row(void *user, long line, size_t n, const char *const *f,
+                                   struct pf_error *err) {
+  struct manifest *m = user;
+  if (m->col[0] == -2) return manifest_header(m, line, n, f, err);
+  const char *id = (size_t)m->col[0] < n ? f[m->col[0]] : "";
+  if (id[0] == '\0' || strchr(id, '/') || strcmp(id, ".") == 0 || strcmp(id, "..") == 0 ||
+      strlen(id) >= sizeof m->l->item[0].id)
+    return pf_error_set(err, PF_ERR_INVALID, m->path, line, "bad id '%s' (empty, too long or with '/')", id);
+  struct batch_item *it = add_item(m->l);
+  if (it == NULL) return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
+  snprintf(it->id, sizeof it->id, "%s", id);
+  for (int c = 1; c <= 2; c++) {
+    const char *p = m->col[c] >= 0 && (size_t)m->col[c] < n ? f[m->col[c]] : "";
+    if (p[0] == '\0') continue;
+    it->site_hint[it->n] = c == 1 ? "aorta" : "radial";
+    if ((it->path[it->n++] = manifest_path(m, p)) == NULL)
+      return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
+  }
+  if (it->n == 0) return pf_error_set(err, PF_ERR_INVALID, m->path, line, "id '%s' has no file", id);
+  it->pair = it->n == 2;
+  m->l->n_pairs += it->pair;
+  return PF_OK;
+}
+
+enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
+                                   struct pf_error *err) {
+  struct manifest m = {l, path, "", {-2, -1, -1}};
+  snprintf(m.base, sizeof m.base, "%s", path);
+  char *slash = strrchr(m.base, '/');
+  if (slash) *slash = '\0';
+  else m.base[0] = '\0';
+  enum pf_status st = pf_csv_read(path, ',', 1, manifest_row, &m, err);
+  if (st == PF_OK && m.col[0] == -2) st = pf_error_set(err, PF_ERR_PARSE, path, 1, "empty manifest");
+  if (st == PF_OK) st = sort_unique(l, path, err);
+  return st;
+}

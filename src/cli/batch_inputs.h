@@ -1,0 +1,52 @@
+/* batch_inputs.h: selecting the inputs of `pulsefit batch` (a directory
+ * scan or a manifest) into a list of uniquely named items, sorted by id. */
+#ifndef PULSEFIT_CLI_BATCH_INPUTS_H
+#define PULSEFIT_CLI_BATCH_INPUTS_H
+
+#include <stddef.h>
+#include <sys/types.h>
+
+#include "pulsefit/status.h"
+
+/* One input of a batch: a recording, or an aortic-radial pair. */
+struct batch_item {
+  char id[256];              /* unique id: OUTDIR/ID/ holds its outputs */
+  int n;                     /* recordings: 1, or 2 for a pair */
+  char *path[2];             /* the files (malloc'd); a pair is aortic, radial */
+  const char *site_hint[2];  /* "aorta" / "radial" from a manifest, or NULL */
+  int pair;                  /* 1: fit jointly with the pair parameter file */
+};
+
+/* The inputs. */
+struct batch_list {
+  size_t n, cap;             /* items, allocated */
+  struct batch_item *item;   /* sorted by id */
+  size_t n_pairs;            /* pair items */
+  size_t n_unpaired;         /* *_aortic / *_radial files left single (no pair file) */
+  size_t n_summaries;        /* SphygmoCor summary exports seen (not fitted) */
+};
+
+/* How to scan a directory. */
+struct batch_scan {
+  const char *dir;           /* DIR */
+  const char *pattern;       /* --pattern GLOB on file names, NULL = all */
+  int recursive;             /* --recursive */
+  int pairs;                 /* 1: join ID_aortic.* and ID_radial.* */
+  dev_t skip_dev;            /* a directory not to descend into (OUTDIR) */
+  ino_t skip_ino;            /*   its inode */
+};
+
+void batch_list_free(struct batch_list *l);
+
+/* Adds the recordings (.csv .tsv .txt .hea; SphygmoCor summary exports are
+ * counted, not added) under sc->dir. The id is the path below DIR without
+ * its extension, '/' written '_'. PF_ERR_INVALID when two files give one id. */
+enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
+                               struct pf_error *err);
+
+/* Adds the rows of a manifest CSV with a header naming id and aorta
+ * and/or radial (paths relative to the manifest's directory). */
+enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
+                                   struct pf_error *err);
+
+#endif

@@ -1,0 +1,538 @@
+/* cmd_batch.c: `pulsefit batch DIR --params P.ini -o OUTDIR`: fits every
+ * recording under DIR (or of a manifest) in worker threads, one
+ * OUTDIR/ID/ per input, with a row per input and OUTDIR/summary.{csv,json};
+ * --resume skips inputs already done with the same inputs and settings,
+ * SIGINT/SIGTERM stop cleanly. docs/cli.md. */
+#include <dirent.h>
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "batch.h"
+#include "batch_inputs.h"
+#include "cli.h"
+#include "pulsefit/fit_job.h"
+#include "pulsefit/hash.h"
+#include "pulsefit/output.h"
+
+static const struct cli_opt batch_opts[] = {
+    {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
+    {"output", 'o', "DIR", "output directory (created if missing); required"},
+    {"pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
+    {"recursive", 'r', NULL, "descend into subdirectories"},
+    {"manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
+    {"pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
+    {"jobs", 'j', "N", "worker threads (default: the number of cores)"},
+    {"resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
+    {"seed", 0, "N", "seed of the start points (default 1)"},
+    {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
+    {"starts", 0, "N", "multi-start count (default 8 + 8 per term)"},
+    {"maxeval", 0, "N", "cap on model evaluations of each fit (default 200000)"},
+    {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
+    {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
+    {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"},
+    {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},
+    {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"},
+    {"rate", 0, "HZ", "sampling rate of one-column CSVs"},
+    {"plot-format", 0, "png|svg", "format of the plots (default png)"},
+    {"quiet", 'q', NULL, "print nothing but errors (no progress)"},
+    {NULL, 0, NULL, NULL}};
+
+static int run_batch(int argc, char **argv);
+
+const struct cli_command cmd_batch = {
+    "batch", "fit every recording of a directory or manifest, in parallel",
+    "DIR --params P.ini -o OUTDIR [OPTIONS] | --manifest FILE.csv --params P.ini -o OUTDIR",
+    "Fits each recording under DIR (.csv .tsv .txt .hea; --pattern, --recursive)\n"
+    "or each row of --manifest, as 'pulsefit fit' would, with -j worker\n"
+    "threads. ID_aortic.* and ID_radial.* (or a manifest row with both) are\n"
+    "fitted jointly with --pair-params. Writes OUTDIR/ID/ (the fit's files and\n"
+    "row.csv) and OUTDIR/summary.csv and summary.json in id order.\n"
+    "Exit status 0 when every input was fitted, 4 when some failed (their rows\n"
+    "say why), 130 when interrupted (the summary holds what was done).",
+    batch_opts, run_batch};
+
+/* Options of one run. */
+struct batch_args {
+  const char *params, *pair_params, *outdir; /* --params, --pair-params, -o */
+  const char *pattern, *manifest;            /* --pattern, --manifest */
+  int recursive, resume, quiet;              /* flags */
+  long jobs;                                 /* -j, 0 = cores */
+  struct pf_fit_options fo;                  /* fit options */
+  struct pf_read_opts ro;                    /* input options */
+  double resample_hz;                        /* < 0 automatic */
+  enum pf_plot_format plot_fmt;              /* --plot-format */
+};
+
+/* Set by SIGINT / SIGTERM: take no new inputs. */
+static volatile sig_atomic_t stop_requested;
+
+static void on_signal(int sig) {
+  (void)sig;
+  stop_requested = 1;
+}
+
+static int parse_count_opt(const char *name, const char *arg, long min, long *out) {
+  if (cli_parse_count(arg, out) != 0 || *out < min)
+    return cli_usage_error(&cmd_batch, "--%s needs a whole number >= %ld, got '%s'", name, min, arg);
+  return 0;
+}
+
+/* Options that take a positive real number. */
+static int parse_real_opt(struct batch_args *a, const char *name, const char *arg) {
+  double *dst = strcmp(name, "max-omega") == 0 ? &a->fo.max_omega_rad_s
+                : strcmp(name, "resample") == 0 ? &a->resample_hz : &a->ro.rate_hz;
+  char *end = NULL;
+  errno = 0;
+  double d = strtod(arg, &end);
+  if (end == arg || *end != '\0' || errno || !isfinite(d) || d < 0 ||
+      (d == 0 && strcmp(name, "resample") != 0))
+    return cli_usage_error(&cmd_batch, "--%s needs a positive number, got '%s'", name, arg);
+  *dst = d;
+  return 0;
+}
+
+/* The options shared with `pulsefit fit`. */
+static int handle_fit_opt(struct batch_args *a, const char *name, const char *arg) {
+  long v;
+  int r = 0;
+  if (strcmp(name, "no-profile") == 0) a->fo.profile_u_c = 0;
+  else if (strcmp(name, "signal") == 0) a->ro.signal = arg;
+  else if (strcmp(name, "format") == 0) {
+    if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg, &a->ro.format) != 0)
+      return cli_usage_error(&cmd_batch, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
+  } else if (strcmp(name, "seed") == 0) { if (!(r = parse_count_opt(name, arg, 0, &v))) a->fo.seed = (unsigned long)v; }
+  else if (strcmp(name, "starts") == 0) { if (!(r = parse_count_opt(name, arg, 1, &v))) a->fo.n_starts = (int)fmin(v, 256); }
+  else if (strcmp(name, "maxeval") == 0) { if (!(r = parse_count_opt(name, arg, 10, &v))) a->fo.maxeval = v; }
+  else if (strcmp(name, "algorithm") == 0) {
+    if (!pf_fit_algorithm_known(arg))
+      return cli_usage_error(&cmd_batch, "unknown --algorithm '%s' (known: %s)", arg, pf_fit_algorithm_list());
+    snprintf(a->fo.algorithm, sizeof a->fo.algorithm, "%s", arg);
+  } else if (strcmp(name, "plot-format") == 0) {
+    a->plot_fmt = strcmp(arg, "svg") == 0 ? PF_PLOT_SVG : strcmp(arg, "png") == 0 ? PF_PLOT_PNG : PF_PLOT_NONE;
+    if (a->plot_fmt == PF_PLOT_NONE) return cli_usage_error(&cmd_batch, "--plot-format is png or svg");
+  } else r = parse_real_opt(a, name, arg);
+  return r;
+}
+
+static int handle(void *user, const char *name, const char *arg) {
+  struct batch_args *a = user;
+  if (strcmp(name, "params") == 0) a->params = arg;
+  else if (strcmp(name, "pair-params") == 0) a->pair_params = arg;
+  else if (strcmp(name, "output") == 0) a->outdir = arg;
+  else if (strcmp(name, "pattern") == 0) a->pattern = arg;
+  else if (strcmp(name, "manifest") == 0) a->manifest = arg;
+  else if (strcmp(name, "recursive") == 0) a->recursive = 1;
+  else if (strcmp(name, "resume") == 0) a->resume = 1;
+  else if (strcmp(name, "quiet") == 0) a->quiet = 1;
+  else if (strcmp(name, "jobs") == 0) return parse_count_opt(name, arg, 1, &a->jobs);
+  else return handle_fit_opt(a, name, arg);
+  return 0;
+}
+
+/* Everything the workers share. */
+struct batch_ctx {
+  const struct batch_args *a;        /* options */
+  struct batch_list *list;           /* inputs */
+  const struct pf_params *params;    /* --params */
+  const struct pf_params *pair;      /* --pair-params, or NULL */
+  char params_sha[PF_SHA256_HEX];    /* their hashes */
+  char pair_sha[PF_SHA256_HEX];
+  char settings_sha[PF_SHA256_HEX];  /* hash of the settings that change a fit */
+  char **row_path;                   /* per item: its row file once done, else NULL */
+  pthread_mutex_t lock;              /* guards the fields below */
+  size_t next;                       /* next item to take */
+  size_t done, failed, skipped;      /* progress counts */
+  double t_start;                    /* wall clock at the start */
+  int tty;                           /* 1: progress bar; 0: a line per input */
+};
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The settings that change a fit, as text (hashed for --resume). */
+static void settings_text(const struct batch_args *a, char *buf, size_t size) {
+  const struct pf_fit_options *o = &a->fo;
+  snprintf(buf, size,
+           "tool=%s;seed=%lu;starts=%d;local_maxeval=%d;polish=%d/%d;maxeval=%ld;"
+           "ftol=%.17g;xtol=%.17g;algorithm=%s;max_omega=%.17g;dense=%d;profile=%d;"
+           "resample=%.17g;format=%d;signal=%s;rate=%.17g;plot=%d",
+           PF_VERSION, o->seed, o->n_starts, o->local_maxeval, o->polish_count,
+           o->polish_maxiter, o->maxeval, o->ftol_rel, o->xtol_rel, o->algorithm,
+           o->max_omega_rad_s, o->dense_factor, o->profile_u_c, a->resample_hz,
+           (int)a->ro.format, a->ro.signal ? a->ro.signal : "", a->ro.rate_hz, (int)a->plot_fmt);
+}
+
+/* The settings as the JSON object of summary.json. */
+static struct pf_json *settings_json(const struct batch_ctx *c) {
+  const struct batch_args *a = c->a;
+  struct pf_json *j = pf_json_object();
+  if (j == NULL) return NULL;
+  pf_json_add_string(j, "params", a->params);
+  pf_json_add_string(j, "params_sha256", c->params_sha);
+  if (a->pair_params) pf_json_add_string(j, "pair_params", a->pair_params);
+  if (a->pair_params) pf_json_add_string(j, "pair_params_sha256", c->pair_sha);
+  pf_json_add_string(j, "settings_sha256", c->settings_sha);
+  pf_json_add_number(j, "seed", (double)a->fo.seed);
+  pf_json_add_number(j, "starts", a->fo.n_starts);
+  pf_json_add_number(j, "maxeval", (double)a->fo.maxeval);
+  pf_json_add_string(j, "algorithm", a->fo.algorithm);
+  pf_json_add_number(j, "max_omega_rad_s", a->fo.max_omega_rad_s);
+  pf_json_add_bool(j, "profile_u_c", a->fo.profile_u_c);
+  pf_json_add_number(j, "resample_hz", a->resample_hz);
+  pf_json_add_string(j, "format", pf_input_format_name(a->ro.format));
+  pf_json_add_string(j, "plot_format", a->plot_fmt == PF_PLOT_SVG ? "svg" : "png");
+  if (a->pattern) pf_json_add_string(j, "pattern", a->pattern);
+  if (a->manifest) pf_json_add_string(j, "manifest", a->manifest);
+  pf_json_add_bool(j, "recursive", a->recursive);
+  return j;
+}
+
+/* Joins the item's paths with ';'. */
+static void join_paths(const struct batch_item *it, char *buf, size_t size) {
+  buf[0] = '\0';
+  for (int k = 0; k < it->n; k++) {
+    size_t len = strlen(buf);
+    snprintf(buf + len, size - len, "%s%s", k ? ";" : "", it->path[k]);
+  }
+}
+
+/* Hashes of the item's files joined by ';'. */
+static enum pf_status hash_inputs(const struct batch_item *it, char *buf, size_t size,
+                                  struct pf_error *err) {
+  buf[0] = '\0';
+  for (int k = 0; k < it->n; k++) {
+    char h[PF_SHA256_HEX];
+    enum pf_status st = pf_sha256_file(it->path[k], h, err);
+    if (st != PF_OK) return st;
+    size_t len = strlen(buf);
+    snprintf(buf + len, size - len, "%s%s", k ? ";" : "", h);
+  }
+  return PF_OK;
+}
+
+/* 1 when dir/row.csv is complete for these hashes and every output it
+ * lists exists; *ok receives whether its status is "ok". */
+static int up_to_date(const char *dir, const char *row_path, const char *inputs_sha,
+                      const char *params_sha, const char *settings_sha, int *ok) {
+  struct batch_row row = {0};
+  if (batch_row_read(row_path, &row, NULL) != PF_OK) return 0;
+  const char *ih = batch_row_get(&row, "inputs_sha256"), *ph = batch_row_get(&row, "params_sha256");
+  const char *sh = batch_row_get(&row, "settings_sha256"), *outs = batch_row_get(&row, "outputs");
+  const char *status = batch_row_get(&row, "status");
+  int good = ih && ph && sh && outs && status && strcmp(ih, inputs_sha) == 0 &&
+             strcmp(ph, params_sha) == 0 && strcmp(sh, settings_sha) == 0;
+  char list[4096];
+  snprintf(list, sizeof list, "%s", good ? outs : "");
+  for (char *save = NULL, *f = strtok_r(list, ";", &save); good && f; f = strtok_r(NULL, ";", &save)) {
+    char p[8192];
+    struct stat st;
+    snprintf(p, sizeof p, "%s/%s", dir, f);
+    good = stat(p, &st) == 0 && S_ISREG(st.st_mode);
+  }
+  *ok = good && strcmp(status, "ok") == 0;
+  batch_row_clear(&row);
+  return good;
+}
+
+/* Removes temporary files (NAME.tmpXXXXXX) left in dir by a killed run. */
+static void remove_stale(const char *dir);
+
+/* Sets up the job of an item: parameter file, sites. Returns PF_OK or an
+ * error for the item's row. */
+static enum pf_status item_job(const struct batch_ctx *c, const struct batch_item *it,
+                               const char *dir, struct pf_fit_job *job, struct pf_error *err) {
+  const struct pf_params *p = it->pair ? c->pair : c->params;
+  if (p == NULL)
+    return pf_error_set(err, PF_ERR_INVALID, it->path[0], 0,
+                        "an aortic-radial pair needs --pair-params");
+  *job = (struct pf_fit_job){.params_path = it->pair ? c->a->pair_params : c->a->params,
+                             .params = p, .fo = &c->a->fo, .ro = &c->a->ro,
+                             .resample_hz = c->a->resample_hz, .outdir = dir,
+                             .plot_fmt = c->a->plot_fmt, .tool_version = PF_VERSION,
+                             .n_inputs = it->n};
+  for (int k = 0; k < it->n; k++) {
+    const char *hint = it->site_hint[k] ? it->site_hint[k] : it->pair ? (k ? "radial" : "aorta") : NULL;
+    int s = p->n_sites == 1 ? 0 : hint ? pf_params_site_index(p, hint) : -1;
+    if (s < 0 && hint && strcmp(hint, "aorta") == 0) s = pf_params_site_index(p, "aortic");
+    if (s < 0)
+      return pf_error_set(err, PF_ERR_INVALID, job->params_path, 0,
+                          "no site for %s (%d sites; name them aorta and radial)", it->path[k],
+                          p->n_sites);
+    job->input[k] = (struct pf_job_input){.path = it->path[k], .site = s};
+  }
+  return PF_OK;
+}
+
+/* The state of one item's run, for its row. */
+struct item_run {
+  struct pf_fit_job job;        /* the job */
+  struct pf_error err;          /* the failure, if any */
+  char inputs_sha[2 * PF_SHA256_HEX + 2]; /* input hashes */
+  char message[1100];           /* row message */
+  const char *status;           /* row status */
+  int have_res;                 /* 1 when res holds this item's result */
+};
+
+/* Fits the item (the job is set up). */
+static void item_fit(struct item_run *r, struct pf_fit_result *res) {
+  enum pf_job_stage stage = PF_JOB_DONE;
+  enum pf_status st = pf_fit_file_job(&r->job, res, &stage, &r->err);
+  if (st != PF_OK) {
+    r->status = "error";
+    pf_error_format(&r->err, r->message, sizeof r->message);
+    return;
+  }
+  r->have_res = 1;
+  r->status = pf_fit_status_name(res->status);
+  snprintf(r->message, sizeof r->message, "%s", res->message);
+}
+
+/* Runs one item: resume check, fit, row. Returns 1 when its row is ok, 0
+ * when failed, -1 when no row could be written; *skipped = 1 for --resume. */
+static int run_item(struct batch_ctx *c, size_t i, struct pf_fit_result *res, struct item_run *r,
+                    int *skipped) {
+  const struct batch_item *it = &c->list->item[i];
+  double t0 = now_s();
+  char dir[4096], row_path[4400], files[8400];
+  snprintf(dir, sizeof dir, "%s/%s", c->a->outdir, it->id);
+  snprintf(row_path, sizeof row_path, "%s/%s", dir, BATCH_ROW_FILE);
+  memset(r, 0, sizeof *r);
+  *skipped = 0;
+  const char *psha = it->pair ? c->pair_sha : c->params_sha;
+  enum pf_status st = hash_inputs(it, r->inputs_sha, sizeof r->inputs_sha, &r->err);
+  int ok = 0;
+  if (st == PF_OK && c->a->resume && up_to_date(dir, row_path, r->inputs_sha, psha, c->settings_sha, &ok)) {
+    *skipped = 1;
+    c->row_path[i] = strdup(row_path);
+    return ok;
+  }
+  if (pf_fit_job_ensure_dir(dir, &r->err) != PF_OK) return -1;
+  remove_stale(dir);
+  if (st == PF_OK) st = item_job(c, it, dir, &r->job, &r->err);
+  if (st == PF_OK) item_fit(r, res);
+  else {
+    r->status = "error";
+    pf_error_format(&r->err, r->message, sizeof r->message);
+  }
+  join_paths(it, files, sizeof files);
+  struct batch_outcome o = {it->id, files, r->status, r->message, st == PF_OK ? &r->job : NULL,
+                            r->have_res ? res : NULL, r->inputs_sha, psha, c->settings_sha,
+                            now_s() - t0};
+  struct batch_row row = {0};
+  st = batch_row_from_outcome(&row, &o);
+  if (st == PF_OK) st = batch_row_write(&row, row_path, NULL);
+  batch_row_clear(&row);
+  pf_fit_file_job_release(&r->job);
+  if (st != PF_OK) return -1;
+  c->row_path[i] = strdup(row_path);
+  return strcmp(r->status, "ok") == 0;
+}
+
+static void remove_stale(const char *dir) {
+  DIR *d = opendir(dir);
+  if (d == NULL) return;
+  for (struct dirent *e; (e = readdir(d)) != NULL;) {
+    const char *t = strstr(e->d_name, ".tmp");
+    if (t == NULL || strlen(t) != 10) continue;
+    char p[8192];
+    snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
+    unlink(p);
+  }
+  closedir(d);
+}
+
+/* Progress after one item (the lock is held). */
+static void report(struct batch_ctx *c, size_t i, int outcome, int skipped) {
+  if (c->a->quiet) return;
+  size_t total = c->list->n, done = c->done;
+  double el = now_s() - c->t_start, rate = el > 0 ? (double)(done - c->skipped) / el : 0;
+  if (!c->tty) {
+    const char *what = skipped ? "up to date" : outcome > 0 ? "ok" : outcome == 0 ? "failed" : "error";
+    fprintf(stderr, "batch: %zu/%zu %s: %s\n", done, total, c->list->item[i].id, what);
+    return;
+  }
+  int width = 30, fill = total ? (int)((double)width * (double)done / (double)total) : width;
+  double eta = rate > 0 ? (double)(total - done) / rate : 0;
+  fprintf(stderr, "\r[%.*s%*s] %zu/%zu, %zu failed, %.2f files/s, ETA %ld:%02ld ", fill,
+          "##############################", width - fill, "", done, total, c->failed, rate,
+          (long)eta / 60, (long)eta % 60);
+  if (done == total) fputc('\n', stderr);
+}
+
+/* A worker: takes items until none is left or a stop is requested. */
+static void *worker(void *arg) {
+  struct batch_ctx *c = arg;
+  struct pf_fit_result *res = pf_fit_result_alloc();
+  struct item_run *r = malloc(sizeof *r);
+  for (;;) {
+    pthread_mutex_lock(&c->lock);
+    size_t i = c->next;
+    int go = !stop_requested && i < c->list->n && res && r;
+    if (go) c->next++;
+    pthread_mutex_unlock(&c->lock);
+    if (!go) break;
+    int skipped = 0, outcome = run_item(c, i, res, r, &skipped);
+    pthread_mutex_lock(&c->lock);
+    c->done++;
+    c->failed += outcome != 1;
+    c->skipped += skipped;
+    report(c, i, outcome, skipped);
+    pthread_mutex_unlock(&c->lock);
+  }
+  free(r);
+  pf_fit_result_free(res);
+  return NULL;
+}
+
+/* Runs the workers; returns 0, or -1 when no thread could be started. */
+static int run_workers(struct batch_ctx *c, long jobs) {
+  pthread_t th[256];
+  int n = (int)fmin((double)jobs, fmin(256, fmax(1, (double)c->list->n))), started = 0;
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, 16u << 20); /* the fit keeps large arrays on the stack */
+  for (int k = 0; k < n; k++)
+    if (pthread_create(&th[started], &attr, worker, c) == 0) started++;
+  pthread_attr_destroy(&attr);
+  for (int k = 0; k < started; k++) pthread_join(th[k], NULL);
+  return started > 0 ? 0 : -1;
+}
+
+/* SIGINT and SIGTERM set stop_requested; a second one acts as usual. */
+static void install_signals(void) {
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal;
+  sa.sa_flags = SA_RESETHAND;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, NULL);
+  sigaction(SIGTERM, &sa, NULL);
+}
+
+/* Reads a parameter file and its hash. Returns an exit code. */
+static int load_params(const char *path, struct pf_params **p, char sha[PF_SHA256_HEX]) {
+  struct pf_error err = {0};
+  *p = malloc(sizeof **p);
+  enum pf_status st = *p ? pf_params_read_file(path, *p, &err) : PF_ERR_NOMEM;
+  if (st == PF_OK) st = pf_sha256_file(path, sha, &err);
+  return st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
+}
+
+/* Selects the inputs. Returns an exit code. */
+static int select_inputs(const struct batch_args *a, const char *dir, struct batch_list *l) {
+  struct pf_error err = {0};
+  struct batch_scan sc = {dir, a->pattern, a->recursive, a->pair_params != NULL, 0, 0};
+  struct stat st;
+  if (stat(a->outdir, &st) == 0) {
+    sc.skip_dev = st.st_dev;
+    sc.skip_ino = st.st_ino;
+  }
+  enum pf_status s = a->manifest ? batch_list_manifest(l, a->manifest, &err)
+                                 : batch_list_scan(l, &sc, &err);
+  if (s != PF_OK) return cli_fail(s, &err);
+  if (!a->quiet && l->n_unpaired)
+    cli_warn("%zu files are named *_aortic / *_radial: fitted one by one; give "
+             "--pair-params (e.g. fits/pair.ini) to fit the pairs jointly", l->n_unpaired);
+  if (!a->quiet && l->n_summaries)
+    cli_warn("%zu SphygmoCor summary exports in %s are not fitted (their patient ids and "
+             "brachial pressures are not merged yet)", l->n_summaries, dir);
+  return CLI_EXIT_OK;
+}
+
+/* Writes the summary of what is done. Returns an exit code. */
+static int finish(struct batch_ctx *c) {
+  struct pf_json *settings = settings_json(c);
+  size_t failed = 0, done = 0;
+  for (size_t i = 0; i < c->list->n; i++) done += c->row_path[i] != NULL;
+  failed = c->failed + (c->list->n - c->done);
+  struct batch_summary_info info = {PF_VERSION, settings, c->list->n, c->failed, stop_requested != 0};
+  struct pf_error err = {0};
+  enum pf_status st = batch_summary_write(c->a->outdir, c->row_path, c->list->n, &info, &err);
+  pf_json_free(settings);
+  if (st != PF_OK) {
+    cli_fail(st, &err);
+    return CLI_EXIT_RUNTIME;
+  }
+  if (!c->a->quiet)
+    printf("batch: %zu inputs, %zu done (%zu up to date), %zu failed%s; wrote %s/summary.csv\n",
+           c->list->n, done, c->skipped, c->failed, stop_requested ? ", interrupted" : "",
+           c->a->outdir);
+  if (stop_requested) return CLI_EXIT_INTERRUPTED;
+  return failed ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
+}
+
+/* Checks the command line. Returns -1 to go on, or an exit code. */
+static int check_args(const struct batch_args *a, int n_pos) {
+  if (a->params == NULL) return cli_usage_error(&cmd_batch, "--params FILE is required");
+  if (a->outdir == NULL) return cli_usage_error(&cmd_batch, "-o OUTDIR is required");
+  if (a->manifest ? n_pos > 1 : n_pos != 1)
+    return cli_usage_error(&cmd_batch, "expected one DIR (or --manifest FILE), got %d arguments", n_pos);
+  if (a->manifest && (a->pattern || a->recursive))
+    return cli_usage_error(&cmd_batch, "--pattern and --recursive select files of DIR, not of a manifest");
+  return -1;
+}
+
+/* Runs the batch once the inputs are known. Returns an exit code. */
+static int run_list(struct batch_ctx *c) {
+  struct pf_error err = {0};
+  if (pf_fit_job_ensure_dir(c->a->outdir, &err) != PF_OK) {
+    cli_fail(PF_ERR_IO, &err);
+    return CLI_EXIT_RUNTIME;
+  }
+  char text[2048];
+  settings_text(c->a, text, sizeof text);
+  pf_sha256_buffer(text, strlen(text), c->settings_sha);
+  c->row_path = calloc(c->list->n + 1, sizeof *c->row_path);
+  if (c->row_path == NULL || pthread_mutex_init(&c->lock, NULL) != 0) {
+    cli_error("out of memory");
+    free(c->row_path);
+    return CLI_EXIT_RUNTIME;
+  }
+  c->t_start = now_s();
+  c->tty = isatty(2);
+  long jobs = c->a->jobs > 0 ? c->a->jobs : sysconf(_SC_NPROCESSORS_ONLN);
+  install_signals();
+  int rc = run_workers(c, jobs > 0 ? jobs : 1) == 0 ? finish(c) : CLI_EXIT_RUNTIME;
+  if (rc == CLI_EXIT_RUNTIME && c->done == 0) cli_error("cannot start worker threads");
+  pthread_mutex_destroy(&c->lock);
+  for (size_t i = 0; i < c->list->n; i++) free(c->row_path[i]);
+  free(c->row_path);
+  return rc;
+}
+
+static int run_batch(int argc, char **argv) {
+  struct batch_args a = {0};
+  pf_fit_options_init(&a.fo);
+  pf_read_opts_init(&a.ro);
+  a.resample_hz = -1;
+  a.plot_fmt = PF_PLOT_PNG;
+  int first, r = cli_parse(&cmd_batch, argc, argv, handle, &a, &first);
+  if (r >= 0) return r;
+  if ((r = check_args(&a, argc - first)) >= 0) return r;
+  struct batch_ctx c = {.a = &a};
+  struct pf_params *p = NULL, *pair = NULL;
+  struct batch_list list = {0};
+  int rc = load_params(a.params, &p, c.params_sha);
+  if (rc == CLI_EXIT_OK && a.pair_params) rc = load_params(a.pair_params, &pair, c.pair_sha);
+  if (rc == CLI_EXIT_OK) rc = select_inputs(&a, a.manifest ? "" : argv[first], &list);
+  if (rc == CLI_EXIT_OK) {
+    c.list = &list;
+    c.params = p;
+    c.pair = pair;
+    rc = run_list(&c);
+  }
+  batch_list_free(&list);
+  free(p);
+  free(pair);
+  return rc;
+}
