@@ -287,6 +287,23 @@ static enum pf_status union_keys(struct batch_row *header, const struct batch_ro
   return st;
 }
 
+/* Moves the bookkeeping columns (evaluations ... settings_sha256) to the
+ * end of header, in that order, after every parameter and site column. */
+static void tail_last(struct batch_row *h) {
+  static const char *const tail[] = {"evaluations", "time_s", "stem", "outputs",
+                                     "inputs_sha256", "params_sha256", "settings_sha256"};
+  for (size_t t = 0; t < sizeof tail / sizeof *tail; t++)
+    for (size_t i = 0; i < h->n; i++) {
+      if (strcmp(h->key[i], tail[t]) != 0) continue;
+      char *k = h->key[i], *v = h->val[i];
+      memmove(h->key + i, h->key + i + 1, (h->n - i - 1) * sizeof *h->key);
+      memmove(h->val + i, h->val + i + 1, (h->n - i - 1) * sizeof *h->val);
+      h->key[h->n - 1] = k;
+      h->val[h->n - 1] = v;
+      break;
+    }
+}
+
 /* The row as a JSON object: text columns as strings, the others as numbers
  * (an empty cell is null). */
 static struct pf_json *row_json(const struct batch_row *row) {
@@ -370,6 +387,7 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
     batch_row_clear(&row);
   }
   if (st == PF_OK && header.n == 0) st = batch_row_put(&header, "id", "");
+  if (st == PF_OK) tail_last(&header);
   char path[4096];
   struct pf_out csv = {0}, json = {0};
   snprintf(path, sizeof path, "%s/summary.csv", outdir);
