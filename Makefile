@@ -10,7 +10,7 @@ CC      ?= gcc
 PKGS    := gsl nlopt inih libcjson plplot nettle
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo pkg-config \
-            python3-scipy python3-numpy nettle-dev
+            python3-scipy python3-numpy nettle-dev valgrind
 
 OPT     ?= -O2 -g
 WARN    := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wstrict-prototypes \
@@ -33,7 +33,8 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
-.PHONY: all test sanitize valgrind demo deps bench bench-input clean format lint install uninstall
+.PHONY: all test sanitize valgrind demo deps bench bench-input clean format lint install uninstall \
+        fuzz fuzz-smoke FORCE
 all: $(BIN)
 
 $(LIB): $(LIB_OBJ)
@@ -64,13 +65,64 @@ $(BUILD)/bench/%: tests/bench/%.c $(LIB)
 test: $(BIN) $(TEST_BIN)
 	@PULSEFIT=$(abspath $(BIN)) scripts/run-tests.sh $(TEST_BIN)
 
+# The whole suite (and the CLI it runs) under ASan+UBSan, in its own tree
+# (build/sanitize, or $(BUILD)/sanitize with BUILD=build/NAME, so engineers
+# and CI do not share objects). A sanitizer report exits 99 in the test and
+# in the CLI child, so it always fails a test. -Wno-restrict: GCC 12 gives
+# false -Wrestrict positives on snprintf into struct members when the
+# sanitizers instrument at -O1. fontconfig's process cache is suppressed.
+# PF_TEST_LDFLAGS: test_install links a program against the instrumented
+# library.
+SAN_BUILD ?= $(BUILD)/sanitize
 sanitize:
-	$(MAKE) BUILD=build/sanitize OPT="-O1 -g -fno-omit-frame-pointer" \
-	  EXTRA_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=all" \
+	ASAN_OPTIONS=exitcode=99:detect_leaks=1:abort_on_error=0 \
+	UBSAN_OPTIONS=exitcode=99:print_stacktrace=1 \
+	LSAN_OPTIONS=suppressions=$(abspath tests/sanitizer/lsan.supp):print_suppressions=0 \
+	PF_TEST_LDFLAGS="-fsanitize=address,undefined" \
+	$(MAKE) BUILD=$(SAN_BUILD) OPT="-O1 -g -fno-omit-frame-pointer" \
+	  EXTRA_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=all -Wno-restrict" \
 	  EXTRA_LDFLAGS="-fsanitize=address,undefined" test
 
 valgrind: $(BIN) $(TEST_BIN)
 	@PULSEFIT=$(abspath $(BIN)) VALGRIND=1 scripts/run-tests.sh $(TEST_BIN)
+
+# libFuzzer harnesses of every reader (tests/fuzz/, docs/reliability.md),
+# built with clang in $(FUZZ_BUILD). `make fuzz FUZZ_SECONDS=N` runs each
+# target N seconds on its seeds (tests/fuzz/corpus/T) and dictionary; new
+# inputs go to $(FUZZ_BUILD)/corpus/T, crashes to $(FUZZ_BUILD)/artifacts/.
+# `make fuzz-smoke` is the 30-second run of CI. FUZZ_TARGETS=params runs one.
+FUZZ_BUILD   ?= $(BUILD)/fuzz
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?= params csv sphygmocor wfdb
+FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all
+FUZZ_BIN     := $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz_%)
+
+$(FUZZ_BUILD)/libpulsefit.a: FORCE
+	$(MAKE) CC=clang BUILD=$(FUZZ_BUILD) OPT="-O1 -g" \
+	  EXTRA_CFLAGS="-fsanitize=fuzzer-no-link $(FUZZ_SAN)" $@
+
+$(FUZZ_BUILD)/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz_common.h $(FUZZ_BUILD)/libpulsefit.a
+	clang -std=c11 -O1 -g $(WARN) -D_XOPEN_SOURCE=700 -Iinclude -Isrc \
+	  -fsanitize=fuzzer $(FUZZ_SAN) -o $@ $< $(FUZZ_BUILD)/libpulsefit.a $(LDLIBS)
+
+fuzz: $(FUZZ_BIN)
+	@for t in $(FUZZ_TARGETS); do \
+	  mkdir -p $(FUZZ_BUILD)/corpus/$$t $(FUZZ_BUILD)/artifacts; \
+	  dict=; [ -f tests/fuzz/$$t.dict ] && dict=-dict=tests/fuzz/$$t.dict; \
+	  echo "fuzz: $$t for $(FUZZ_SECONDS) s"; \
+	  $(FUZZ_BUILD)/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=10 \
+	    -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 $$dict \
+	    -artifact_prefix=$(FUZZ_BUILD)/artifacts/$$t- \
+	    $(FUZZ_BUILD)/corpus/$$t tests/fuzz/corpus/$$t 2>$(FUZZ_BUILD)/$$t.log \
+	  || { tail -40 $(FUZZ_BUILD)/$$t.log; exit 1; }; \
+	  grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb)' \
+	    $(FUZZ_BUILD)/$$t.log; \
+	done
+
+fuzz-smoke:
+	$(MAKE) fuzz FUZZ_SECONDS=30
+
+FORCE:
 
 bench: $(BENCH_BIN)
 	$(BUILD)/bench/bench_model fits/paper-radial.ini

@@ -90,6 +90,7 @@ static void test_install_build_against_it_and_uninstall(void **state) {
   snprintf(cmd, sizeof cmd,
            "export PKG_CONFIG_PATH=%s/usr/lib/pkgconfig; cd %s && "
            "cc -std=c11 -Wall -Werror prog.c -o prog $(pkg-config --cflags --libs pulsefit)"
+           " $PF_TEST_LDFLAGS" /* make sanitize: the library is instrumented */
            " && ./prog %s/fits/paper-radial.ini",
            dir, dir, getenv("PWD") ? getenv("PWD") : ".");
   assert_int_equal(sh(cmd, log), 0);
