@@ -5,6 +5,13 @@
 
 #include "pulsefit/status.h"
 
+/* Keeps a diagnostic on one line: control characters (a newline inside a
+ * quoted CSV cell or a file name, a carriage return, ...) become '?'. */
+static void one_line(char *s) {
+  for (; *s; s++)
+    if ((unsigned char)*s < 0x20 || *s == 0x7f) *s = '?';
+}
+
 enum pf_status pf_error_set(struct pf_error *err, enum pf_status status,
                             const char *file, long line, const char *fmt, ...) {
   if (err == NULL) return status;
@@ -17,6 +24,7 @@ enum pf_status pf_error_set(struct pf_error *err, enum pf_status status,
   va_start(ap, fmt);
   vsnprintf(err->msg, sizeof err->msg, fmt, ap);
   va_end(ap);
+  one_line(err->msg);
   return status;
 }
 
@@ -32,6 +40,7 @@ char *pf_error_format(const struct pf_error *err, char *buf, size_t size) {
     snprintf(buf, size, "%s: %s", err->file, err->msg);
   else
     snprintf(buf, size, "%s", err->msg);
+  one_line(buf);
   return buf;
 }
 
