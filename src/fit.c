@@ -88,7 +88,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
   double v[PF_FIT_MAX_FREE];
   for (int i = 0; i < n; i++) v[i] = asin(fmin(fmax(2 * y[i] - 1, -1), 1));
   enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v,
-                                        maxiter, 1e-7, 1e-10, &iters,
+                                        maxiter, 1e-7, 1e-5, &iters,
                                         why, why_size)
                             : PF_OK;
   if (n == 0) snprintf(why, why_size, "linear only");
@@ -449,18 +449,29 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
                         double *f_best, struct pf_fit_result *res) {
   int K = R->opt->polish_count < n_starts ? R->opt->polish_count : n_starts;
   if (K < 1) K = 1;
-  int n = R->fp.n_coord, ok_best = 0;
+  int n = R->fp.n_coord, ok_best = 0, done = 0;
+  double ends[16][PF_FIT_MAX_FREE];
   *f_best = INFINITY;
-  for (int k = 0; k < K; k++) {
+  for (int k = 0; k < n_starts && done < K; k++) {
     double y[PF_FIT_MAX_FREE];
     char why[48];
     int ok;
+    /* A start next to an optimum already polished is the same basin. */
+    int same = 0;
+    for (int e = 0; e < done && e < 16 && !same; e++) {
+      double dmax = 0;
+      for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(st[k].y[i] - ends[e][i]));
+      same = dmax < 0.02;
+    }
+    if (same) continue;
     memcpy(y, st[k].y, sizeof(double) * (size_t)n);
     double f = polish(R, y, R->opt->polish_maxiter, why, sizeof why, &ok);
     if (st[k].f < f) { /* LM made it worse (should not): keep the start */
       memcpy(y, st[k].y, sizeof(double) * (size_t)n);
       f = ssr_at(y, R);
     }
+    if (done < 16) memcpy(ends[done], y, sizeof(double) * (size_t)n);
+    done++;
     if (f < *f_best) {
       *f_best = f;
       ok_best = ok;

@@ -92,20 +92,22 @@ static int lm_f(const gsl_vector *x, void *params, gsl_vector *r) {
   return bad ? GSL_EDOM : GSL_SUCCESS;
 }
 
+/* Squared norm of the workspace's residual vector. */
+static double cost(gsl_multifit_nlinear_workspace *w) {
+  double r;
+  gsl_blas_ddot(gsl_multifit_nlinear_residual(w), gsl_multifit_nlinear_residual(w), &r);
+  return r;
+}
+
 enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
                          int maxiter, double xtol, double ftol, int *iters,
                          char *reason, size_t reason_size) {
   struct lm_user u = {f, user, malloc(p * sizeof(double)), malloc(n * sizeof(double))};
-  if (u.x == NULL || u.r == NULL) {
-    free(u.x);
-    free(u.r);
-    return PF_ERR_NOMEM;
-  }
   gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
   prm.trs = gsl_multifit_nlinear_trs_lm;
   prm.h_df = 1e-7;
   gsl_multifit_nlinear_workspace *w =
-      gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p);
+      u.x && u.r ? gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p) : NULL;
   if (w == NULL) {
     free(u.x);
     free(u.r);
@@ -113,19 +115,38 @@ enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
   }
   gsl_multifit_nlinear_fdf fdf = {lm_f, NULL, NULL, n, p, &u, 0, 0, 0};
   gsl_vector_view xv = gsl_vector_view_array(v, p);
-  int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w);
-  if (st == GSL_SUCCESS)
-    st = gsl_multifit_nlinear_driver((size_t)maxiter, xtol, 1e-7, ftol, NULL, NULL,
-                                     &info, w);
-  *iters = (int)gsl_multifit_nlinear_niter(w);
-  if (st == GSL_SUCCESS || st == GSL_ENOPROG)
+  int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w), it = 0;
+  double ring[10];
+  const char *why = "iteration limit";
+  double best = st == GSL_SUCCESS ? cost(w) : INFINITY;
+  /* Iterate by hand: GSL's tests, plus a stop when the sum of squares has
+   * fallen by less than a relative ftol over the last 10 iterations (a
+   * flat valley, where LM crawls). */
+  while (st == GSL_SUCCESS && it < maxiter) {
+    st = gsl_multifit_nlinear_iterate(w);
+    it++;
+    if (st == GSL_ENOPROG) { why = "no further progress"; st = GSL_SUCCESS; break; }
+    if (st != GSL_SUCCESS) break;
+    if (gsl_multifit_nlinear_test(xtol, 1e-7, ftol, &info, w) == GSL_SUCCESS) {
+      why = info == 1 ? "small step" : "small gradient";
+      break;
+    }
+    best = fmin(best, cost(w));
+    ring[it % 10] = best;
+    if (it >= 10 && ring[(it + 1) % 10] - best <= ftol * best) {
+      why = "sum of squares stalled";
+      break;
+    }
+  }
+  if (st == GSL_SUCCESS && it >= maxiter && strcmp(why, "iteration limit") == 0) st = GSL_EMAXITER;
+  *iters = it;
+  if (st == GSL_SUCCESS || st == GSL_EMAXITER)
     memcpy(v, gsl_multifit_nlinear_position(w)->data, p * sizeof *v);
-  snprintf(reason, reason_size, "%s", st == GSL_SUCCESS ? (info == 1 ? "small step" : "small gradient/ftol")
-                                     : gsl_strerror(st));
+  snprintf(reason, reason_size, "%s", st == GSL_SUCCESS || st == GSL_EMAXITER ? why : gsl_strerror(st));
   gsl_multifit_nlinear_free(w);
   free(u.x);
   free(u.r);
-  if (st == GSL_SUCCESS || st == GSL_ENOPROG) return PF_OK;
+  if (st == GSL_SUCCESS) return PF_OK;
   if (st == GSL_EMAXITER) return PF_ERR_NOCONV;
   return PF_ERR_DOMAIN;
 }
