@@ -177,14 +177,17 @@ static enum pf_status add_paper_term(struct fit_problem *fp, int i,
 
 /* Allocates the arrays: flow per data set, Bessel cache per term, design. */
 static enum pf_status alloc_arrays(struct fit_problem *fp) {
-  size_t total = fp->n_rows * (1 + 1 + (size_t)fp->n_lin);
-  for (int i = 0; i < fp->n_terms; i++) total += 4 * fp->data[fp->term[i].data].n;
+  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin);
+  for (int i = 0; i < fp->n_terms; i++) total += 7 * fp->data[fp->term[i].data].n;
   fp->block = calloc(total, sizeof(double));
   if (fp->block == NULL) return PF_ERR_NOMEM;
   double *q = fp->block;
   for (int d = 0; d < fp->n_data; d++) {
     fp->data[d].u = q;
     q += fp->data[d].n;
+    fp->data[d].basis = q;
+    q += 3 * fp->data[d].n;
+    fp->data[d].basis_ts = fp->data[d].basis_t0 = NAN;
   }
   fp->target = q;
   q += fp->n_rows;
@@ -192,11 +195,11 @@ static enum pf_status alloc_arrays(struct fit_problem *fp) {
   q += fp->n_rows * (size_t)fp->n_lin;
   for (int i = 0; i < fp->n_terms; i++) {
     size_t n = fp->data[fp->term[i].data].n;
-    double **arr[4] = {&fp->term[i].B0, &fp->term[i].B1, &fp->term[i].B2, &fp->term[i].g};
-    for (int a = 0; a < 4; a++) {
-      *arr[a] = q;
-      q += n;
-    }
+    struct fp_term *t = &fp->term[i];
+    for (int k = 0; k < 2; k++)
+      for (int a = 0; a < 3; a++, q += n) t->slot[k][a] = q;
+    t->g = q;
+    q += n;
   }
   return PF_OK;
 }
@@ -222,6 +225,10 @@ static enum pf_status init_data(struct fit_problem *fp, const struct pf_fit_data
     fd->t_s = data[d].beat->t_s;
     fd->p_mmhg = data[d].beat->p_mmhg;
     fd->rho = fp->p.site[s].p[PF_SITE_RHO_B].value;
+    double dt = (fd->t_s[fd->n - 1] - fd->t_s[0]) / (double)(fd->n - 1);
+    fd->uniform = dt > 0;
+    for (size_t j = 0; j < fd->n && fd->uniform; j++)
+      fd->uniform = fabs(fd->t_s[j] - (fd->t_s[0] + (double)j * dt)) <= 1e-9 * dt;
     fp->n_rows += fd->n;
   }
   for (int t = 0; t < fp->p.n_terms; t++) {
@@ -358,26 +365,41 @@ static enum pf_status derive_shape(struct fit_problem *fp, int i) {
 static enum pf_status term_shape(struct fit_problem *fp, int i) {
   struct fp_term *t = &fp->term[i];
   const struct fp_data *d = &fp->data[t->data];
-  if (!t->cache_valid || t->key_q != t->q || t->key_T != t->T || t->key_w != t->w) {
+  /* Two slots: a finite-difference Jacobian moves one coordinate at a
+   * time, so the base point stays cached while q, T or w is perturbed. */
+  int k = -1;
+  for (int s = 0; s < 2 && k < 0; s++)
+    if (t->valid[s] && t->key[s][0] == t->q && t->key[s][1] == t->T && t->key[s][2] == t->w)
+      k = s;
+  if (k < 0) {
+    k = 1 - t->last;
+    t->valid[k] = 0;
     double b[3];
     for (size_t j = 0; j < d->n; j++) {
       /* Eq. (24): tau_b = w t, eta_b = w T. */
       if (pf_eigen_bessel3(t->q, t->w * d->t_s[j], t->w * t->T, b) != PF_OK)
         return PF_ERR_DOMAIN;
-      t->B0[j] = b[0];
-      t->B1[j] = b[1];
-      t->B2[j] = b[2];
+      for (int a = 0; a < 3; a++) t->slot[k][a][j] = b[a];
     }
-    t->key_q = t->q;
-    t->key_T = t->T;
-    t->key_w = t->w;
-    t->cache_valid = 1;
+    t->key[k][0] = t->q;
+    t->key[k][1] = t->T;
+    t->key[k][2] = t->w;
+    t->valid[k] = 1;
   }
-  /* Eq. (30) with the exponential of Eq. (29): eps_b = 2 w t_b. */
+  t->last = k;
+  t->B0 = t->slot[k][0];
+  t->B1 = t->slot[k][1];
+  t->B2 = t->slot[k][2];
+  /* Eq. (30) with the exponential of Eq. (29): eps_b = 2 w t_b. On a
+   * uniform grid the envelope e^(-t/(2 t_b)) is a running product. */
   double inv_eps = 1.0 / (2.0 * t->w * t->t_b);
-  for (size_t j = 0; j < d->n; j++)
-    t->g[j] = exp(-d->t_s[j] / (2.0 * t->t_b)) *
-              (0.5 * (t->B0[j] - t->B2[j]) - inv_eps * t->B1[j]);
+  double env = exp(-d->t_s[0] / (2.0 * t->t_b));
+  double step = d->uniform ? exp(-(d->t_s[1] - d->t_s[0]) / (2.0 * t->t_b)) : 0.0;
+  for (size_t j = 0; j < d->n; j++) {
+    if (!d->uniform) env = exp(-d->t_s[j] / (2.0 * t->t_b));
+    t->g[j] = env * (0.5 * (t->B0[j] - t->B2[j]) - inv_eps * t->B1[j]);
+    env *= step;
+  }
   return PF_OK;
 }
 
@@ -386,16 +408,33 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
  * and u_c. */
 static double column(const struct fit_problem *fp, const struct fp_linear *l,
                      int d, size_t j) {
-  double t = fp->data[d].t_s[j];
-  double ts = fp->p.sol.p[PF_SOL_T_S].value, t0 = fp->p.sol.p[PF_SOL_T0].value;
+  const struct fp_data *fd = &fp->data[d];
   switch (l->kind) {
-    case FL_B1: return t / (t * t + t0 * t0) / MMHG;
-    case FL_B2: return t * exp(-t / ts) / MMHG;
-    case FL_B3: return t * t * exp(-t / ts) / MMHG;
+    case FL_B1: return fd->basis[j] / MMHG;
+    case FL_B2: return fd->basis[fd->n + j] / MMHG;
+    case FL_B3: return fd->basis[2 * fd->n + j] / MMHG;
     case FL_PREF: return 1.0 / MMHG;
     case FL_UC: return l->data == d ? fp->data[d].rho * fp->data[d].u[j] / MMHG : 0.0;
   }
   return 0.0;
+}
+
+/* Eq. (59)'s basis functions at the data times, recomputed when t_s or
+ * t0 moved. */
+static void update_basis(struct fit_problem *fp) {
+  double ts = fp->p.sol.p[PF_SOL_T_S].value, t0 = fp->p.sol.p[PF_SOL_T0].value;
+  for (int d = 0; d < fp->n_data; d++) {
+    struct fp_data *fd = &fp->data[d];
+    if (fd->basis_ts == ts && fd->basis_t0 == t0) continue;
+    for (size_t j = 0; j < fd->n; j++) {
+      double t = fd->t_s[j], e = exp(-t / ts);
+      fd->basis[j] = t / (t * t + t0 * t0);
+      fd->basis[fd->n + j] = t * e;
+      fd->basis[2 * fd->n + j] = t * t * e;
+    }
+    fd->basis_ts = ts;
+    fd->basis_t0 = t0;
+  }
 }
 
 /* Upper bound on u_c of data set d for which kappa stays real: Eq. (24)
@@ -464,6 +503,7 @@ enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r) 
       fd->u[j] = u;
     }
   }
+  update_basis(fp);
   if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];

@@ -49,9 +49,11 @@ struct fp_term {
   int data;                /* data set of its site */
   double A, q, t_b, T, w;  /* current shape, SI */
   double a_peak;           /* structured: peak flow max|A g|, m/s (the coordinate) */
-  double key_q, key_T, key_w; /* what the cache holds */
-  int cache_valid;         /* 1 when B0..B2 hold key_* */
-  double *B0, *B1, *B2;    /* Bessel parts of orders q-1, q, q+1 */
+  double key[2][3];        /* (q, T, w) each cache slot holds */
+  int valid[2];            /* 1 when slot k holds key[k] */
+  int last;                /* slot used last */
+  double *slot[2][3];      /* per slot: Bessel parts of orders q-1, q, q+1 */
+  double *B0, *B1, *B2;    /* the slot in use */
   double *g;               /* current unit-amplitude flow shape */
 };
 
@@ -63,6 +65,9 @@ struct fp_data {
   const double *t_s;       /* times */
   const double *p_mmhg;    /* measured pressure */
   double *u;               /* current flow pulse at t_s */
+  double *basis;           /* Eq. (59) columns t/(t^2+t0^2), t e^(-t/t_s), t^2 e^(-t/t_s) */
+  double basis_ts, basis_t0; /* the t_s, t0 basis holds (NaN: none) */
+  int uniform;             /* 1 when t_s[j] = t_s[0] + j dt exactly enough */
   double rho;              /* blood density of the site */
 };
 
