@@ -1,0 +1,350 @@
+/* test_batch.c: `pulsefit batch`: a folder of good, corrupt and flat
+ * recordings gives a row per input in id order and exit 4; -j 1 and -j 2
+ * give the same per-file outputs apart from time_s; --resume after kill -9
+ * completes the run with nothing lost or duplicated; manifests and
+ * ID_aortic/ID_radial pairs are fitted jointly; usage errors exit 2/3.
+ * The good recordings are noise-free beats of the forward model (pulsefit
+ * synth on fits/aorta.ini), so they need no reference values. */
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "helpers.h"
+
+#define AORTA "fits/aorta.ini"
+#define PAIR "fits/pair.ini"
+#define FAST "--starts", "2", "--no-profile", "--maxeval", "3000"
+
+/* Writes a synthetic beat of PARAMS (site, duration) to path. */
+static void synth(const char *params, const char *site, const char *dur, const char *path) {
+  struct pf_run r = site ? pf_run_cli("synth", params, "--site", site, "--duration", dur, "-o", path, NULL)
+                         : pf_run_cli("synth", params, "--duration", dur, "-o", path, NULL);
+  assert_int_equal(r.status, 0);
+  pf_run_free(&r);
+}
+
+static void write_text(const char *path, const char *text) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  fclose(f);
+}
+
+/* A folder with n good beats g0..g(n-1), a corrupt and a flat file. */
+static const char *make_folder(int n_good, int bad) {
+  const char *dir = pf_test_temp_dir();
+  char path[256], dur[16];
+  for (int i = 0; i < n_good; i++) {
+    snprintf(path, sizeof path, "%s/g%d.csv", dir, i);
+    snprintf(dur, sizeof dur, "%.3f", 0.78 + 0.01 * i);
+    synth(AORTA, NULL, dur, path);
+  }
+  if (!bad) return dir;
+  snprintf(path, sizeof path, "%s/corrupt.csv", dir);
+  write_text(path, "t_s,p_mmHg\n0,80\nfoo,bar\n");
+  snprintf(path, sizeof path, "%s/flat.csv", dir);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fprintf(f, "t_s,p_mmHg\n");
+  for (int i = 0; i < 103; i++) fprintf(f, "%.9g,80\n", i / 128.0);
+  fclose(f);
+  snprintf(path, sizeof path, "%s/README.md", dir);
+  write_text(path, "not a recording\n");
+  return dir;
+}
+
+/* Reads OUT/NAME into a string (must exist). */
+static char *slurp(const char *out, const char *name) {
+  char p[512];
+  snprintf(p, sizeof p, "%s/%s", out, name);
+  char *s = pf_test_read_file(p);
+  if (s == NULL) fail_msg("missing %s", p);
+  return s;
+}
+
+/* The text without time_s: a JSON text loses each line that names it, a
+ * CSV text the column that its header names so. */
+static char *without_time(const char *text) {
+  char *out = malloc(strlen(text) + 1), *o = out;
+  assert_non_null(out);
+  int col = -1;
+  const char *h = strstr(text, "time_s"), *nl0 = strchr(text, '\n');
+  if (text[0] != '{' && h != NULL && (nl0 == NULL || h < nl0)) {
+    col = 0;
+    for (const char *c = text; c < h; c++) col += *c == ',';
+  }
+  for (const char *line = text; *line;) {
+    const char *nl = strchr(line, '\n');
+    size_t len = nl ? (size_t)(nl - line + 1) : strlen(line);
+    char *copy = strndup(line, len);
+    assert_non_null(copy);
+    int named = strstr(copy, "time_s") != NULL;
+    free(copy);
+    if (col < 0 && named) { line += len; continue; }
+    int f = 0, in_q = 0;
+    for (size_t i = 0; i < len; i++) {
+      if (line[i] == '"') in_q = !in_q;
+      if (line[i] == ',' && !in_q) f++;
+      if (col < 0 || f != col) *o++ = line[i];
+    }
+    line += len;
+  }
+  *o = '\0';
+  return out;
+}
+
+/* The line of text starting at p (a copy). */
+static char *line_at(const char *p) {
+  const char *nl = strchr(p + 1, '\n');
+  return strndup(p, nl ? (size_t)(nl - p) : strlen(p));
+}
+
+/* The number of lines of text. */
+static int lines(const char *text) {
+  int n = 0;
+  for (const char *c = text; *c; c++) n += *c == '\n';
+  return n;
+}
+
+static void test_batch_mixed_folder_rows_in_id_order_and_exit_4(void **state) {
+  (void)state;
+  const char *dir = make_folder(2, 1), *out = pf_test_temp_dir();
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "-j", "2", NULL);
+  assert_int_equal(r.status, 4);
+  char *sum = slurp(out, "summary.csv");
+  assert_int_equal(lines(sum), 5); /* header, corrupt, flat, g0, g1: no README */
+  const char *c = strstr(sum, "\ncorrupt,"), *f = strstr(sum, "\nflat,");
+  const char *g0 = strstr(sum, "\ng0,"), *g1 = strstr(sum, "\ng1,");
+  assert_true(c && f && g0 && g1 && c < f && f < g0 && g0 < g1);
+  assert_non_null(strstr(c, ",error,"));
+  assert_non_null(strstr(c, "corrupt.csv:3:")); /* the line of the bad cell */
+  assert_non_null(strstr(f, ",failed,"));
+  for (int k = 0; k < 2; k++) {
+    char *l = line_at(k ? g1 : g0);
+    assert_null(strstr(l, ",error,"));
+    assert_null(strstr(l, ",failed,"));
+    free(l);
+  }
+  assert_non_null(strstr(sum, "aorta.u_c_m_s"));
+  assert_non_null(strstr(sum, "aorta.u_c_stderr_m_s"));
+  assert_non_null(strstr(sum, "aorta.u_c_ci95_lo_m_s"));
+  const char *files[] = {"g0/g0.json", "g0/g0.ini", "g0/g0.residuals.csv", "g0/g0.png",
+                         "g1/row.csv", "flat/flat.json", "corrupt/row.csv", "summary.json"};
+  for (size_t i = 0; i < sizeof files / sizeof *files; i++) free(slurp(out, files[i]));
+  char p[512];
+  snprintf(p, sizeof p, "%s/corrupt/corrupt.json", out);
+  assert_false(pf_test_exists(p));
+  char *js = slurp(out, "summary.json");
+  assert_non_null(strstr(js, "\"n_inputs\":\t4"));
+  assert_non_null(strstr(js, "\"n_failed\":\t2"));
+  assert_non_null(strstr(js, "\"tool_version\""));
+  free(js);
+  free(sum);
+  pf_run_free(&r);
+}
+
+/* 1 when A/NAME and B/NAME have the same bytes. */
+static int same_bytes(const char *a, const char *b, const char *name) {
+  char pa[512], pb[512];
+  snprintf(pa, sizeof pa, "%s/%s", a, name);
+  snprintf(pb, sizeof pb, "%s/%s", b, name);
+  FILE *fa = fopen(pa, "rb"), *fb = fopen(pb, "rb");
+  int same = fa && fb, ca = 0, cb = 0;
+  while (same && (ca = getc(fa)) == (cb = getc(fb)) && ca != EOF) {}
+  same = same && ca == cb;
+  if (fa) fclose(fa);
+  if (fb) fclose(fb);
+  return same;
+}
+
+/* Compares the per-file outputs of two runs apart from time_s. */
+static void assert_same_outputs(const char *a, const char *b, const char *id) {
+  const char *ext[] = {"json", "ini", "residuals.csv", "png"};
+  for (int k = 0; k < 5; k++) {
+    char name[128];
+    if (k < 4) snprintf(name, sizeof name, "%s/%s.%s", id, id, ext[k]);
+    else snprintf(name, sizeof name, "%s/row.csv", id);
+    char *x = slurp(a, name), *y = slurp(b, name);
+    if (k == 3) {
+      free(x);
+      free(y);
+      assert_true(same_bytes(a, b, name));
+      continue;
+    } else {
+      char *x2 = without_time(x), *y2 = without_time(y);
+      assert_string_equal(x2, y2);
+      free(x2);
+      free(y2);
+    }
+    free(x);
+    free(y);
+  }
+}
+
+static void test_batch_j1_and_j2_give_identical_outputs(void **state) {
+  (void)state;
+  const char *dir = make_folder(3, 1), *o1 = pf_test_temp_dir(), *o2 = pf_test_temp_dir();
+  struct pf_run r1 = pf_run_cli("batch", dir, "--params", AORTA, "-o", o1, FAST, "-j", "1", NULL);
+  struct pf_run r2 = pf_run_cli("batch", dir, "--params", AORTA, "-o", o2, FAST, "-j", "2", NULL);
+  assert_int_equal(r1.status, 4);
+  assert_int_equal(r2.status, 4);
+  for (int i = 0; i < 3; i++) {
+    char id[8];
+    snprintf(id, sizeof id, "g%d", i);
+    assert_same_outputs(o1, o2, id);
+  }
+  char *s1 = slurp(o1, "summary.csv"), *s2 = slurp(o2, "summary.csv");
+  char *t1 = without_time(s1), *t2 = without_time(s2);
+  assert_string_equal(t1, t2);
+  free(s1), free(s2), free(t1), free(t2);
+  pf_run_free(&r1);
+  pf_run_free(&r2);
+}
+
+/* Starts the CLI in the background (stdout/stderr to /dev/null). */
+static pid_t spawn(const char *const *argv) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    FILE *n = freopen("/dev/null", "w", stdout);
+    n = freopen("/dev/null", "w", stderr);
+    (void)n;
+    execv(argv[0], (char *const *)argv);
+    _exit(127);
+  }
+  return pid;
+}
+
+/* How many OUT/gI/row.csv exist. */
+static int rows_done(const char *out, int n) {
+  int k = 0;
+  for (int i = 0; i < n; i++) {
+    char p[512];
+    snprintf(p, sizeof p, "%s/g%d/row.csv", out, i);
+    k += pf_test_exists(p);
+  }
+  return k;
+}
+
+static void test_batch_resume_after_kill9_loses_and_duplicates_nothing(void **state) {
+  (void)state;
+  enum { N = 8 };
+  const char *dir = make_folder(N, 0), *out = pf_test_temp_dir(), *ref = pf_test_temp_dir();
+  const char *bin = getenv("PULSEFIT") ? getenv("PULSEFIT") : "build/pulsefit";
+  const char *argv[] = {bin, "batch", dir, "--params", AORTA, "-o", out, FAST, "-j", "1", NULL};
+  pid_t pid = spawn(argv);
+  assert_true(pid > 0);
+  struct timespec ms = {0, 2000000};
+  for (int t = 0; t < 20000 && rows_done(out, N) == 0; t++) nanosleep(&ms, NULL);
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  int before = rows_done(out, N);
+  assert_true(before >= 1);
+  assert_true(before < N); /* killed mid-batch */
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "-j", "2", "--resume", NULL);
+  struct pf_run f = pf_run_cli("batch", dir, "--params", AORTA, "-o", ref, FAST, "-j", "1", NULL);
+  assert_int_equal(r.status, f.status);
+  assert_non_null(strstr(r.err, "up to date"));
+  assert_int_equal(rows_done(out, N), N);
+  char *s1 = slurp(out, "summary.csv"), *s2 = slurp(ref, "summary.csv");
+  assert_int_equal(lines(s1), N + 1);
+  char *t1 = without_time(s1), *t2 = without_time(s2);
+  /* the runs differ only in OUTDIR, which no column names */
+  assert_string_equal(t1, t2);
+  free(s1), free(s2), free(t1), free(t2);
+  pf_run_free(&r);
+  pf_run_free(&f);
+}
+
+static void test_batch_changed_settings_refit_on_resume(void **state) {
+  (void)state;
+  const char *dir = make_folder(1, 0), *out = pf_test_temp_dir();
+  struct pf_run a = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, NULL);
+  struct pf_run b = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "--seed", "2", "--resume", NULL);
+  assert_null(strstr(b.err, "up to date"));
+  struct pf_run c = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "--seed", "2", "--resume", NULL);
+  assert_non_null(strstr(c.err, "g0: up to date"));
+  pf_run_free(&a);
+  pf_run_free(&b);
+  pf_run_free(&c);
+}
+
+static void test_batch_pairs_by_name_and_by_manifest(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *out = pf_test_temp_dir(), *out2 = pf_test_temp_dir();
+  char a[256], rr[256], m[256];
+  snprintf(a, sizeof a, "%s/p7_aortic.csv", dir);
+  snprintf(rr, sizeof rr, "%s/p7_radial.csv", dir);
+  synth(PAIR, "aorta", "0.8", a);
+  synth(PAIR, "radial", "0.8", rr);
+  /* without a pair file: two single fits and a note */
+  struct pf_run s = pf_run_cli("batch", dir, "--params", AORTA, "-o", out2, FAST, NULL);
+  assert_non_null(strstr(s.err, "--pair-params"));
+  char *sum2 = slurp(out2, "summary.csv");
+  assert_non_null(strstr(sum2, "\np7_aortic,"));
+  assert_non_null(strstr(sum2, "\np7_radial,"));
+  /* with it: one joint fit with both sites' u_c */
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "--pair-params", PAIR, "-o", out, FAST, NULL);
+  char *sum = slurp(out, "summary.csv");
+  assert_int_equal(lines(sum), 2);
+  assert_non_null(strstr(sum, "\np7,"));
+  assert_non_null(strstr(sum, "radial.u_c_m_s"));
+  assert_non_null(strstr(sum, "aorta.u_c_m_s"));
+  free(slurp(out, "p7/p7_aortic+p7_radial.json"));
+  /* a manifest: the pair, one radial-only row; paths relative to it */
+  snprintf(m, sizeof m, "%s/manifest.csv", dir);
+  write_text(m, "id,aorta,radial\nP1,p7_aortic.csv,p7_radial.csv\nP2,,p7_radial.csv\n");
+  const char *out3 = pf_test_temp_dir();
+  struct pf_run t = pf_run_cli("batch", "--manifest", m, "--params", "fits/radial.ini",
+                               "--pair-params", PAIR, "-o", out3, FAST, NULL);
+  char *sum3 = slurp(out3, "summary.csv");
+  assert_int_equal(lines(sum3), 3);
+  const char *p1 = strstr(sum3, "\nP1,"), *p2 = strstr(sum3, "\nP2,");
+  assert_true(p1 && p2 && p1 < p2);
+  assert_non_null(strstr(p1, "p7_aortic.csv;"));
+  free(slurp(out3, "P2/p7_radial.json"));
+  free(sum), free(sum2), free(sum3);
+  pf_run_free(&s);
+  pf_run_free(&r);
+  pf_run_free(&t);
+}
+
+static void test_batch_bad_command_lines_and_inputs(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *out = pf_test_temp_dir();
+  struct pf_run a = pf_run_cli("batch", dir, "-o", out, NULL);
+  assert_int_equal(a.status, 2);
+  struct pf_run b = pf_run_cli("batch", dir, "--params", AORTA, NULL);
+  assert_int_equal(b.status, 2);
+  struct pf_run c = pf_run_cli("batch", dir, "--params", "/nonexistent.ini", "-o", out, NULL);
+  assert_int_equal(c.status, 3);
+  struct pf_run d = pf_run_cli("batch", "/nonexistent_dir", "--params", AORTA, "-o", out, NULL);
+  assert_int_equal(d.status, 3);
+  assert_non_null(strstr(d.err, "pulsefit: error: /nonexistent_dir: "));
+  char m[256];
+  snprintf(m, sizeof m, "%s/m.csv", dir);
+  write_text(m, "id,aorta\n,x.csv\n");
+  struct pf_run e = pf_run_cli("batch", "--manifest", m, "--params", AORTA, "-o", out, NULL);
+  assert_int_equal(e.status, 3);
+  assert_non_null(strstr(e.err, "m.csv:2:"));
+  struct pf_run g = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, "-j", "0", NULL);
+  assert_int_equal(g.status, 2);
+  pf_run_free(&a), pf_run_free(&b), pf_run_free(&c), pf_run_free(&d), pf_run_free(&e),
+      pf_run_free(&g);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_batch_mixed_folder_rows_in_id_order_and_exit_4),
+      cmocka_unit_test(test_batch_j1_and_j2_give_identical_outputs),
+      cmocka_unit_test(test_batch_resume_after_kill9_loses_and_duplicates_nothing),
+      cmocka_unit_test(test_batch_changed_settings_refit_on_resume),
+      cmocka_unit_test(test_batch_pairs_by_name_and_by_manifest),
+      cmocka_unit_test(test_batch_bad_command_lines_and_inputs),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
