@@ -24,7 +24,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->n_starts = 0;        /* 0 = 8 + 8 per term */
   o->local_maxeval = 0;   /* 0 = 25 (n + 1) */
   o->polish_count = 8;
-  o->polish_maxiter = 200;
+  o->polish_maxiter = 100;
   o->maxeval = 200000;
   o->ftol_rel = 1e-7;
   o->xtol_rel = 1e-5;
@@ -73,11 +73,14 @@ static double ssr_at(const double *y, void *user) {
   return s;
 }
 
-/* LM works on unbounded v; y = (1 + sin v)/2 keeps it in the unit box. */
+/* LM works on unbounded v; y = clamp(v, 0, 1) keeps it in the unit box
+ * (a coordinate pushed past a bound stops there: its gradient is zero). */
+#define V2Y(v) fmin(fmax((v), 0.0), 1.0)
+#define Y2V(y) (y)
 static int lm_residuals(const double *v, double *r, void *user) {
   struct run *R = user;
   double y[PF_FIT_MAX_FREE];
-  for (int i = 0; i < R->fp.n_coord; i++) y[i] = 0.5 * (1.0 + sin(v[i]));
+  for (int i = 0; i < R->fp.n_coord; i++) y[i] = V2Y(v[i]);
   return fp_residuals(&R->fp, y, r) == PF_OK ? 0 : -1;
 }
 
@@ -86,15 +89,15 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
                      int *ok) {
   int n = R->fp.n_coord, iters = 0;
   double v[PF_FIT_MAX_FREE];
-  for (int i = 0; i < n; i++) v[i] = asin(fmin(fmax(2 * y[i] - 1, -1), 1));
+  for (int i = 0; i < n; i++) v[i] = Y2V(y[i]);
   enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v,
-                                        maxiter, 1e-7, 1e-5, &iters,
+                                        maxiter, 1e-7, 1e-4, &iters,
                                         why, why_size)
                             : PF_OK;
   if (n == 0) snprintf(why, why_size, "linear only");
   *ok = st == PF_OK;
   if (st == PF_OK || st == PF_ERR_NOCONV)
-    for (int i = 0; i < n; i++) y[i] = 0.5 * (1.0 + sin(v[i]));
+    for (int i = 0; i < n; i++) y[i] = V2Y(v[i]);
   double f = ssr_at(y, R);
   if (st == PF_ERR_NOCONV) {
     /* Out of iterations: converged in value if 20 more barely help. */
@@ -102,7 +105,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
     st = pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
                    again, sizeof again);
     double y2[PF_FIT_MAX_FREE];
-    for (int i = 0; i < n; i++) y2[i] = 0.5 * (1.0 + sin(v[i]));
+    for (int i = 0; i < n; i++) y2[i] = V2Y(v[i]);
     double f2 = ssr_at(y2, R);
     if (f2 <= f) {
       *ok = st == PF_OK || (f - f2) <= 1e-6 * f;
@@ -420,9 +423,13 @@ static int unfittable(const struct pf_params *p, const struct pf_fit_data *data,
       snprintf(msg, size, "site %s: flat line (pulse pressure %.3g mmHg); nothing to fit", site, hi - lo);
       return 1;
     }
-    if (mean < 40.0 || hi < 50.0) {
-      snprintf(msg, size, "site %s: not a systemic arterial pressure (mean %.1f mmHg, "
-               "max %.1f mmHg); the model describes systemic arteries", site, mean, hi);
+    /* The input layer's rule (waveform.c): a mean below 30 mmHg, or a
+     * recording it flagged (a PAP-type signal). */
+    int flagged = data[d].rep != NULL && (data[d].rep->warnings & PF_WARN_NOT_SYSTEMIC);
+    if (mean < 30.0 || flagged) {
+      snprintf(msg, size, "site %s: not a systemic arterial pressure (mean %.1f mmHg%s); "
+               "the model describes systemic arteries", site, mean,
+               flagged ? ", flagged by the input layer" : "");
       return 1;
     }
   }
@@ -463,7 +470,9 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
       for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(st[k].y[i] - ends[e][i]));
       same = dmax < 0.02;
     }
-    if (same) continue;
+    /* After two polishes, a start whose local optimum is more than twice
+     * the best polished sum of squares is not worth a polish. */
+    if (same || (done >= 2 && st[k].f > 2.0 * *f_best)) continue;
     memcpy(y, st[k].y, sizeof(double) * (size_t)n);
     double f = polish(R, y, R->opt->polish_maxiter, why, sizeof why, &ok);
     if (st[k].f < f) { /* LM made it worse (should not): keep the start */
@@ -477,6 +486,18 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
       ok_best = ok;
       memcpy(y_best, y, sizeof(double) * (size_t)n);
       snprintf(res->local_result, sizeof res->local_result, "%s", st[k].result);
+      snprintf(res->polish_result, sizeof res->polish_result, "%s", why);
+    }
+  }
+  if (!ok_best && isfinite(*f_best)) {
+    /* The winner ran out of iterations: let it finish (5x the budget). */
+    char why[48];
+    double yb[PF_FIT_MAX_FREE];
+    memcpy(yb, y_best, sizeof(double) * (size_t)n);
+    double f = polish(R, yb, 5 * R->opt->polish_maxiter, why, sizeof why, &ok_best);
+    if (f <= *f_best) {
+      *f_best = f;
+      memcpy(y_best, yb, sizeof(double) * (size_t)n);
       snprintf(res->polish_result, sizeof res->polish_result, "%s", why);
     }
   }

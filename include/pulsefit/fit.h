@@ -20,6 +20,7 @@
 struct pf_fit_data {
   int site;                     /* index of the site in the params */
   const struct pf_beat *beat;   /* uniform beat from the foot, mmHg */
+  const struct pf_input_report *rep; /* what the reader found, or NULL */
 };
 
 /* Options of a fit; pf_fit_options_init sets the documented defaults. */
