@@ -16,6 +16,17 @@ enum pf_status pf_out_open(struct pf_out *o, const char *path,
   if (strlen(path) + 16 >= sizeof o->tmp)
     return pf_error_set(err, PF_ERR_IO, path, 0, "output path is too long");
   snprintf(o->path, sizeof o->path, "%s", path);
+  struct stat st;
+  if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+    return pf_error_set(err, PF_ERR_IO, path, 0, "output path is a directory");
+  if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+    /* Never rename over a device or a pipe: write to it directly. */
+    o->direct = 1;
+    o->f = fopen(path, "w");
+    if (o->f == NULL)
+      return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open output: %s", strerror(errno));
+    return PF_OK;
+  }
   snprintf(o->tmp, sizeof o->tmp, "%s.tmpXXXXXX", path);
   int fd = mkstemp(o->tmp);
   if (fd < 0) {
@@ -36,6 +47,12 @@ enum pf_status pf_out_open(struct pf_out *o, const char *path,
 
 enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err) {
   if (o->f == NULL) return pf_error_set(err, PF_ERR_IO, o->path, 0, "not open");
+  if (o->direct) {
+    int bad = fflush(o->f) != 0 || ferror(o->f);
+    bad |= fclose(o->f) != 0;
+    o->f = NULL;
+    return bad ? pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output") : PF_OK;
+  }
   int bad = fflush(o->f) != 0 || ferror(o->f) || fsync(fileno(o->f)) != 0;
   bad |= fclose(o->f) != 0;
   o->f = NULL;

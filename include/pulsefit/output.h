@@ -15,9 +15,12 @@ struct pf_out {
   FILE *f;          /* write here */
   char path[4096];  /* final path */
   char tmp[4096];   /* temporary path in the same directory */
+  int direct;       /* 1: path is a device or pipe, written in place */
 };
 
-/* Opens a temporary file for path. Returns PF_ERR_IO (err says why). */
+/* Opens a temporary file for path. A path that exists and is not a regular
+ * file (/dev/null, /dev/stdout, a pipe) is written in place instead; a
+ * directory is refused. Returns PF_ERR_IO (err says why). */
 enum pf_status pf_out_open(struct pf_out *o, const char *path,
                            struct pf_error *err);
 
