@@ -176,9 +176,9 @@ deps:
 
 demo: deps
 	$(MAKE) all
-	@mkdir -p $(BUILD)/demo
-	$(BIN) model fits/paper-radial.ini -o $(BUILD)/demo/paper-radial.csv --summary
-	@echo "wrote $(BUILD)/demo/paper-radial.csv"
+	$(BIN) fit datasets/pwdb_subj0244_aortic_root.csv --params fits/aorta.ini -o $(BUILD)/demo \
+	  || [ $$? -eq 4 ]
+	@echo "demo outputs (report, fitted parameters, residuals, plot) are in $(BUILD)/demo/"
 
 format:
 	clang-format -i $(LIB_SRC) $(CLI_SRC) $(TEST_SRC) include/pulsefit/*.h src/*.h

@@ -326,8 +326,9 @@ static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_pr
     fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
     double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
     fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
-    fpp->ci95_lo = fpp->value - tq * fpp->stderr_;
-    fpp->ci95_hi = fpp->value + tq * fpp->stderr_;
+    /* The Wald interval, clipped to the bounds (the parameter space). */
+    fpp->ci95_lo = fmax(fpp->value - tq * fpp->stderr_, fpp->lo);
+    fpp->ci95_hi = fmin(fpp->value + tq * fpp->stderr_, fpp->hi);
     if (degen[k]) {
       size_t len = strlen(res->degeneracy);
       snprintf(res->degeneracy + len, sizeof res->degeneracy - len, "%s%s",
