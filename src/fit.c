@@ -453,55 +453,85 @@ static void start_stats(struct pf_fit_result *res, const struct start *st, int n
 }
 
 /* Local stage done: polish the best few and keep the best. */
+/* One polished candidate. */
+struct cand {
+  double f;                   /* sum of squares */
+  int ok;                     /* LM converged */
+  int start;                  /* start it came from */
+  double y[PF_FIT_MAX_FREE];  /* point */
+  char why[48];               /* LM outcome */
+};
+
+static int cmp_cand(const void *a, const void *b) {
+  double fa = ((const struct cand *)a)->f, fb = ((const struct cand *)b)->f;
+  return (fa > fb) - (fa < fb);
+}
+
+/* Successive halving over the best local optima: up to polish_count of
+ * them get a short LM run (a quarter of polish_maxiter), the best two a
+ * full one, and the winner, if still not converged, five times that. */
 static void polish_best(struct run *R, struct start *st, int n_starts, double *y_best,
                         double *f_best, struct pf_fit_result *res) {
   int K = R->opt->polish_count < n_starts ? R->opt->polish_count : n_starts;
   if (K < 1) K = 1;
-  int n = R->fp.n_coord, ok_best = 0, done = 0;
-  double ends[16][PF_FIT_MAX_FREE];
-  *f_best = INFINITY;
-  for (int k = 0; k < n_starts && done < K; k++) {
-    double y[PF_FIT_MAX_FREE];
-    char why[48];
-    int ok;
-    /* A start next to an optimum already polished is the same basin. */
-    int same = 0;
-    for (int e = 0; e < done && e < 16 && !same; e++) {
+  if (K > 16) K = 16;
+  int n = R->fp.n_coord, m = 0;
+  struct cand c[16];
+  size_t bytes = sizeof(double) * (size_t)n;
+  int short_iter = R->opt->polish_maxiter / 4 > 5 ? R->opt->polish_maxiter / 4 : 5;
+  for (int k = 0; k < n_starts && m < K; k++) {
+    int same = 0; /* next to an optimum already polished: the same basin */
+    for (int e = 0; e < m && !same; e++) {
       double dmax = 0;
-      for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(st[k].y[i] - ends[e][i]));
+      for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(st[k].y[i] - c[e].y[i]));
       same = dmax < 0.02;
     }
-    /* After two polishes, a start whose local optimum is more than twice
-     * the best polished sum of squares is not worth a polish. */
-    if (same || (done >= 2 && st[k].f > 2.0 * *f_best)) continue;
-    memcpy(y, st[k].y, sizeof(double) * (size_t)n);
-    double f = polish(R, y, R->opt->polish_maxiter, why, sizeof why, &ok);
-    if (st[k].f < f) { /* LM made it worse (should not): keep the start */
-      memcpy(y, st[k].y, sizeof(double) * (size_t)n);
-      f = ssr_at(y, R);
+    if (same) continue;
+    memcpy(c[m].y, st[k].y, bytes);
+    c[m].start = k;
+    c[m].f = polish(R, c[m].y, short_iter, c[m].why, sizeof c[m].why, &c[m].ok);
+    if (st[k].f < c[m].f) { /* LM made it worse (should not): keep the start */
+      memcpy(c[m].y, st[k].y, bytes);
+      c[m].f = ssr_at(c[m].y, R);
     }
-    if (done < 16) memcpy(ends[done], y, sizeof(double) * (size_t)n);
-    done++;
-    if (f < *f_best) {
-      *f_best = f;
-      ok_best = ok;
-      memcpy(y_best, y, sizeof(double) * (size_t)n);
-      snprintf(res->local_result, sizeof res->local_result, "%s", st[k].result);
-      snprintf(res->polish_result, sizeof res->polish_result, "%s", why);
-    }
+    m++;
   }
-  if (!ok_best && isfinite(*f_best)) {
-    /* The winner ran out of iterations: let it finish (5x the budget). */
+  qsort(c, (size_t)m, sizeof *c, cmp_cand);
+  for (int k = 0; k < m && k < 2; k++)
+    if (!c[k].ok) {
+      double y[PF_FIT_MAX_FREE];
+      memcpy(y, c[k].y, bytes);
+      int ok;
+      char why[48];
+      double f = polish(R, y, R->opt->polish_maxiter, why, sizeof why, &ok);
+      if (f <= c[k].f) {
+        c[k].f = f;
+        c[k].ok = ok;
+        memcpy(c[k].y, y, bytes);
+        snprintf(c[k].why, sizeof c[k].why, "%s", why);
+      }
+    }
+  if (m > 1) qsort(c, 2, sizeof *c, cmp_cand);
+  if (m > 0 && !c[0].ok) {
+    double y[PF_FIT_MAX_FREE];
+    memcpy(y, c[0].y, bytes);
+    int ok;
     char why[48];
-    double yb[PF_FIT_MAX_FREE];
-    memcpy(yb, y_best, sizeof(double) * (size_t)n);
-    double f = polish(R, yb, 5 * R->opt->polish_maxiter, why, sizeof why, &ok_best);
-    if (f <= *f_best) {
-      *f_best = f;
-      memcpy(y_best, yb, sizeof(double) * (size_t)n);
-      snprintf(res->polish_result, sizeof res->polish_result, "%s", why);
+    double f = polish(R, y, 5 * R->opt->polish_maxiter, why, sizeof why, &ok);
+    if (f <= c[0].f) {
+      c[0].f = f;
+      c[0].ok = ok;
+      memcpy(c[0].y, y, bytes);
+      snprintf(c[0].why, sizeof c[0].why, "%s", why);
     }
   }
+  *f_best = m > 0 ? c[0].f : INFINITY;
+  if (m > 0) {
+    memcpy(y_best, c[0].y, bytes);
+    snprintf(res->local_result, sizeof res->local_result, "%s", st[c[0].start].result);
+    snprintf(res->polish_result, sizeof res->polish_result, "%s", c[0].why);
+  }
+  int ok_best = m > 0 && c[0].ok;
   res->status = ok_best ? PF_FIT_OK : PF_FIT_NOT_CONVERGED;
   if (!ok_best)
     snprintf(res->message, sizeof res->message,
