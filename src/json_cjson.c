@@ -1,6 +1,9 @@
-/* json_cjson.c: the cJSON adapter behind struct pf_json. The only file that
- * includes <cJSON.h>. Non-finite numbers never reach the output: they are
- * written as null. */
+/* json_cjson.c: the cJSON adapter behind struct pf_json: building and
+ * writing documents (output.h) and reading them back (jsonread.h). The only
+ * file that includes <cJSON.h>. Non-finite numbers never reach the output:
+ * they are written as null. */
+#include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,6 +11,7 @@
 
 #include <cJSON.h>
 
+#include "pulsefit/jsonread.h"
 #include "pulsefit/output.h"
 
 /* struct pf_json is a cJSON node in disguise. */
@@ -69,3 +73,86 @@ enum pf_status pf_json_write(const struct pf_json *j, FILE *f) {
 }
 
 void pf_json_free(struct pf_json *j) { cJSON_Delete(node(j)); }
+
+/* Reading (jsonread.h). */
+
+/* The whole file at path, NUL-terminated, in *text (malloc'd). */
+static enum pf_status slurp(const char *path, char **text, size_t *len, struct pf_error *err) {
+  FILE *f = fopen(path, "rb");
+  if (f == NULL) return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+  size_t cap = 1 << 14, n = 0;
+  char *buf = malloc(cap);
+  for (size_t got = 1; buf != NULL && got > 0;) {
+    if (n + 1 == cap) {
+      char *nb = realloc(buf, cap *= 2);
+      if (nb == NULL) free(buf);
+      buf = nb;
+      if (buf == NULL) break;
+    }
+    got = fread(buf + n, 1, cap - n - 1, f);
+    n += got;
+  }
+  int bad = ferror(f);
+  fclose(f);
+  if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  if (bad) {
+    free(buf);
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot read");
+  }
+  buf[n] = '\0';
+  *text = buf;
+  *len = n;
+  return PF_OK;
+}
+
+enum pf_status pf_json_read_file(const char *path, struct pf_json **out,
+                                 struct pf_error *err) {
+  char *text = NULL;
+  size_t len = 0;
+  *out = NULL;
+  enum pf_status st = slurp(path, &text, &len, err);
+  if (st != PF_OK) return st;
+  const char *end = NULL;
+  cJSON *doc = cJSON_ParseWithLengthOpts(text, len, &end, 0);
+  size_t at = end && end >= text && end <= text + len ? (size_t)(end - text) : 0;
+  for (; doc != NULL && at < len && strchr(" \t\r\n", text[at]) != NULL; at++) {}
+  if (doc == NULL || at < len) {
+    long line = 1;
+    for (size_t i = 0; i < at && i < len; i++) line += text[i] == '\n';
+    cJSON_Delete(doc);
+    free(text);
+    return pf_error_set(err, PF_ERR_PARSE, path, line, "not a JSON document");
+  }
+  free(text);
+  *out = wrap(doc);
+  return PF_OK;
+}
+
+const struct pf_json *pf_json_get(const struct pf_json *j, const char *key) {
+  if (j == NULL || !cJSON_IsObject(node(j))) return NULL;
+  return wrap(cJSON_GetObjectItemCaseSensitive(node(j), key));
+}
+
+size_t pf_json_count(const struct pf_json *j) {
+  if (j == NULL || !cJSON_IsArray(node(j))) return 0;
+  int n = cJSON_GetArraySize(node(j));
+  return n > 0 ? (size_t)n : 0;
+}
+
+const struct pf_json *pf_json_at(const struct pf_json *j, size_t i) {
+  if (i >= pf_json_count(j) || i > (size_t)INT_MAX) return NULL;
+  return wrap(cJSON_GetArrayItem(node(j), (int)i));
+}
+
+const char *pf_json_text(const struct pf_json *j) {
+  return j != NULL && cJSON_IsString(node(j)) ? node(j)->valuestring : NULL;
+}
+
+double pf_json_number(const struct pf_json *j) {
+  return j != NULL && cJSON_IsNumber(node(j)) ? node(j)->valuedouble : NAN;
+}
+
+int pf_json_truth(const struct pf_json *j) {
+  if (j == NULL || !cJSON_IsBool(node(j))) return -1;
+  return cJSON_IsTrue(node(j)) ? 1 : 0;
+}
