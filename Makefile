@@ -10,7 +10,7 @@ CC      ?= gcc
 PKGS    := gsl nlopt inih libcjson plplot nettle
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo pkg-config \
-            python3-scipy python3-numpy nettle-dev valgrind
+            python3-scipy python3-numpy nettle-dev valgrind clang libclang-rt-14-dev
 
 OPT     ?= -O2 -g
 WARN    := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wstrict-prototypes \

@@ -51,6 +51,7 @@ struct reader {
   pf_csv_row_fn row;    /* user callback */
   void *user;           /* its data */
   struct pf_error *err; /* where errors go */
+  const char *path;     /* the file, for messages */
 };
 
 static int grow(void **p, size_t *cap, size_t need, size_t elem) {
@@ -103,6 +104,25 @@ static void on_row(int c, void *data) {
 static int space_only(unsigned char c) { return c == CSV_SPACE; }
 static int space_or_tab(unsigned char c) { return c == CSV_SPACE || c == CSV_TAB; }
 
+/* Refuses what is not text, before a line is read: a UTF-16 byte-order
+ * mark, or a NUL byte in the first 4 KiB (binary data, UTF-16 without a
+ * mark, a zero-filled or sparse file, which would otherwise be read as one
+ * endless line). Leaves f at its start. */
+static enum pf_status check_text(FILE *f, const char *path, struct pf_error *err) {
+  unsigned char buf[4096];
+  size_t n = fread(buf, 1, sizeof buf, f);
+  rewind(f);
+  if (n >= 2 && ((buf[0] == 0xFF && buf[1] == 0xFE) || (buf[0] == 0xFE && buf[1] == 0xFF)))
+    return pf_error_set(err, PF_ERR_PARSE, path, 1, "UTF-16 text (byte-order mark "
+                        "%02X %02X): save the file as UTF-8 or ASCII", buf[0], buf[1]);
+  const unsigned char *z = memchr(buf, 0, n);
+  if (z == NULL) return PF_OK;
+  long line = 1;
+  for (const unsigned char *c = buf; c < z; c++) line += *c == '\n';
+  return pf_error_set(err, PF_ERR_PARSE, path, line, "binary data (a NUL byte at "
+                      "byte %zu): not a text file", (size_t)(z - buf) + 1);
+}
+
 /* Feeds f to the parser line by line so each row knows its line. */
 static enum pf_status feed(struct csv_parser *p, FILE *f, int skip_hash,
                            struct reader *r) {
@@ -113,6 +133,11 @@ static enum pf_status feed(struct csv_parser *p, FILE *f, int skip_hash,
   while (st == PF_OK && (got = getline(&line, &cap, f)) >= 0) {
     r->line++;
     if (skip_hash && r->n == 0 && got > 0 && line[0] == '#') continue;
+    if (memchr(line, '\0', (size_t)got) != NULL) {
+      st = r->stop = pf_error_set(r->err, PF_ERR_PARSE, r->path, r->line,
+                                  "binary data (a NUL byte): not a text file");
+      break;
+    }
     if (csv_parse(p, line, (size_t)got, on_field, on_row, r) != (size_t)got)
       st = csv_error(p) == CSV_ENOMEM ? PF_ERR_NOMEM : PF_ERR_PARSE;
     if (r->nomem) st = PF_ERR_NOMEM;
@@ -128,6 +153,11 @@ enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+  enum pf_status chk = check_text(f, path, err);
+  if (chk != PF_OK) {
+    fclose(f);
+    return chk;
+  }
   struct csv_parser p;
   if (csv_init(&p, CSV_STRICT | CSV_STRICT_FINI | CSV_APPEND_NULL) != 0) {
     fclose(f);
@@ -139,6 +169,7 @@ enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
   r.row = row;
   r.user = user;
   r.err = err;
+  r.path = path;
   enum pf_status st = feed(&p, f, skip_hash, &r);
   if (st == PF_OK && csv_fini(&p, on_field, on_row, &r) != 0)
     st = PF_ERR_PARSE;
@@ -174,6 +205,11 @@ enum pf_status pf_csv_detect_delim(const char *path, char *delim,
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+  enum pf_status chk = check_text(f, path, err);
+  if (chk != PF_OK) {
+    fclose(f);
+    return chk;
+  }
   static const char cand[3] = {'\t', ';', ','};
   long first[3] = {-1, -1, -1};
   int consistent[3] = {1, 1, 1}, lines = 0;

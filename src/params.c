@@ -3,6 +3,7 @@
  * parameter set back as an INI file. Reading the INI syntax itself is the
  * inih adapter's job (params_ini.c). */
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,7 +58,11 @@ static int parse_number(const char *tok, double *out) {
   char *end = NULL;
   errno = 0;
   double v = strtod(tok, &end);
-  if (end == tok || *end != '\0' || errno == ERANGE || !isfinite(v)) return 0;
+  /* Out of range either way (1e999, or below DBL_MIN: 1e-400, 0x1p-1074)
+   * is refused, so what pf_params_write prints always reads back. */
+  if (end == tok || *end != '\0' || errno == ERANGE || !isfinite(v) ||
+      (v != 0 && fabs(v) < DBL_MIN))
+    return 0;
   *out = v;
   return 1;
 }

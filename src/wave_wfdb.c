@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "pulsefit/units.h"
 #include "wave_internal.h"
@@ -226,27 +227,52 @@ static int decode(const unsigned char *b, size_t nb, int fmt, size_t j, int *v) 
   return *v == -2048 ? 1 : 0;
 }
 
-/* Reads the whole data file into memory. */
-static enum pf_status slurp(const char *path, unsigned char **buf, size_t *n,
-                            struct pf_error *err) {
+/* Largest data file part read into memory (a day of a 7-signal 212
+ * record at 125 Hz is 260 MB). */
+#define WFDB_MAX_DATA_BYTES (512L << 20)
+
+/* Reads at most max bytes of the data file into memory (max < 0: the whole
+ * file). Refuses what is not a regular file (/dev/zero, a FIFO) and a part
+ * larger than WFDB_MAX_DATA_BYTES. */
+static enum pf_status slurp(const char *path, long max, unsigned char **buf,
+                            size_t *n, struct pf_error *err) {
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  size_t cap = 1 << 16, len = 0, got;
-  unsigned char *b = malloc(cap);
-  while (b && (got = fread(b + len, 1, cap - len, f)) > 0) {
-    len += got;
-    if (len == cap) {
-      unsigned char *nb = realloc(b, cap *= 2);
-      if (nb == NULL) free(b);
-      b = nb;
-    }
+  struct stat sb;
+  if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
+    fclose(f);
+    return pf_error_set(err, PF_ERR_INVALID, path, 0, "not a regular file");
   }
+  if (max < 0 || max > (long)sb.st_size) max = (long)sb.st_size;
+  if (max > WFDB_MAX_DATA_BYTES) {
+    fclose(f);
+    return pf_error_set(err, PF_ERR_INVALID, path, 0, "the record needs %ld bytes of "
+                        "this file, more than the %ld MiB limit (read a shorter "
+                        "record or segment)", max, WFDB_MAX_DATA_BYTES >> 20);
+  }
+  unsigned char *b = malloc((size_t)max + 1);
+  if (b == NULL) {
+    fclose(f);
+    return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  }
+  *n = fread(b, 1, (size_t)max, f);
   fclose(f);
-  if (b == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   *buf = b;
-  *n = len;
   return PF_OK;
+}
+
+/* Bytes of the data file that signal k's samples can lie in: the offset
+ * plus nsamp frames, or -1 (the whole file) when nsamp is not given. */
+static long bytes_needed(const struct wfdb_header *h, int k) {
+  const struct wfdb_signal *g = &h->sig[k];
+  double bytes = g->format == 16 ? 2 : g->format == 80 ? 1 : 1.5;
+  long per_frame = 0;
+  for (int i = 0; i < h->nsig; i++)
+    if (strcmp(h->sig[i].file, g->file) == 0) per_frame += h->sig[i].spf;
+  if (h->nsamp < 0) return -1;
+  double need = (double)g->offset + bytes * (double)per_frame * ((double)h->nsamp + 1) + 3;
+  return need > (double)WFDB_MAX_DATA_BYTES ? WFDB_MAX_DATA_BYTES + 1 : (long)need;
 }
 
 /* Pressure scale (to mmHg) of a units string, 0 when not a pressure. */
@@ -266,7 +292,9 @@ static enum pf_status extract(const char *dp, const struct wfdb_header *h, int k
   int per_frame, first;
   if (frame_layout(h, k, &per_frame, &first) != 0)
     return pf_error_set(err, PF_ERR_INVALID, dp, 0, "mixed formats in one file");
-  if ((size_t)g->offset > nb) nb = 0;
+  if ((size_t)g->offset > nb)
+    return pf_error_set(err, PF_ERR_PARSE, dp, 0, "byte offset %ld of signal '%s' is "
+                        "past the end of the data (%zu bytes)", g->offset, g->name, nb);
   b += g->offset;
   nb -= (size_t)g->offset;
   double bits = g->format == 16 ? 2 : g->format == 80 ? 1 : 1.5;
@@ -328,7 +356,7 @@ enum pf_status pf_read_wfdb_series(const char *path, const struct pf_read_opts *
   size_t nb = 0;
   if (st == PF_OK) {
     snprintf(dp, sizeof dp, "%s%s", h->dir, h->sig[k].file);
-    st = slurp(dp, &buf, &nb, err);
+    st = slurp(dp, bytes_needed(h, k), &buf, &nb, err);
   }
   if (st == PF_OK) {
     s->by_sample = 1;
