@@ -113,11 +113,12 @@ static double header_rate(const struct pwa_state *st) {
       if (!pf_contains_ci(s, "rate") || pf_contains_ci(s, "heart")) continue;
       double v;
       const char *eq = strpbrk(s, "=:");
-      if (eq && pf_parse_number(eq + 1, 0, &v) == 0 && v > 0) return v;
+      /* A stated rate is returned even when <= 0: the caller refuses it. */
+      if (eq && pf_parse_number(eq + 1, 0, &v) == 0) return v;
       if (r + 1 < st->n_hdr && i < st->hdr[r + 1].n &&
-          pf_parse_number(st->hdr[r + 1].f[i], 0, &v) == 0 && v > 0)
+          pf_parse_number(st->hdr[r + 1].f[i], 0, &v) == 0)
         return v;
-      if (i + 1 < st->hdr[r].n && pf_parse_number(st->hdr[r].f[i + 1], 0, &v) == 0 && v > 0)
+      if (i + 1 < st->hdr[r].n && pf_parse_number(st->hdr[r].f[i + 1], 0, &v) == 0)
         return v;
     }
   return PWA_RATE_HZ;
@@ -212,6 +213,9 @@ enum pf_status pf_read_pwa_series(const char *path, const struct pf_read_opts *o
   if (r == PF_OK) r = trim_copy(&st, s, rep, err);
   if (r == PF_OK) {
     s->rate_hz = o->rate_hz > 0 ? o->rate_hz : header_rate(&st);
+    if (!(s->rate_hz > 0))
+      r = pf_error_set(err, PF_ERR_INVALID, path, 0, "the header states a sampling "
+                       "rate of %g Hz; it must be positive", s->rate_hz);
     s->single_beat = st.want >= 2;
     snprintf(s->signal, sizeof s->signal, "%s", pwa_signals[st.want]);
   }
