@@ -206,8 +206,10 @@ static int has_sp_dp(char *line) {
  * such numeric block after further header lines), else CSV. */
 static enum pf_input_format sniff_text(FILE *f) {
   char line[8192];
-  int header_lines = 0, tabs = 0, sp_dp = 0, numeric_row = 0, seen = 0;
-  while (seen < 64 && fgets(line, sizeof line, f) != NULL) {
+  int header_lines = 0, tabs = 0, sp_dp = 0, numeric_row = 0, seen = 0, reads = 0;
+  /* reads: blank (or NUL-filled) chunks count too, so a 2 GB sparse file
+   * is not scanned to its end. */
+  while (seen < 64 && reads++ < 1024 && fgets(line, sizeof line, f) != NULL) {
     line[strcspn(line, "\r\n")] = '\0';
     if (pf_blank(line)) continue;
     seen++;
