@@ -9,10 +9,10 @@
 #include "man.h"
 
 extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit,
-    cmd_synth, cmd_recover, cmd_batch;
+    cmd_synth, cmd_recover, cmd_batch, cmd_index;
 
 const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect,
-                                                   &cmd_profile, &cmd_fit, &cmd_synth, &cmd_recover, &cmd_batch, NULL};
+                                                   &cmd_profile, &cmd_fit, &cmd_synth, &cmd_recover, &cmd_batch, &cmd_index, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,

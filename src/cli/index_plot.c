@@ -1,0 +1,109 @@
+/* index_plot.c: the picture of `pulsefit index --plot`: the distribution of
+ * u_c across the cohort (a histogram per site) and u_c against AIx, over
+ * plot.h. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "index.h"
+#include "pulsefit/plot.h"
+
+int index_counts(enum pf_uc_flag f, int include_poor) {
+  return f == PF_UC_OK || (include_poor && f == PF_UC_POOR);
+}
+
+/* Range of the u_c values that are counted. lo > hi when there is none. */
+static void counted_range(const struct index_points *p, int include_poor, double *lo,
+                          double *hi) {
+  *lo = INFINITY;
+  *hi = -INFINITY;
+  for (size_t i = 0; i < p->n; i++)
+    if (index_counts(p->pt[i].flag, include_poor) && isfinite(p->pt[i].u_c_m_s)) {
+      *lo = fmin(*lo, p->pt[i].u_c_m_s);
+      *hi = fmax(*hi, p->pt[i].u_c_m_s);
+    }
+}
+
+/* The histogram of site s over n_bins bins of [lo, hi] as a step outline:
+ * 2 n_bins + 2 points into x, y. Returns the number of values counted. */
+static size_t histogram(const struct index_points *p, int s, int include_poor, double lo,
+                        double hi, int n_bins, double *x, double *y) {
+  double *count = y + 2 * n_bins + 2; /* scratch after the outline (n_bins cells) */
+  size_t used = 0;
+  for (int b = 0; b < n_bins; b++) count[b] = 0;
+  for (size_t i = 0; i < p->n; i++) {
+    const struct index_point *q = &p->pt[i];
+    if (q->site != s || !index_counts(q->flag, include_poor) || !isfinite(q->u_c_m_s)) continue;
+    int b = hi > lo ? (int)floor((q->u_c_m_s - lo) / (hi - lo) * n_bins) : 0;
+    count[b < 0 ? 0 : b >= n_bins ? n_bins - 1 : b]++;
+    used++;
+  }
+  double w = (hi - lo) / n_bins;
+  x[0] = lo;
+  y[0] = 0;
+  for (int b = 0; b < n_bins; b++) {
+    x[2 * b + 1] = lo + b * w;
+    x[2 * b + 2] = lo + (b + 1) * w;
+    y[2 * b + 1] = y[2 * b + 2] = count[b];
+  }
+  x[2 * n_bins + 1] = hi;
+  y[2 * n_bins + 1] = 0;
+  return used;
+}
+
+/* u_c against AIx of the rows of site s with flag f, into x, y. */
+static size_t scatter(const struct index_points *p, int s, enum pf_uc_flag f, double *x,
+                      double *y) {
+  size_t k = 0;
+  for (size_t i = 0; i < p->n; i++)
+    if (p->pt[i].site == s && p->pt[i].flag == f) {
+      x[k] = p->pt[i].aix_pct;
+      y[k++] = p->pt[i].u_c_m_s;
+    }
+  return k;
+}
+
+/* Bins of a histogram of n values: ceil(sqrt(n)), 5 to 40. */
+static int bin_count(size_t n) {
+  double k = ceil(sqrt((double)n));
+  return (int)fmin(40, fmax(5, k));
+}
+
+enum pf_status index_plot_write(const char *path, const struct index_points *p,
+                                int include_poor, struct pf_error *err) {
+  enum { MAXB = 40 };
+  int ns = p->n_sites < PF_PLOT_MAX_SERIES / 2 ? p->n_sites : PF_PLOT_MAX_SERIES / 2;
+  size_t n = p->n ? p->n : 1, hsize = 3 * MAXB + 4;
+  double *buf = malloc(sizeof(double) * (size_t)ns * (2 * hsize + 4 * n) + 1);
+  if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  double lo, hi;
+  counted_range(p, include_poor, &lo, &hi);
+  if (!(lo <= hi)) lo = hi = 0;
+  int bins = bin_count(p->n);
+  struct pf_plot_series hs[PF_PLOT_MAX_SERIES], ss[PF_PLOT_MAX_SERIES];
+  char hl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48], sl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48];
+  int n_ss = 0;
+  for (int s = 0; s < ns; s++) {
+    double *hx = buf + (size_t)s * (2 * hsize + 4 * n), *hy = hx + hsize;
+    double *ox = hy + hsize, *oy = ox + n, *px = oy + n, *py = px + n;
+    size_t used = histogram(p, s, include_poor, lo, hi, bins, hx, hy);
+    snprintf(hl[s], sizeof hl[s], "%s (%zu %s)", p->site[s], used, include_poor ? "ok or poor" : "ok");
+    hs[s] = (struct pf_plot_series){hl[s], hx, hy, (size_t)(2 * bins + 2), PF_PLOT_LINE, s + 1};
+    size_t k_ok = scatter(p, s, PF_UC_OK, ox, oy), k_poor = scatter(p, s, PF_UC_POOR, px, py);
+    snprintf(sl[n_ss], sizeof sl[n_ss], "%s ok", p->site[s]);
+    ss[n_ss] = (struct pf_plot_series){sl[n_ss], ox, oy, k_ok, PF_PLOT_POINTS, s + 1};
+    n_ss++;
+    snprintf(sl[n_ss], sizeof sl[n_ss], "%s poor", p->site[s]);
+    ss[n_ss] = (struct pf_plot_series){sl[n_ss], px, py, k_poor, PF_PLOT_POINTS,
+                                       (ns + s) % PF_PLOT_N_COLORS + 1};
+    n_ss++;
+  }
+  struct pf_plot_panel panels[2] = {
+      {"u_c (m/s)", "recordings", hs, ns, 1, 1},
+      {"AIx (%)", "u_c (m/s)", ss, n_ss, 1, 1}};
+  char title[96];
+  snprintf(title, sizeof title, "u_c across the cohort (%zu rows)", p->n);
+  enum pf_status st = pf_plot_write(path, pf_plot_format_from_path(path), title, panels, 2, err);
+  free(buf);
+  return st;
+}
