@@ -33,7 +33,7 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
-.PHONY: all test sanitize valgrind demo deps bench bench-input clean format lint install uninstall \
+.PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer clean format lint install uninstall \
         fuzz fuzz-smoke FORCE
 all: $(BIN)
 
@@ -126,6 +126,20 @@ FORCE:
 
 bench: $(BENCH_BIN)
 	$(BUILD)/bench/bench_model fits/paper-radial.ini
+
+# Fits: one per beat, median of 3 runs, against 8x the starts (docs/performance.md).
+SHARED ?= ../shared
+PWDB := $(sort $(wildcard $(SHARED)/datasets/raw/pwdb-sample/per_subject/*.csv))
+MIMIC_ABP := $(SHARED)/datasets/raw/physionet-mimicdb/041s01_ABP.csv \
+             $(SHARED)/datasets/raw/physionet-mimicdb/041s02_ABP.csv \
+             $(SHARED)/datasets/raw/physionet-mimicdb/03700181_ABP_0-10s.csv
+bench-fit: $(BUILD)/bench/bench_fit
+	$(BUILD)/bench/bench_fit 3 $(addprefix fits/aorta.ini:,$(PWDB)) \
+	  $(addprefix fits/radial.ini:,$(MIMIC_ABP))
+
+# The scipy peer (scripts/reference/) against pulsefit on the same beats.
+bench-peer: $(BIN)
+	scripts/bench-peer.sh
 
 # Input layer: read + validate + beat-average the 600 s ABP of 03700181.
 bench-input: $(BUILD)/bench/bench_input
