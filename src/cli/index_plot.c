@@ -24,30 +24,33 @@ static void counted_range(const struct index_points *p, int include_poor, double
     }
 }
 
-/* The histogram of site s over n_bins bins of [lo, hi] as a step outline:
- * 2 n_bins + 2 points into x, y. Returns the number of values counted. */
+/* The histogram of site s over n_bins bins of [lo, hi] as a step outline
+ * with a bin's width of baseline on either side: 2 n_bins + 4 points into
+ * x, y (y needs n_bins more cells of scratch). Returns the values counted. */
 static size_t histogram(const struct index_points *p, int s, int include_poor, double lo,
                         double hi, int n_bins, double *x, double *y) {
-  double *count = y + 2 * n_bins + 2; /* scratch after the outline (n_bins cells) */
+  double *count = y + 2 * n_bins + 4;
   size_t used = 0;
   for (int b = 0; b < n_bins; b++) count[b] = 0;
   for (size_t i = 0; i < p->n; i++) {
     const struct index_point *q = &p->pt[i];
     if (q->site != s || !index_counts(q->flag, include_poor) || !isfinite(q->u_c_m_s)) continue;
-    int b = hi > lo ? (int)floor((q->u_c_m_s - lo) / (hi - lo) * n_bins) : 0;
+    int b = (int)floor((q->u_c_m_s - lo) / (hi - lo) * n_bins);
     count[b < 0 ? 0 : b >= n_bins ? n_bins - 1 : b]++;
     used++;
   }
   double w = (hi - lo) / n_bins;
-  x[0] = lo;
-  y[0] = 0;
+  x[0] = lo - w;
+  x[1] = lo;
+  y[0] = y[1] = 0;
   for (int b = 0; b < n_bins; b++) {
-    x[2 * b + 1] = lo + b * w;
-    x[2 * b + 2] = lo + (b + 1) * w;
-    y[2 * b + 1] = y[2 * b + 2] = count[b];
+    x[2 * b + 2] = lo + b * w;
+    x[2 * b + 3] = lo + (b + 1) * w;
+    y[2 * b + 2] = y[2 * b + 3] = count[b];
   }
-  x[2 * n_bins + 1] = hi;
-  y[2 * n_bins + 1] = 0;
+  x[2 * n_bins + 2] = hi;
+  x[2 * n_bins + 3] = hi + w;
+  y[2 * n_bins + 2] = y[2 * n_bins + 3] = 0;
   return used;
 }
 
@@ -61,6 +64,31 @@ static size_t scatter(const struct index_points *p, int s, enum pf_uc_flag f, do
       y[k++] = p->pt[i].u_c_m_s;
     }
   return k;
+}
+
+/* An undrawn series (two lone points) that widens the ranges of the
+ * scatter by 4% on each side, so no point sits on the frame. */
+static void frame_series(const struct pf_plot_series *ss, int n, double fx[3], double fy[3],
+                         struct pf_plot_series *out) {
+  struct { double lo, hi; } r[2] = {{INFINITY, -INFINITY}, {INFINITY, -INFINITY}};
+  for (int s = 0; s < n; s++)
+    for (size_t i = 0; i < ss[s].n; i++)
+      if (isfinite(ss[s].x[i]) && isfinite(ss[s].y[i])) {
+        r[0].lo = fmin(r[0].lo, ss[s].x[i]);
+        r[0].hi = fmax(r[0].hi, ss[s].x[i]);
+        r[1].lo = fmin(r[1].lo, ss[s].y[i]);
+        r[1].hi = fmax(r[1].hi, ss[s].y[i]);
+      }
+  double *f[2] = {fx, fy};
+  for (int k = 0; k < 2; k++) {
+    double w = r[k].hi - r[k].lo;
+    if (!(w >= 0)) r[k].lo = r[k].hi = w = 0;
+    if (w <= 0) w = fabs(r[k].lo) > 0 ? 0.1 * fabs(r[k].lo) : 1;
+    f[k][0] = r[k].lo - 0.04 * w;
+    f[k][1] = NAN;
+    f[k][2] = r[k].hi + 0.04 * w;
+  }
+  *out = (struct pf_plot_series){NULL, fx, fy, 3, PF_PLOT_LINE, -1};
 }
 
 /* Bins of a histogram of n values: ceil(sqrt(n)), 5 to 40. */
@@ -79,6 +107,11 @@ enum pf_status index_plot_write(const char *path, const struct index_points *p,
   double lo, hi;
   counted_range(p, include_poor, &lo, &hi);
   if (!(lo <= hi)) lo = hi = 0;
+  if (hi - lo <= 1e-12 * fmax(1, fabs(lo))) { /* one value: a bin around it */
+    double w = fabs(lo) > 0 ? 0.05 * fabs(lo) : 0.05;
+    lo -= w;
+    hi += w;
+  }
   int bins = bin_count(p->n);
   struct pf_plot_series hs[PF_PLOT_MAX_SERIES], ss[PF_PLOT_MAX_SERIES];
   char hl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48], sl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48];
@@ -88,7 +121,7 @@ enum pf_status index_plot_write(const char *path, const struct index_points *p,
     double *ox = hy + hsize, *oy = ox + n, *px = oy + n, *py = px + n;
     size_t used = histogram(p, s, include_poor, lo, hi, bins, hx, hy);
     snprintf(hl[s], sizeof hl[s], "%s (%zu %s)", p->site[s], used, include_poor ? "ok or poor" : "ok");
-    hs[s] = (struct pf_plot_series){hl[s], hx, hy, (size_t)(2 * bins + 2), PF_PLOT_LINE, s + 1};
+    hs[s] = (struct pf_plot_series){hl[s], hx, hy, (size_t)(2 * bins + 4), PF_PLOT_LINE, s + 1};
     size_t k_ok = scatter(p, s, PF_UC_OK, ox, oy), k_poor = scatter(p, s, PF_UC_POOR, px, py);
     snprintf(sl[n_ss], sizeof sl[n_ss], "%s ok", p->site[s]);
     ss[n_ss] = (struct pf_plot_series){sl[n_ss], ox, oy, k_ok, PF_PLOT_POINTS, s + 1};
@@ -96,6 +129,11 @@ enum pf_status index_plot_write(const char *path, const struct index_points *p,
     snprintf(sl[n_ss], sizeof sl[n_ss], "%s poor", p->site[s]);
     ss[n_ss] = (struct pf_plot_series){sl[n_ss], px, py, k_poor, PF_PLOT_POINTS,
                                        (ns + s) % PF_PLOT_N_COLORS + 1};
+    n_ss++;
+  }
+  double fx[3], fy[3];
+  if (n_ss < PF_PLOT_MAX_SERIES) {
+    frame_series(ss, n_ss, fx, fy, &ss[n_ss]);
     n_ss++;
   }
   struct pf_plot_panel panels[2] = {
