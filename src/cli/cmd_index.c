@@ -127,7 +127,7 @@ static enum pf_status cell_number(struct index_run *r, const struct batch_row *r
   errno = 0;
   double d = strtod(v, &end);
   if (end == v || *end != '\0' || errno == ERANGE)
-    return pf_error_set(r->err, PF_ERR_PARSE, r->summary, r->rows + 1,
+    return pf_error_set(r->err, PF_ERR_PARSE, r->summary, r->rows + 2,
                         "column %s: '%s' is not a number", key, v);
   *out = d;
   return PF_OK;
@@ -141,7 +141,7 @@ static enum pf_status site_index(struct index_run *r, const char *name, int *out
   for (int i = 0; i < p->n_sites; i++)
     if (strcmp(p->site[i], name) == 0) return (*out = i), PF_OK;
   if (p->n_sites == INDEX_MAX_SITES)
-    return pf_error_set(r->err, PF_ERR_INVALID, r->summary, r->rows + 1,
+    return pf_error_set(r->err, PF_ERR_INVALID, r->summary, r->rows + 2,
                         "more than %d site names", INDEX_MAX_SITES);
   snprintf(p->site[p->n_sites], sizeof p->site[0], "%s", name);
   *out = p->n_sites++;
@@ -344,11 +344,14 @@ static enum pf_status cohort(const struct index_run *r, FILE *f, struct pf_json 
             all.failed, 100 * share(all.failed, all.n));
   for (int s = 0; s < r->pts.n_sites && st == PF_OK; s++) {
     st = site_counts(r, s, &c);
-    if (st == PF_OK && f)
-      fprintf(f, "index: site %s: %zu rows (%zu ok, %zu poor, %zu failed); u_c of the %zu %s: "
-                 "median %.4g m/s, IQR %.4g to %.4g m/s (%.4g m/s)\n",
-              r->pts.site[s], c.n, c.ok, c.poor, c.failed, c.u.n, over, c.u.median_m_s,
-              c.u.q1_m_s, c.u.q3_m_s, c.u.iqr_m_s);
+    if (st == PF_OK && f) {
+      fprintf(f, "index: site %s: %zu rows (%zu ok, %zu poor, %zu failed); ", r->pts.site[s], c.n,
+              c.ok, c.poor, c.failed);
+      if (c.u.n == 0) fprintf(f, "no %s u_c\n", over);
+      else
+        fprintf(f, "u_c of the %zu %s: median %.4g m/s, IQR %.4g to %.4g m/s (%.4g m/s)\n", c.u.n,
+                over, c.u.median_m_s, c.u.q1_m_s, c.u.q3_m_s, c.u.iqr_m_s);
+    }
     if (st == PF_OK && out) st = pf_json_add(sites, NULL, counts_json(&c, r->pts.site[s]));
   }
   if (st == PF_OK && out) {
