@@ -68,6 +68,7 @@ struct batch_summary_info {
   size_t n_inputs;                /* inputs selected */
   size_t n_failed;                /* rows whose status is not ok */
   int interrupted;                /* 1 when stopped by a signal */
+  const char *shard;              /* "K/N" for a --shard run, NULL otherwise */
 };
 
 /* Writes OUTDIR/summary.csv and OUTDIR/summary.json (atomically) from the

@@ -12,6 +12,7 @@
 
 #include "batch_inputs.h"
 #include "pulsefit/csvio.h"
+#include "pulsefit/hash.h"
 #include "pulsefit/waveform.h"
 
 void batch_list_free(struct batch_list *l) {
@@ -271,4 +272,38 @@ enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
   if (st == PF_OK && m.col[0] == -2) st = pf_error_set(err, PF_ERR_PARSE, path, 1, "empty manifest");
   if (st == PF_OK) st = sort_unique(l, path, err);
   return st;
+}
+
+unsigned long batch_shard_of(const char *key, unsigned long n) {
+  char hex[PF_SHA256_HEX];
+  pf_sha256_buffer(key, strlen(key), hex);
+  unsigned long long h = 0;
+  for (int i = 0; i < 16; i++) {
+    char c = hex[i];
+    h = h << 4 | (unsigned long long)(c <= '9' ? c - '0' : c - 'a' + 10);
+  }
+  return n ? (unsigned long)(h % n) : 0;
+}
+
+/* The shard key of an item: its first path relative to dir, or its id. */
+static const char *shard_key(const struct batch_item *it, const char *dir) {
+  size_t d = dir ? strlen(dir) : 0;
+  if (d == 0 || strncmp(it->path[0], dir, d) != 0 || it->path[0][d] != '/') return it->id;
+  const char *rel = it->path[0] + d;
+  while (*rel == '/') rel++;
+  return rel;
+}
+
+void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n) {
+  size_t kept = 0;
+  for (size_t i = 0; i < l->n; i++) {
+    struct batch_item *it = &l->item[i];
+    if (batch_shard_of(shard_key(it, dir), n) == k) {
+      l->item[kept++] = *it;
+      continue;
+    }
+    l->n_pairs -= it->pair != 0;
+    for (int j = 0; j < 2; j++) free(it->path[j]);
+  }
+  l->n = kept;
 }

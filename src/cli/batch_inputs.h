@@ -49,4 +49,13 @@ enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc
 enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err);
 
+/* The shard (0 .. n-1) of an input key: the first 64 bits of the SHA-256
+ * of key, modulo n. Stable across machines, runs and directory names. */
+unsigned long batch_shard_of(const char *key, unsigned long n);
+
+/* Keeps only the items of shard k (0-based) of n: for a directory scan the
+ * key is the first file's path relative to dir, for a manifest (dir NULL
+ * or "") the id. The dropped items are freed; the order is kept. */
+void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n);
+
 #endif

@@ -332,9 +332,10 @@ static enum pf_status json_head(FILE *f, const struct batch_summary_info *info) 
           info->tool_version);
   enum pf_status st = info->settings ? pf_json_write(info->settings, f) : PF_OK;
   if (info->settings == NULL) fputs("{}\n", f);
-  fprintf(f, ",\n\t\"n_inputs\":\t%zu,\n\t\"n_failed\":\t%zu,\n\t\"interrupted\":\t%s,\n"
-             "\t\"rows\":\t[\n",
+  fprintf(f, ",\n\t\"n_inputs\":\t%zu,\n\t\"n_failed\":\t%zu,\n\t\"interrupted\":\t%s,\n",
           info->n_inputs, info->n_failed, info->interrupted ? "true" : "false");
+  if (info->shard) fprintf(f, "\t\"shard\":\t\"%s\",\n", info->shard); /* digits and '/' */
+  fputs("\t\"rows\":\t[\n", f);
   return st;
 }
 

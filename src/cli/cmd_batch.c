@@ -30,6 +30,7 @@ static const struct cli_opt batch_opts[] = {
     {"pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
     {"jobs", 'j', "N", "worker threads (default: the number of cores)"},
     {"resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
+    {"shard", 0, "K/N", "fit only the K-th of N deterministic shards (pulsefit merge joins them)"},
     {"seed", 0, "N", "seed of the start points (default 1)"},
     {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
     {"starts", 0, "N", "multi-start count (default 8 + 8 per term)"},
@@ -64,6 +65,8 @@ struct batch_args {
   const char *pattern, *manifest;            /* --pattern, --manifest */
   int recursive, resume, quiet;              /* flags */
   long jobs;                                 /* -j, 0 = cores */
+  long shard_k, shard_n;                     /* --shard K/N (1-based K), 0/0 = all */
+  char shard_text[48];                       /* "K/N" as given, for summary.json */
   struct pf_fit_options fo;                  /* fit options */
   struct pf_read_opts ro;                    /* input options */
   double resample_hz;                        /* < 0 automatic */
@@ -121,6 +124,21 @@ static int handle_fit_opt(struct batch_args *a, const char *name, const char *ar
   return r;
 }
 
+/* --shard K/N: whole numbers with 1 <= K <= N. */
+static int parse_shard(struct batch_args *a, const char *arg) {
+  char *end = NULL, *end2 = NULL;
+  errno = 0;
+  long k = strtol(arg, &end, 10), n = 0;
+  if (end != arg && *end == '/') n = strtol(end + 1, &end2, 10);
+  if (end == arg || *end != '/' || end2 == end + 1 || end2 == NULL || *end2 != '\0' || errno ||
+      k < 1 || n < k || n > 1000000)
+    return cli_usage_error(&cmd_batch, "--shard needs K/N with 1 <= K <= N (e.g. 2/8), got '%s'", arg);
+  a->shard_k = k;
+  a->shard_n = n;
+  snprintf(a->shard_text, sizeof a->shard_text, "%ld/%ld", k, n);
+  return 0;
+}
+
 static int handle(void *user, const char *name, const char *arg) {
   struct batch_args *a = user;
   if (strcmp(name, "params") == 0) a->params = arg;
@@ -132,6 +150,7 @@ static int handle(void *user, const char *name, const char *arg) {
   else if (strcmp(name, "resume") == 0) a->resume = 1;
   else if (strcmp(name, "quiet") == 0) a->quiet = 1;
   else if (strcmp(name, "jobs") == 0) return parse_count_opt(name, arg, 1, &a->jobs);
+  else if (strcmp(name, "shard") == 0) return parse_shard(a, arg);
   else return handle_fit_opt(a, name, arg);
   return 0;
 }
@@ -440,6 +459,9 @@ static int select_inputs(const struct batch_args *a, const char *dir, struct bat
   enum pf_status s = a->manifest ? batch_list_manifest(l, a->manifest, &err)
                                  : batch_list_scan(l, &sc, &err);
   if (s != PF_OK) return cli_fail(s, &err);
+  if (a->shard_n > 0)
+    batch_list_shard(l, a->manifest ? NULL : dir, (unsigned long)(a->shard_k - 1),
+                     (unsigned long)a->shard_n);
   if (!a->quiet && l->n_unpaired)
     cli_warn("%zu files are named *_aortic / *_radial: fitted one by one; give "
              "--pair-params (e.g. fits/pair.ini) to fit the pairs jointly", l->n_unpaired);
@@ -455,7 +477,8 @@ static int finish(struct batch_ctx *c) {
   size_t failed = 0, done = 0;
   for (size_t i = 0; i < c->list->n; i++) done += c->row_path[i] != NULL;
   failed = c->failed + (c->list->n - c->done);
-  struct batch_summary_info info = {PF_VERSION, settings, c->list->n, c->failed, stop_requested != 0};
+  struct batch_summary_info info = {PF_VERSION, settings, c->list->n, c->failed, stop_requested != 0,
+                                    c->a->shard_n ? c->a->shard_text : NULL};
   struct pf_error err = {0};
   enum pf_status st = batch_summary_write(c->a->outdir, c->row_path, c->list->n, &info, &err);
   pf_json_free(settings);
@@ -464,9 +487,10 @@ static int finish(struct batch_ctx *c) {
     return CLI_EXIT_RUNTIME;
   }
   if (!c->a->quiet)
-    printf("batch: %zu inputs, %zu done (%zu up to date), %zu failed%s; wrote %s/summary.csv\n",
-           c->list->n, done, c->skipped, c->failed, stop_requested ? ", interrupted" : "",
-           c->a->outdir);
+    printf("batch: %s%s%s%zu inputs, %zu done (%zu up to date), %zu failed%s; wrote %s/summary.csv\n",
+           c->a->shard_n ? "shard " : "", c->a->shard_n ? c->a->shard_text : "",
+           c->a->shard_n ? ": " : "", c->list->n, done, c->skipped, c->failed,
+           stop_requested ? ", interrupted" : "", c->a->outdir);
   if (stop_requested) return CLI_EXIT_INTERRUPTED;
   return failed ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
 }
