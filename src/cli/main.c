@@ -9,10 +9,10 @@
 #include "man.h"
 
 extern const struct cli_command cmd_model, cmd_derive, cmd_inspect, cmd_profile, cmd_fit,
-    cmd_synth, cmd_recover, cmd_batch, cmd_index;
+    cmd_synth, cmd_recover, cmd_batch, cmd_index, cmd_merge;
 
 const struct cli_command *const cli_commands[] = {&cmd_model, &cmd_derive, &cmd_inspect,
-                                                   &cmd_profile, &cmd_fit, &cmd_synth, &cmd_recover, &cmd_batch, &cmd_index, NULL};
+                                                   &cmd_profile, &cmd_fit, &cmd_synth, &cmd_recover, &cmd_batch, &cmd_index, &cmd_merge, NULL};
 
 static void print_help(FILE *f) {
   fprintf(f,
