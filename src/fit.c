@@ -32,6 +32,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->max_omega_rad_s = 0;
   o->dense_factor = PF_FIT_DENSE_MIN;
   o->profile_u_c = 1;
+  o->staged = 1;
 }
 
 int pf_fit_algorithm_known(const char *name) { return pf_optim_known(name); }
@@ -52,6 +53,9 @@ static double rng_unit(unsigned long long *s) {
 /* Everything one run carries around. */
 struct run {
   struct fit_problem fp;        /* the problem */
+  int fresh[PF_FIT_MAX_FREE];   /* 1: coordinate randomised in random starts */
+  int n_new_terms;              /* terms added in this stage (for the start count) */
+  int first;                    /* 1 in the first stage */
   const struct pf_fit_options *opt; /* options */
   double *r;                    /* residual scratch, n_rows */
   long budget;                  /* evaluations left */
@@ -118,9 +122,12 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
 }
 
 /* A random start: log-uniform magnitudes for amplitudes, uniform else. */
-static void random_start(struct fit_problem *fp, unsigned long long *s, double *y) {
+static void random_start(struct fit_problem *fp, const int *fresh, unsigned long long *s,
+                         double *y) {
+  fp_start_unit(fp, y);
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
+    if (!fresh[i]) continue;
     if (c->kind == FP_AMP) { /* peak flow: log-uniform in 0.03 .. 3 m/s */
       double mag = 3.0 * pow(10.0, -2.0 * rng_unit(s));
       double a = rng_unit(s) < 0.5 ? -mag : mag;
@@ -147,7 +154,7 @@ static int cmp_start(const void *a, const void *b) {
 static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
                                    struct pf_error *err) {
   const struct pf_fit_options *o = R->opt;
-  int n = R->fp.n_coord, n_starts = o->n_starts > 0 ? o->n_starts : 8 + 8 * R->fp.n_terms;
+  int n = R->fp.n_coord, n_starts = o->n_starts > 0 ? o->n_starts : R->first ? 8 + 8 * R->n_new_terms : 4 + 4 * R->n_new_terms;
   if (n_starts > MAX_STARTS) n_starts = MAX_STARTS;
   int local = o->local_maxeval > 0 ? o->local_maxeval : 25 * (n + 1);
   int global = pf_optim_is_global(o->algorithm);
@@ -155,7 +162,7 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
   for (int s = 0; s < n_starts; s++) {
     if (s == 0) fp_start_unit(&R->fp, st[s].y);
-    else random_start(&R->fp, &seed, st[s].y);
+    else random_start(&R->fp, R->fresh, &seed, st[s].y);
     struct pf_optim_result res = {0};
     int budget = global ? (int)fmin(R->budget, 400.0 * (n + 1)) : local;
     if (n == 0) {
@@ -298,20 +305,32 @@ static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_pr
   res->n_free = p;
   res->n_data_total = (int)n;
   res->dof = (int)n - p;
+  double *r0 = malloc(sizeof(double) * n);
+  if (r0 == NULL || (st == PF_OK && model_residuals(&res->fitted, data, n_data, r0) != PF_OK))
+    st = r0 ? PF_ERR_DOMAIN : PF_ERR_NOMEM;
   for (int k = 0; k < p && st == PF_OK; k++) {
+    /* Central differences; one-sided at a bound or where one side leaves
+     * the model's domain; a column that cannot be formed is flat. */
     double v = lst[k]->value, span = lst[k]->hi - lst[k]->lo;
     double h = 1e-6 * fmax(fabs(v), 1e-3 * span);
     struct pf_param *q = (struct pf_param *)((char *)work + ((char *)lst[k] - (char *)&res->fitted));
     *work = res->fitted;
     set_param(work, q, info[k], v + h);
-    st = model_residuals(work, data, n_data, rp);
+    int up = v + h <= lst[k]->hi && model_residuals(work, data, n_data, rp) == PF_OK;
     set_param(work, q, info[k], v - h);
-    if (st == PF_OK) st = model_residuals(work, data, n_data, rm);
-    for (size_t i = 0; i < n && st == PF_OK; i++) J[i * (size_t)p + (size_t)k] = (rp[i] - rm[i]) / (2 * h);
+    int down = v - h >= lst[k]->lo && model_residuals(work, data, n_data, rm) == PF_OK;
+    double den = up && down ? 2 * h : h;
+    if (!up) memcpy(rp, r0, sizeof(double) * n);
+    if (!down) memcpy(rm, r0, sizeof(double) * n);
+    if (!up && !down) degen[k] = 1;
+    for (size_t i = 0; i < n; i++) J[i * (size_t)p + (size_t)k] = (rp[i] - rm[i]) / den;
   }
+  free(r0);
   double s2 = res->dof > 0 ? ssr / res->dof : NAN;
+  int flat[PF_FIT_MAX_FREE] = {0};
   if (st == PF_OK && res->dof > 0)
-    st = pf_lsq_covariance(J, n, (size_t)p, s2, 1e-9, cov, degen, &res->rank_cond);
+    st = pf_lsq_covariance(J, n, (size_t)p, s2, 1e-9, cov, flat, &res->rank_cond);
+  for (int k = 0; k < p; k++) degen[k] |= flat[k];
   double tq = pf_lsq_t_quantile(0.975, res->dof);
   res->degeneracy[0] = '\0';
   for (int k = 0; k < p; k++) {
@@ -550,6 +569,98 @@ static enum pf_status all_quality(struct pf_fit_result *res, const struct pf_fit
   return PF_OK;
 }
 
+/* Which coordinates a stage randomises: those of the terms it adds (all of
+ * them in the first stage or an unstaged fit), site and solitary ones only
+ * in the first stage. */
+static void mark_fresh(struct run *R, const unsigned *is_new, int first) {
+  R->n_new_terms = 0;
+  R->first = first;
+  for (int i = 0; i < R->fp.n_terms; i++) R->n_new_terms += (int)is_new[R->fp.term_index[i]];
+  for (int i = 0; i < R->fp.n_coord; i++) {
+    int t = R->fp.coord[i].term;
+    R->fresh[i] = t >= 0 ? (int)is_new[R->fp.term_index[t]] : first;
+  }
+}
+
+/* One fit of params p (a stage, or the whole fit when final): global
+ * stage, polish, and for the final stage the whole report. */
+static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_new, int first,
+                                int final, const struct pf_fit_data *data, int n_data,
+                                const struct pf_fit_options *opt, struct pf_fit_result *res,
+                                long *evals, struct pf_error *err) {
+  struct run *R = calloc(1, sizeof *R);
+  struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
+  if (st == NULL) {
+    free(R);
+    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  }
+  R->opt = opt;
+  R->budget = opt->maxeval - *evals;
+  double rate = data[0].beat->rate_hz;
+  double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
+  enum pf_status s = fp_init(&R->fp, p, data, n_data, w_max, err);
+  R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
+  if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  if (s == PF_OK) mark_fresh(R, is_new, first);
+  int n_starts = 0;
+  if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
+  double y[PF_FIT_MAX_FREE], f = INFINITY;
+  if (s == PF_OK) {
+    polish_best(R, st, n_starts, y, &f, res);
+    start_stats(res, st, n_starts, R->fp.n_rows);
+    if (f < 1e29) f = ssr_at(y, R); /* the problem's state is the best point */
+    if (!(f < 1e29) || fp_write_params(&R->fp, &res->fitted) != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "no feasible point was found");
+    }
+  }
+  if (final && s == PF_OK && res->status != PF_FIT_FAILED) {
+    s = all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
+    if (s == PF_OK) s = uncertainty(res, &R->fp, data, n_data, f);
+    if (s == PF_OK && opt->profile_u_c) profile_u_c(R, res, y, f);
+    if (s != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "the fitted parameters cannot be evaluated");
+      s = PF_OK;
+    }
+  }
+  *evals += R->fp.evals;
+  fp_free(&R->fp);
+  free(R->r);
+  free(R);
+  free(st);
+  return s;
+}
+
+/* The parameters of stage k: every site keeps its first k terms. The
+ * values of terms, sites and P_s come from prev (the last stage's fit)
+ * where prev has them. is_new[t] marks the terms (indices of full) that
+ * the stage adds. Returns the largest term count of a site. */
+static int stage_params(const struct pf_params *full, const struct pf_params *prev, int k,
+                        struct pf_params *out, unsigned *is_new) {
+  *out = *full;
+  out->n_terms = 0;
+  int per_site[PF_MAX_SITES] = {0}, most = 0;
+  for (int t = 0; t < full->n_terms; t++) {
+    int s = full->term[t].site;
+    per_site[s]++;
+    most = per_site[s] > most ? per_site[s] : most;
+    is_new[t] = per_site[s] == k;
+    if (per_site[s] > k) continue;
+    out->term[out->n_terms] = full->term[t];
+    if (prev != NULL && per_site[s] < k)
+      for (int u = 0; u < prev->n_terms; u++)
+        if (strcmp(prev->term[u].name, full->term[t].name) == 0)
+          memcpy(out->term[out->n_terms].p, prev->term[u].p, sizeof prev->term[u].p);
+    out->n_terms++;
+  }
+  if (prev != NULL) {
+    out->sol = prev->sol;
+    for (int s = 0; s < full->n_sites; s++) out->site[s] = prev->site[s];
+  }
+  return most;
+}
+
 enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
                           int n_data, const struct pf_fit_options *opt,
                           struct pf_fit_result *res, struct pf_error *err) {
@@ -564,46 +675,36 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
     res->time_s = now_s() - t0;
     return PF_OK;
   }
-  struct run *R = calloc(1, sizeof *R);
-  struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
-  if (st == NULL) {
-    free(R);
-    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
-  }
-  R->opt = opt;
-  R->budget = opt->maxeval;
-  double rate = data[0].beat->rate_hz;
-  double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
-  enum pf_status s = fp_init(&R->fp, start, data, n_data, w_max, err);
-  R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
-  if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
-  int n_starts = 0;
-  if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
-  double y[PF_FIT_MAX_FREE], f = INFINITY;
-  if (s == PF_OK) {
-    polish_best(R, st, n_starts, y, &f, res);
-    start_stats(res, st, n_starts, R->fp.n_rows);
-    if (f < 1e29) f = ssr_at(y, R); /* the problem's state is the best point */
-    if (!(f < 1e29) || fp_write_params(&R->fp, &res->fitted) != PF_OK) {
-      res->status = PF_FIT_FAILED;
-      snprintf(res->message, sizeof res->message, "no feasible point was found");
+  /* Term by term: a site's terms are added one stage at a time, each stage
+   * starting from the last one's fit and randomising only the new term. */
+  unsigned is_new[PF_MAX_TERMS] = {0};
+  struct pf_params *sub = malloc(sizeof *sub), *prev = malloc(sizeof *prev);
+  struct pf_fit_result *tmp = pf_fit_result_alloc();
+  long evals = 0;
+  enum pf_status s = sub && prev && tmp ? PF_OK : PF_ERR_NOMEM;
+  int stages = s == PF_OK ? stage_params(start, NULL, 1, sub, is_new) : 0;
+  if (!opt->staged) stages = 1;
+  for (int k = 1; k <= stages && s == PF_OK; k++) {
+    int final = k == stages;
+    if (final && !opt->staged) {
+      *sub = *start;
+      for (int t = 0; t < start->n_terms; t++) is_new[t] = 1;
+    } else {
+      stage_params(start, k > 1 ? prev : NULL, k, sub, is_new);
     }
-  }
-  if (s == PF_OK && res->status != PF_FIT_FAILED) {
-    s = all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
-    if (s == PF_OK) s = uncertainty(res, &R->fp, data, n_data, f);
-    if (s == PF_OK && opt->profile_u_c) profile_u_c(R, res, y, f);
-    if (s != PF_OK) {
-      res->status = PF_FIT_FAILED;
-      snprintf(res->message, sizeof res->message, "the fitted parameters cannot be evaluated");
-      s = PF_OK;
+    struct pf_fit_result *r = final ? res : tmp;
+    s = run_stage(sub, is_new, k == 1, final, data, n_data, opt, r, &evals, err);
+    if (s == PF_OK && !final && tmp->status == PF_FIT_FAILED) {
+      *res = *tmp;
+      break;
     }
+    if (s == PF_OK && !final) *prev = tmp->fitted;
   }
-  res->evaluations = R->fp.evals;
+  if (s == PF_ERR_NOMEM && !(sub && prev && tmp)) pf_error_set(err, s, NULL, 0, "out of memory");
+  free(sub);
+  free(prev);
+  pf_fit_result_free(tmp);
+  res->evaluations = evals;
   res->time_s = now_s() - t0;
-  fp_free(&R->fp);
-  free(R->r);
-  free(R);
-  free(st);
   return s;
 }

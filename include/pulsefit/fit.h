@@ -37,6 +37,7 @@ struct pf_fit_options {
   double max_omega_rad_s;       /* cap on eps_b/(2 t_b); 0 = Nyquist/8 */
   int dense_factor;             /* dense check grid factor (>= 8) */
   int profile_u_c;              /* 1: profile-likelihood interval of u_c */
+  int staged;                   /* 1: add each site's terms one stage at a time */
 };
 
 void pf_fit_options_init(struct pf_fit_options *o);
