@@ -150,6 +150,31 @@ static int cmp_start(const void *a, const void *b) {
   return (fa > fb) - (fa < fb);
 }
 
+/* The start points: the parameter file's values, then the best of
+ * SCREEN_PER_START random points per remaining start (screened by one
+ * evaluation each: cheap, and far better than blind starts in a landscape
+ * as multi-modal as the oscillation phase and front time make it). */
+#define SCREEN_PER_START 16
+static void screen(struct run *R, struct start *st, int n_starts, unsigned long long *seed) {
+  fp_start_unit(&R->fp, st[0].y);
+  int m = n_starts - 1, n = R->fp.n_coord;
+  if (m <= 0) return;
+  int total = m * SCREEN_PER_START;
+  struct start *pool = malloc(sizeof *pool * (size_t)total);
+  if (pool == NULL) { /* fall back to blind starts */
+    for (int s = 1; s < n_starts; s++) random_start(&R->fp, R->fresh, seed, st[s].y);
+    return;
+  }
+  for (int i = 0; i < total; i++) {
+    random_start(&R->fp, R->fresh, seed, pool[i].y);
+    pool[i].f = ssr_at(pool[i].y, R);
+  }
+  R->budget -= total;
+  qsort(pool, (size_t)total, sizeof *pool, cmp_start);
+  for (int s = 1; s < n_starts; s++) memcpy(st[s].y, pool[s - 1].y, sizeof(double) * (size_t)n);
+  free(pool);
+}
+
 /* Global stage: n starts, each a local NLopt run (or one global run). */
 static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
                                    struct pf_error *err) {
@@ -160,9 +185,8 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   int global = pf_optim_is_global(o->algorithm);
   if (global) n_starts = 1;
   unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
+  screen(R, st, n_starts, &seed);
   for (int s = 0; s < n_starts; s++) {
-    if (s == 0) fp_start_unit(&R->fp, st[s].y);
-    else random_start(&R->fp, R->fresh, &seed, st[s].y);
     struct pf_optim_result res = {0};
     int budget = global ? (int)fmin(R->budget, 400.0 * (n + 1)) : local;
     if (n == 0) {
