@@ -10,6 +10,7 @@
 
 #include "helpers.h"
 #include "pulsefit/fit.h"
+#include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 
 #define RECOVERY "tests/data/recovery-aorta.ini"
@@ -202,6 +203,38 @@ static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
   free(p);
 }
 
+/* A fast version of the recovery study of docs/validation.md (40 trials
+ * there): 8 seeded replicates at 128 Hz with 0.5 mmHg noise, fitted from
+ * perturbed starts. The reference is the generating parameter set. */
+static void test_recovery_study_recovers_u_c_within_5_percent(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_recover_opts o = {.trials = 8, .rate_hz = 128, .duration_s = 0.8,
+                              .noise_mmhg = 0.5, .seed = 1, .perturb = 0.2};
+  pf_fit_options_init(&o.fit);
+  o.fit.profile_u_c = 0;
+  struct pf_recover_result *r = malloc(sizeof *r);
+  struct pf_error err;
+  assert_int_equal(pf_recover_run(p, 0, &o, r, &err), PF_OK);
+  assert_int_equal(r->ok, 8);
+  int covered = 0, total = 0;
+  for (int k = 0; k < r->n_param; k++) {
+    if (strcmp(r->param[k].qname, "aorta.u_c") == 0) {
+      assert_true(r->param[k].within5 >= 7);  /* >= 90% of 8, rounded down */
+      assert_true(r->param[k].covered >= 7);
+    }
+    covered += r->param[k].covered;
+    total += r->ok;
+  }
+  /* Coverage of the 95% CIs over all free parameters: nominal 95%; the
+   * Wald intervals of the strongly nonlinear ones (kappa, gamma, t_s)
+   * undercover (docs/validation.md), so the fast test asks for 70%. */
+  assert_true(covered >= 0.70 * total);
+  assert_true(r->rmse_mmhg_median > 0.4 && r->rmse_mmhg_median < 0.55);
+  free(r);
+  free(p);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   const struct CMUnitTest tests[] = {
@@ -213,6 +246,7 @@ int main(void) {
       cmocka_unit_test(test_pulmonary_pressure_is_not_systemic),
       cmocka_unit_test(test_no_free_parameter_is_invalid_input),
       cmocka_unit_test(test_kappa_bounds_above_the_data_rate_are_refused),
+      cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
