@@ -223,6 +223,15 @@ static enum pf_status on_row(void *user, long line, size_t n,
     }
     if (hdr) return PF_OK;
   }
+  /* More (non-blank) fields than the first row: most often a comma used as
+   * the decimal mark in a comma-separated file ("0,008,43,5"), which would
+   * otherwise be read as other numbers. */
+  for (size_t i = st->n_cols; i < n; i++)
+    if (!pf_blank(f[i]))
+      return pf_error_set(err, PF_ERR_PARSE, st->path, line,
+                          "the row has %zu fields, the first row %zu (a comma used "
+                          "as the decimal mark? write '.' or separate with ';')",
+                          n, st->n_cols);
   double t = 0, p;
   enum pf_status r = PF_OK;
   if (st->tcol >= 0) r = cell(st, n, f, st->tcol, st->tname, line, &t, err);

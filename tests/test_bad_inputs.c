@@ -41,7 +41,7 @@ static const struct bad_case cases[] = {
     {"nan.csv", INSPECT, 3, ":121: pressure_mmHg cell 'nan' is not a finite number"},
     {"inf.csv", INSPECT, 3, ":121: pressure_mmHg cell 'inf' is not a finite number"},
     {"1e999.csv", INSPECT, 3, ":121: pressure_mmHg cell '1e999' is not a finite number"},
-    {"decimal-comma.csv", INSPECT, 3, ":3: duplicate timestamp t = 0 s (also at line 2)"},
+    {"decimal-comma.csv", INSPECT, 3, ":2: the row has 4 fields, the first row 2 (a comma used as the decimal mark?"},
     {"time-not-increasing.csv", INSPECT, 3, ":202: time is not increasing: t = 1.99 s after 2 s"},
     {"one-column.csv", INSPECT, 3, "no time column: give the sampling rate with --rate HZ"},
     {"pwa-rate-zero_pwa.txt", INSPECT, 3, "sampling rate of 0 Hz; it must be positive"},
