@@ -21,6 +21,7 @@ static const struct cli_opt fit_opts[] = {
     {"maxeval", 0, "N", "cap on model evaluations (default 200000)"},
     {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
     {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
+    {"no-stages", 0, NULL, "fit all terms at once instead of term by term"},
     {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"},
     {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},
     {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"},
@@ -76,6 +77,7 @@ static int handle(void *user, const char *name, const char *arg) {
   else if (strcmp(name, "output") == 0) a->outdir = arg;
   else if (strcmp(name, "quiet") == 0) a->quiet = 1;
   else if (strcmp(name, "no-profile") == 0) a->fo.profile_u_c = 0;
+  else if (strcmp(name, "no-stages") == 0) a->fo.staged = 0;
   else if (strcmp(name, "signal") == 0) a->ro.signal = arg;
   else if (strcmp(name, "format") == 0) r = parse_format(a, arg);
   else if (strcmp(name, "seed") == 0) { if (!(r = parse_count_opt(name, arg, 0, &v))) a->fo.seed = (unsigned long)v; }
