@@ -237,6 +237,36 @@ static void test_a_wfdb_data_file_that_is_a_device_is_refused(void **state) {
   unlink(hea);
 }
 
+/* An output that names the input is a usage error (exit 2) and the input
+ * keeps its bytes: outputs never overwrite an input file. */
+static void test_an_output_naming_the_input_is_refused(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir();
+  char csv[256], ini[256], cmd[700];
+  snprintf(csv, sizeof csv, "%s/in.csv", dir);
+  snprintf(ini, sizeof ini, "%s/in.ini", dir);
+  snprintf(cmd, sizeof cmd, "cp " BAD "crlf.csv %s && cp fits/aorta.ini %s", csv, ini);
+  assert_int_equal(system(cmd), 0);
+  size_t n0, n1, m0, m1;
+  char *c0 = slurp(csv, &n0), *i0 = slurp(ini, &m0);
+  struct pf_run r = pf_run_cli("inspect", csv, "--beat-out", csv, NULL);
+  assert_int_equal(r.status, 2);
+  assert_non_null(strstr(r.err, "would overwrite the input"));
+  pf_run_free(&r);
+  r = pf_run_cli("model", ini, "-o", ini, NULL);
+  assert_int_equal(r.status, 2);
+  assert_non_null(strstr(r.err, "would overwrite the parameter file"));
+  pf_run_free(&r);
+  char *c1 = slurp(csv, &n1), *i1 = slurp(ini, &m1);
+  assert_true(n0 == n1 && memcmp(c0, c1, n0) == 0);
+  assert_true(m0 == m1 && memcmp(i0, i1, m0) == 0);
+  assert_int_equal(entries(dir), 2);
+  free(c0);
+  free(c1);
+  free(i0);
+  free(i1);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_each_catalogue_file_fails_cleanly_or_reads),
@@ -244,6 +274,7 @@ int main(void) {
       cmocka_unit_test(test_a_million_columns_is_one_clear_error),
       cmocka_unit_test(test_a_2_gb_file_is_refused_with_bounded_memory),
       cmocka_unit_test(test_a_wfdb_data_file_that_is_a_device_is_refused),
+      cmocka_unit_test(test_an_output_naming_the_input_is_refused),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
