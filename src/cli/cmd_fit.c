@@ -17,7 +17,7 @@ static const struct cli_opt fit_opts[] = {
     {"output", 'o', "DIR", "output directory (created if missing); required"},
     {"seed", 0, "N", "seed of the start points (default 1)"},
     {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
-    {"starts", 0, "N", "multi-start count (default 8 + 8 per term)"},
+    {"starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 after the first stage)"},
     {"maxeval", 0, "N", "cap on model evaluations (default 200000)"},
     {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
     {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
