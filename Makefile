@@ -145,6 +145,19 @@ bench-peer: $(BIN)
 bench-input: $(BUILD)/bench/bench_input
 	$(BUILD)/bench/bench_input ../shared/datasets/raw/physionet-mimicdb/03700181 20
 
+# Batch: N synthetic recordings fitted with -j 1 and -j 2 in one run (files/s,
+# speed-up, peak RSS at 50 and N files; docs/scaling.md). REPEAT pairs.
+BENCH_BATCH_FILES  ?= 200
+BENCH_BATCH_REPEAT ?= 1
+.PHONY: bench-batch slurm-selftest
+bench-batch: $(BIN)
+	tests/bench/bench_batch.sh $(BIN) $(BENCH_BATCH_FILES) $(BENCH_BATCH_REPEAT)
+
+# A one-node Slurm from Debian's slurm-wlm and munge runs a sharded batch as a
+# job array and a merge job (root; about 15 s; docs/scaling.md).
+slurm-selftest: $(BIN)
+	PULSEFIT=$(abspath $(BIN)) scripts/slurm/selftest.sh
+
 # make install [PREFIX=/usr/local] [DESTDIR=]: the binary, libpulsefit.a with
 # the public headers and pulsefit.pc, and the man page generated from the
 # option tables (pulsefit --man). make uninstall removes exactly those.
