@@ -79,6 +79,10 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
                                    const struct batch_summary_info *info,
                                    struct pf_error *err);
 
+/* Creates directory dir and any missing parents (mkdir -p). PF_ERR_IO (err
+ * names the directory) when one cannot be made or is not a directory. */
+enum pf_status batch_make_dirs(const char *dir, struct pf_error *err);
+
 /* 1 when the cells of column key are text in JSON (id, files, status,
  * message, stem, outputs, *_sha256, *_method), 0 when numbers. */
 int batch_text_column(const char *key);

@@ -9,6 +9,7 @@
 
 #include "batch.h"
 #include "pulsefit/csvio.h"
+#include "pulsefit/fit_job.h"
 #include "pulsefit/indices.h"
 #include "pulsefit/output.h"
 
@@ -408,4 +409,18 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
   }
   batch_row_clear(&header);
   return st;
+}
+
+enum pf_status batch_make_dirs(const char *dir, struct pf_error *err) {
+  char p[4096];
+  if (snprintf(p, sizeof p, "%s", dir) >= (int)sizeof p)
+    return pf_error_set(err, PF_ERR_IO, dir, 0, "path too long");
+  for (char *c = p + 1; *c; c++) {
+    if (*c != '/') continue;
+    *c = '\0';
+    enum pf_status st = pf_fit_job_ensure_dir(p, err);
+    *c = '/';
+    if (st != PF_OK) return st;
+  }
+  return pf_fit_job_ensure_dir(p, err);
 }

@@ -23,7 +23,7 @@
 
 static const struct cli_opt batch_opts[] = {
     {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
-    {"output", 'o', "DIR", "output directory (created if missing); required"},
+    {"output", 'o', "DIR", "output directory (created, with its parents, if missing); required"},
     {"pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
     {"recursive", 'r', NULL, "descend into subdirectories"},
     {"manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
@@ -509,7 +509,7 @@ static int check_args(const struct batch_args *a, int n_pos) {
 /* Runs the batch once the inputs are known. Returns an exit code. */
 static int run_list(struct batch_ctx *c) {
   struct pf_error err = {0};
-  if (pf_fit_job_ensure_dir(c->a->outdir, &err) != PF_OK) {
+  if (batch_make_dirs(c->a->outdir, &err) != PF_OK) {
     cli_fail(PF_ERR_IO, &err);
     return CLI_EXIT_RUNTIME;
   }

@@ -19,7 +19,7 @@
 #include "pulsefit/output.h"
 
 static const struct cli_opt merge_opts[] = {
-    {"output", 'o', "DIR", "the merged output directory (created if missing); required"},
+    {"output", 'o', "DIR", "the merged output directory (created, with its parents, if missing); required"},
     {"move", 0, NULL, "move the per-id directories instead of copying (consumes the inputs)"},
     {"partial", 0, NULL, "merge even when some shards of K/N are missing"},
     {"quiet", 'q', NULL, "print nothing but errors"},
@@ -231,7 +231,7 @@ static int merge_into(const struct merge_args *a, const struct shard *sh, int m,
                       const struct entries *l) {
   struct pf_error err = {0};
   char **rows = calloc(l->n + 1, sizeof *rows);
-  enum pf_status st = rows ? pf_fit_job_ensure_dir(a->out, &err) : PF_ERR_NOMEM;
+  enum pf_status st = rows ? batch_make_dirs(a->out, &err) : PF_ERR_NOMEM;
   char src[4400], dst[4400];
   for (size_t i = 0; i < l->n && st == PF_OK; i++) {
     snprintf(src, sizeof src, "%s/%s", sh[l->e[i].shard].dir, l->e[i].id);
