@@ -203,6 +203,33 @@ static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
   free(p);
 }
 
+/* model-notes §2: L enters the pressure only through c L (Eq. 38), so a
+ * fit with both free has a flat direction, which must be reported and
+ * its parameters not presented as recovered. */
+static void test_flat_direction_c_with_L_is_reported(void **state) {
+  (void)state;
+  struct pf_params *truth = load(RECOVERY), *p = load(RECOVERY);
+  struct pf_param *L = pf_params_find(p, "F.L", NULL);
+  L->is_free = 1;
+  L->lo = 0.2;
+  L->hi = 5;
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(truth, 0, 128, 0.8, 0.3, 4, &b, &err), PF_OK);
+  struct pf_fit_result *r = fit_one(p, b, 4, 0);
+  assert_int_equal(r->status, PF_FIT_OK);
+  assert_non_null(strstr(r->degeneracy, "F.c"));
+  assert_non_null(strstr(r->degeneracy, "F.L"));
+  assert_true(isnan(param(r, "F.c")->stderr_));
+  assert_true(isnan(param(r, "F.L")->stderr_));
+  /* u_c is not part of the flat direction. */
+  assert_true(isfinite(param(r, "aorta.u_c")->stderr_));
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+  free(truth);
+}
+
 /* A fast version of the recovery study of docs/validation.md (40 trials
  * there): 8 seeded replicates at 128 Hz with 0.5 mmHg noise, fitted from
  * perturbed starts. The reference is the generating parameter set. */
@@ -246,6 +273,7 @@ int main(void) {
       cmocka_unit_test(test_pulmonary_pressure_is_not_systemic),
       cmocka_unit_test(test_no_free_parameter_is_invalid_input),
       cmocka_unit_test(test_kappa_bounds_above_the_data_rate_are_refused),
+      cmocka_unit_test(test_flat_direction_c_with_L_is_reported),
       cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
