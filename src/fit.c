@@ -154,7 +154,7 @@ static int cmp_start(const void *a, const void *b) {
  * SCREEN_PER_START random points per remaining start (screened by one
  * evaluation each: cheap, and far better than blind starts in a landscape
  * as multi-modal as the oscillation phase and front time make it). */
-#define SCREEN_PER_START 16
+#define SCREEN_PER_START 64
 static void screen(struct run *R, struct start *st, int n_starts, unsigned long long *seed) {
   fp_start_unit(&R->fp, st[0].y);
   int m = n_starts - 1, n = R->fp.n_coord;

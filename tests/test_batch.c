@@ -193,7 +193,7 @@ static void test_batch_j1_and_j2_give_identical_outputs(void **state) {
   assert_int_equal(r1.status, 4);
   assert_int_equal(r2.status, 4);
   for (int i = 0; i < 3; i++) {
-    char id[8];
+    char id[16];
     snprintf(id, sizeof id, "g%d", i);
     assert_same_outputs(o1, o2, id);
   }
