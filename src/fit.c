@@ -56,6 +56,7 @@ struct run {
   int fresh[PF_FIT_MAX_FREE];   /* 1: coordinate randomised in random starts */
   int n_new_terms;              /* terms added in this stage (for the start count) */
   int first;                    /* 1 in the first stage */
+  int final;                    /* 1 in the last stage (the reported fit) */
   const struct pf_fit_options *opt; /* options */
   double *r;                    /* residual scratch, n_rows */
   long budget;                  /* evaluations left */
@@ -397,7 +398,7 @@ static double ssr_with_uc(struct run *R, struct fp_linear *l, double u, const do
   l->param->value = u;
   char why[64];
   int ok;
-  double f = polish(R, y, 20, why, sizeof why, &ok);
+  double f = polish(R, y, 15, why, sizeof why, &ok);
   l->free = 1;
   l->param->value = keep;
   return f;
@@ -407,9 +408,11 @@ static double ssr_with_uc(struct run *R, struct fp_linear *l, double u, const do
  * until the sum of squares passes thr, then bisection. */
 static double profile_end(struct run *R, struct fp_linear *l, double u0, double step,
                           double dir, double thr, const double *y0) {
+  /* For a quadratic sum of squares the end is at about 2 step (step =
+   * stderr): bracket it from 1.5 step outwards, then bisect. */
   double inside = u0, outside = NAN, bound = dir > 0 ? l->hi : l->lo;
-  for (int k = 0; k < 8; k++) {
-    double u = u0 + dir * step * pow(2.0, k);
+  for (int k = 0; k < 6; k++) {
+    double u = u0 + dir * step * 1.5 * pow(2.0, k);
     if ((dir > 0 && u >= bound) || (dir < 0 && u <= bound)) {
       if (ssr_with_uc(R, l, bound, y0) <= thr) return bound;
       outside = bound;
@@ -422,7 +425,7 @@ static double profile_end(struct run *R, struct fp_linear *l, double u0, double 
     inside = u;
   }
   if (isnan(outside)) return NAN;
-  for (int k = 0; k < 5; k++) {
+  for (int k = 0; k < 4; k++) {
     double mid = 0.5 * (inside + outside);
     if (ssr_with_uc(R, l, mid, y0) > thr) outside = mid;
     else inside = mid;
@@ -516,6 +519,7 @@ static int cmp_cand(const void *a, const void *b) {
 static void polish_best(struct run *R, struct start *st, int n_starts, double *y_best,
                         double *f_best, struct pf_fit_result *res) {
   int K = R->opt->polish_count < n_starts ? R->opt->polish_count : n_starts;
+  if (!R->final && K > 3) K = 3; /* an intermediate stage only seeds the next */
   if (K < 1) K = 1;
   if (K > 16) K = 16;
   int n = R->fp.n_coord, m = 0;
@@ -626,6 +630,7 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
   R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
   if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   if (s == PF_OK) mark_fresh(R, is_new, first);
+  R->final = final;
   int n_starts = 0;
   if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
   double y[PF_FIT_MAX_FREE], f = INFINITY;

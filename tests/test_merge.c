@@ -130,7 +130,7 @@ static void test_merge_of_three_shards_equals_the_unsharded_run(void **state) {
   struct pf_run u = pf_run_cli("batch", dir, "--params", AORTA, "-o", ref, FAST, "-j", "2", NULL);
   assert_int_equal(u.status, 4);
   const char *sh[3];
-  char spec[3][8], *ids[3];
+  char spec[3][16], *ids[3];
   size_t total = 0;
   int nonempty = 0;
   for (int k = 0; k < 3; k++) {
@@ -196,7 +196,7 @@ static void test_shards_depend_on_the_relative_path_not_on_dir(void **state) {
   assert_int_equal(system(cmd), 0);
   size_t total = 0;
   for (int k = 1; k <= 3; k++) {
-    char spec[8];
+    char spec[16];
     snprintf(spec, sizeof spec, "%d/3", k);
     const char *o1 = pf_test_temp_dir(), *o2 = pf_test_temp_dir();
     struct pf_run r1 = pf_run_cli("batch", a, "--params", AORTA, "-o", o1, "--shard", spec, "-q", NULL);
@@ -213,7 +213,7 @@ static void test_shards_depend_on_the_relative_path_not_on_dir(void **state) {
 /* Three shards of 12 corrupt files (fast: every row is an error). */
 static void make_shards(const char *dir, const char *sh[3], const char *seed) {
   for (int k = 0; k < 3; k++) {
-    char spec[8];
+    char spec[16];
     snprintf(spec, sizeof spec, "%d/3", k + 1);
     sh[k] = pf_test_temp_dir();
     struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", sh[k], "--shard", spec,
