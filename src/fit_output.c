@@ -337,6 +337,30 @@ enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
   return st;
 }
 
+/* Widens the fit bounds of a free parameter whose fitted value left them
+ * (a mapped c, gamma or kappa can: fitting.md), so the file stays a valid
+ * input that regenerates the fitted curve; the report flags the value. */
+static void widen(struct pf_param *q) {
+  if (!q->is_free) return;
+  if (q->value < q->lo) q->lo = q->value;
+  if (q->value > q->hi) q->hi = q->value;
+}
+
+/* STEM.ini: the fitted parameters as a parameter file. */
+static enum pf_status write_fitted_ini(FILE *f, const struct pf_fit_result *res) {
+  struct pf_params *p = malloc(sizeof *p);
+  if (p == NULL) return PF_ERR_NOMEM;
+  *p = res->fitted;
+  for (int s = 0; s < p->n_sites; s++)
+    for (int k = 0; k < PF_SITE_NKEYS; k++) widen(&p->site[s].p[k]);
+  for (int k = 0; k < PF_SOL_NKEYS; k++) widen(&p->sol.p[k]);
+  for (int t = 0; t < p->n_terms; t++)
+    for (int k = 0; k < PF_TERM_NKEYS; k++) widen(&p->term[t].p[k]);
+  enum pf_status st = pf_params_write(p, f);
+  free(p);
+  return st;
+}
+
 /* Writes one output through a temporary file. */
 static enum pf_status write_one(const char *path, const struct pf_fit_result *res,
                                 const struct pf_fit_run_info *info, int kind,
@@ -345,7 +369,7 @@ static enum pf_status write_one(const char *path, const struct pf_fit_result *re
   enum pf_status st = pf_out_open(&o, path, err);
   if (st != PF_OK) return st;
   if (kind == 0) st = pf_fit_write_report(o.f, res, info);
-  else if (kind == 1) st = pf_params_write(&res->fitted, o.f);
+  else if (kind == 1) st = write_fitted_ini(o.f, res);
   else st = pf_fit_write_residuals(o.f, res, info);
   if (st != PF_OK) {
     pf_out_abort(&o);

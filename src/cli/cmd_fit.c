@@ -149,7 +149,7 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   for (int i = 0; i < res->n_free; i++) {
     const struct pf_fit_param *p = &res->param[i];
     fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %s%s\n", p->qname, p->value, p->stderr_,
-            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->at_bound ? "  (at bound)" : "");
+            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: see docs/fitting.md)" : p->at_bound ? "  (at bound)" : "");
   }
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
   fprintf(f, "starts %d (%d at the best optimum), %ld evaluations, %.2f s\n", res->starts,
