@@ -49,6 +49,7 @@ static void accumulate(struct pf_recover_result *res, const struct pf_fit_result
     double e = fr->param[k].value - rp->truth;
     rp->mean += fr->param[k].value;
     rp->rmse += e * e;
+    rp->mean_stderr += isfinite(fr->param[k].stderr_) ? fr->param[k].stderr_ : 0.0;
     rp->covered += fr->param[k].ci95_lo <= rp->truth && rp->truth <= fr->param[k].ci95_hi;
     rp->within5 += fabs(e) <= 0.05 * fabs(rp->truth);
   }
@@ -88,6 +89,7 @@ enum pf_status pf_recover_run(const struct pf_params *p, int site,
     res->param[k].mean /= res->ok;
     res->param[k].bias = res->param[k].mean - res->param[k].truth;
     res->param[k].rmse = sqrt(res->param[k].rmse / res->ok);
+    res->param[k].mean_stderr /= res->ok;
   }
   if (res->ok > 0) {
     qsort(rm, (size_t)res->ok, sizeof *rm, cmp_double);

@@ -24,6 +24,7 @@ struct pf_recover_param {
   double mean;                  /* mean estimate over converged trials */
   double bias;                  /* mean - truth */
   double rmse;                  /* RMS of estimate - truth */
+  double mean_stderr;           /* mean reported standard error (calibration: ~ rmse) */
   int covered;                  /* trials whose 95% CI holds the truth */
   int within5;                  /* trials within 5% of the truth */
 };
