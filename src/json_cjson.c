@@ -80,16 +80,20 @@ void pf_json_free(struct pf_json *j) { cJSON_Delete(node(j)); }
 static enum pf_status slurp(const char *path, char **text, size_t *len, struct pf_error *err) {
   FILE *f = fopen(path, "rb");
   if (f == NULL) return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  size_t cap = 1 << 14, n = 0;
+  size_t cap = 1 << 14, n = 0, got = 1;
   char *buf = malloc(cap);
-  for (size_t got = 1; buf != NULL && got > 0;) {
+  while (buf != NULL && got > 0) {
     if (n + 1 == cap) {
-      char *nb = realloc(buf, cap *= 2);
-      if (nb == NULL) free(buf);
+      char *nb = realloc(buf, 2 * cap);
+      if (nb == NULL) {
+        free(buf);
+        fclose(f);
+        return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+      }
       buf = nb;
-      if (buf == NULL) break;
+      cap *= 2;
     }
-    got = fread(buf + n, 1, cap - n - 1, f);
+    got = fread(&buf[n], 1, cap - n - 1, f);
     n += got;
   }
   int bad = ferror(f);

@@ -114,7 +114,7 @@ struct index_run {
   long rows;                  /* summary rows read */
   int first;                  /* 1 before the first JSON row */
   struct index_points pts;    /* the rows, for the statistics and the plot */
-  struct pf_error *err;       /* where failures go */
+  struct pf_error err[1];     /* the failure, if any */
 };
 
 /* The number in column key of row (NaN when absent or empty). */
@@ -269,7 +269,8 @@ static enum pf_status on_row(void *user, const struct batch_row *row) {
   char site[INDEX_MAX_SITES][PF_NAME_MAX];
   int n = row_sites(r, row, site, INDEX_MAX_SITES);
   struct line *l = malloc(sizeof *l);
-  enum pf_status st = l ? PF_OK : pf_error_set(r->err, PF_ERR_NOMEM, r->summary, 0, "out of memory");
+  if (l == NULL) return pf_error_set(r->err, PF_ERR_NOMEM, r->summary, 0, "out of memory");
+  enum pf_status st = PF_OK;
   for (int k = 0; k < n && st == PF_OK; k++) {
     st = fill_line(r, row, site[k], l);
     if (st == PF_OK) st = write_line(r, l);
@@ -400,12 +401,10 @@ static enum pf_status write_tail(struct index_run *r) {
 
 /* Reads the summary into the open table. Returns an exit code. */
 static int fill_table(struct index_run *r) {
-  struct pf_error err = {0};
-  r->err = &err;
   enum pf_status st = write_head(r);
-  if (st == PF_OK) st = batch_table_read(r->summary, on_row, r, &err);
+  if (st == PF_OK) st = batch_table_read(r->summary, on_row, r, r->err);
   if (st == PF_OK) st = write_tail(r);
-  return st == PF_OK ? -1 : cli_fail(st, &err);
+  return st == PF_OK ? -1 : cli_fail(st, r->err);
 }
 
 /* Where the table goes (a path, or "-"). */
