@@ -3,7 +3,9 @@
 # and prints the markdown table of docs/validation.md: PWDB aortic-root
 # beats with fits/aorta.ini (1 term, resampled from 500 Hz to 128 Hz) and
 # the MIMIC arterial-line (ABP) recordings with fits/radial.ini (3 terms,
-# 125 Hz, ensemble-averaged beat), plus the medians the issue's bars use.
+# 125 Hz, ensemble-averaged beat): the WFDB records 041s01, 041s02 (8 s)
+# and 03700181 (600 s), and the 0-10 s CSV of 037; plus the medians the
+# issue's bars use.
 # Usage: scripts/validate.sh [OUTDIR]   (default: a temporary directory)
 set -eu
 cd "$(dirname "$0")/.."
@@ -13,8 +15,8 @@ out=${1:-$(mktemp -d)}
 mkdir -p "$out"
 rows=$out/rows.txt
 : >"$rows"
-fit() { # preset group file
-  "$bin" fit "$3" --params "$1" -o "$out/$2" --quiet || [ $? -eq 4 ]
+fit() { # preset group file [options]
+  "$bin" fit "$3" --params "$1" -o "$out/$2" --quiet "${@:4}" || [ $? -eq 4 ]
   /usr/bin/python3 - "$out/$2/$(basename "${3%.*}").json" "$2" >>"$rows" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -28,9 +30,10 @@ print("%s|%s|%s|%d|%.3f|%.3f|%.3f|%.3f|%.4f|%.3g [%.3g, %.3g]|%d|%.2f" % (
 PY
 }
 for f in "$shared"/pwdb-sample/per_subject/*.csv; do fit fits/aorta.ini pwdb "$f"; done
-for f in 041s01_ABP.csv 041s02_ABP.csv 03700181_ABP_0-10s.csv; do
-  fit fits/radial.ini mimic "$shared/physionet-mimicdb/$f"
+for f in 041s01.hea 041s02.hea 03700181.hea; do   # the WFDB records, ABP signal
+  fit fits/radial.ini mimic "$shared/physionet-mimicdb/$f" --signal ABP
 done
+fit fits/radial.ini mimic "$shared/physionet-mimicdb/03700181_ABP_0-10s.csv"
 echo "| set | recording | status | samples | RMSE (mmHg) | max abs residual | dense-grid max dev | dense - max residual | R² | u_c (m/s) [95% CI] | evaluations | time (s) |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 sed 's/|/ | /g; s/^/| /; s/$/ |/' "$rows"
