@@ -34,7 +34,7 @@ LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
 .PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer clean format lint install uninstall \
-        fuzz fuzz-smoke FORCE
+        fuzz fuzz-smoke fuzz-cov FORCE
 all: $(BIN)
 
 $(LIB): $(LIB_OBJ)
@@ -121,6 +121,30 @@ fuzz: $(FUZZ_BIN)
 
 fuzz-smoke:
 	$(MAKE) fuzz FUZZ_SECONDS=30
+
+# Line and region coverage (llvm-cov) of each reader reached by its corpus
+# ($(FUZZ_BUILD)/corpus/T from `make fuzz`, plus the seeds), each input run
+# once: the figures of docs/reliability.md.
+FUZZ_COV ?= $(BUILD)/fuzz-cov
+fuzz-cov:
+	$(MAKE) CC=clang BUILD=$(FUZZ_COV) OPT="-O0 -g" \
+	  EXTRA_CFLAGS="-fsanitize=fuzzer-no-link -fprofile-instr-generate -fcoverage-mapping" \
+	  $(FUZZ_COV)/libpulsefit.a
+	@for t in $(FUZZ_TARGETS); do \
+	  case $$t in params) f="src/params_ini.c src/params.c";; \
+	    csv) f="src/wave_csv.c src/csv_io.c src/waveform.c src/beat.c";; \
+	    sphygmocor) f="src/wave_sphygmocor.c src/csv_io.c src/waveform.c";; \
+	    wfdb) f="src/wave_wfdb.c src/waveform.c";; esac; \
+	  clang -std=c11 -O0 -g -D_XOPEN_SOURCE=700 -Iinclude -Isrc -fsanitize=fuzzer \
+	    -fprofile-instr-generate -fcoverage-mapping -o $(FUZZ_COV)/cov_$$t \
+	    tests/fuzz/fuzz_$$t.c $(FUZZ_COV)/libpulsefit.a $(LDLIBS) || exit 1; \
+	  mkdir -p $(FUZZ_BUILD)/corpus/$$t; \
+	  LLVM_PROFILE_FILE=$(FUZZ_COV)/$$t.profraw $(FUZZ_COV)/cov_$$t -runs=0 \
+	    $(FUZZ_BUILD)/corpus/$$t tests/fuzz/corpus/$$t 2>/dev/null || exit 1; \
+	  llvm-profdata merge -o $(FUZZ_COV)/$$t.profdata $(FUZZ_COV)/$$t.profraw; \
+	  echo "== $$t"; llvm-cov report $(FUZZ_COV)/cov_$$t \
+	    -instr-profile=$(FUZZ_COV)/$$t.profdata $$f | cut -c1-200; \
+	done
 
 FORCE:
 
