@@ -95,5 +95,14 @@ int main(void) {
       cmocka_unit_test(test_sphygmocor_regressions_fail_cleanly),
       cmocka_unit_test(test_wfdb_regressions_fail_cleanly),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  int failed = cmocka_run_group_tests(tests, NULL, NULL);
+  /* the harnesses' scratch directory and its files */
+  const char *names[] = {"in.csv", "in_pwa.txt", "r.hea", "r.dat"};
+  char path[256];
+  for (int i = 0; i < 4; i++) {
+    snprintf(path, sizeof path, "%s/%s", pf_fuzz_dir(), names[i]);
+    unlink(path);
+  }
+  rmdir(pf_fuzz_dir());
+  return failed;
 }
