@@ -9,7 +9,9 @@
 #   tests/bench/bench_batch.sh PULSEFIT [N_FILES] [REPEAT]
 #
 # REPEAT > 1 runs the -j 1 / -j 2 pair again (other jobs on the machine make
-# single runs noisy) and reports each pair and the median speed-up.
+# single runs noisy) and reports each pair and the median speed-up. Each
+# pair is bracketed by a measure of the free cores (two busy loops): a
+# speed-up measured with fewer than ~1.9 free cores says little.
 set -u
 bin=$(readlink -f "$1")
 n=${2:-200}
@@ -40,10 +42,23 @@ run() {
   cat "$work/time"
 }
 
+# free_cores: the CPU seconds two busy loops get in one second (2.0 on two
+# idle cores); other jobs on the machine lower it, and the speed-up with it.
+free_cores() {
+  local a b
+  /usr/bin/time -f %U -o "$work/loopa" timeout 1 sh -c 'while :; do :; done' &
+  a=$!
+  /usr/bin/time -f %U -o "$work/loopb" timeout 1 sh -c 'while :; do :; done' &
+  b=$!
+  wait "$a" "$b"
+  awk '{ s += $1 } END { printf "%.2f", s }' "$work/loopa" "$work/loopb"
+}
+
 echo "bench-batch: $n recordings (pulsefit synth fits/aorta.ini --rate 128 --noise-mmhg 0.5" \
   "--seed 1..$n), pulsefit batch ${fast[*]}; $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
 ratios=()
 for ((r = 1; r <= repeat; r++)); do
+  echo "bench-batch: pair $r: free cores before $(free_cores) (two busy loops, 1 s)"
   read -r w1 u1 s1 m1 < <(run "$work/data" 1)
   read -r w2 u2 s2 m2 < <(run "$work/data" 2)
   awk -v n="$n" -v w1="$w1" -v u1="$u1" -v s1="$s1" -v m1="$m1" -v w2="$w2" -v u2="$u2" \
@@ -54,6 +69,8 @@ for ((r = 1; r <= repeat; r++)); do
         n, w2, n / w2, (u2 + s2) / n, m2 / 1024
       printf "bench-batch: speed-up -j 2 / -j 1 = %.2f (goal >= 1.8 on 2 free cores)\n", w1 / w2 }'
   ratios+=("$(awk -v a="$w1" -v b="$w2" 'BEGIN { printf "%.3f", a / b }')")
+  echo "bench-batch: pair $r: free cores after $(free_cores); -j 2 used $(awk -v u="$u2" -v s="$s2" \
+    -v w="$w2" 'BEGIN { printf "%.2f", (u + s) / w }') cores on average"
 done
 if [ "$repeat" -gt 1 ]; then
   printf '%s\n' "${ratios[@]}" | sort -n |
