@@ -57,6 +57,16 @@ $(BUILD)/tests/%: tests/%.c $(BUILD)/tests/helpers.o $(LIB)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(BUILD)/tests/helpers.o $(LIB) \
 	    $(shell pkg-config --libs cmocka) $(LDLIBS)
 
+# test_alloc_failure only: malloc/calloc/realloc are wrapped so the test can
+# fail the k-th allocation (docs/reliability.md), and GSL, inih and libcsv are
+# linked statically so that their own allocations go through the wrappers too
+# (--wrap rewrites references in objects and archives, not in shared
+# libraries). `private`: the prerequisites (libpulsefit.a, helpers.o) are
+# built as usual.
+$(BUILD)/tests/test_alloc_failure: private LDFLAGS += -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc
+$(BUILD)/tests/test_alloc_failure: private LDLIBS := -Wl,-Bstatic -lgsl -lgslcblas -linih -lcsv \
+    -Wl,-Bdynamic $(LDLIBS)
+
 $(BUILD)/bench/%: tests/bench/%.c $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)

@@ -61,6 +61,7 @@ struct run {
   double *r;                    /* residual scratch, n_rows */
   long budget;                  /* evaluations left */
   double t_start;               /* monotonic start time */
+  int nomem;                    /* 1 once an allocation failed: the fit ends PF_ERR_NOMEM */
 };
 
 static double now_s(void) {
@@ -101,6 +102,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
                             : PF_OK;
   if (n == 0) snprintf(why, why_size, "linear only");
   *ok = st == PF_OK;
+  if (st == PF_ERR_NOMEM) R->nomem = 1;
   if (st == PF_OK || st == PF_ERR_NOCONV)
     for (int i = 0; i < n; i++) y[i] = V2Y(v[i]);
   double f = ssr_at(y, R);
@@ -109,6 +111,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
     char again[48];
     st = pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
                    again, sizeof again);
+    if (st == PF_ERR_NOMEM) R->nomem = 1;
     double y2[PF_FIT_MAX_FREE];
     for (int i = 0; i < n; i++) y2[i] = V2Y(v[i]);
     double f2 = ssr_at(y2, R);
@@ -162,8 +165,8 @@ static void screen(struct run *R, struct start *st, int n_starts, unsigned long 
   if (m <= 0) return;
   int total = m * SCREEN_PER_START;
   struct start *pool = malloc(sizeof *pool * (size_t)total);
-  if (pool == NULL) { /* fall back to blind starts */
-    for (int s = 1; s < n_starts; s++) random_start(&R->fp, R->fresh, seed, st[s].y);
+  if (pool == NULL) { /* the fit ends PF_ERR_NOMEM (no silent fallback) */
+    R->nomem = 1;
     return;
   }
   for (int i = 0; i < total; i++) {
@@ -187,14 +190,17 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   if (global) n_starts = 1;
   unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
   screen(R, st, n_starts, &seed);
+  if (R->nomem) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   for (int s = 0; s < n_starts; s++) {
+    enum pf_status ost = PF_OK;
     struct pf_optim_result res = {0};
     int budget = global ? (int)fmin(R->budget, 400.0 * (n + 1)) : local;
     if (n == 0) {
       st[s].f = ssr_at(st[s].y, R);
       snprintf(st[s].result, sizeof st[s].result, "linear only");
-    } else if (pf_optim_minimize(o->algorithm, n, st[s].y, ssr_at, R, budget, o->ftol_rel,
-                                 o->xtol_rel, o->seed + (unsigned long)s, &res) != PF_OK) {
+    } else if ((ost = pf_optim_minimize(o->algorithm, n, st[s].y, ssr_at, R, budget, o->ftol_rel,
+                                        o->xtol_rel, o->seed + (unsigned long)s, &res)) != PF_OK) {
+      if (ost == PF_ERR_NOMEM) return pf_error_set(err, ost, NULL, 0, "out of memory (NLopt)");
       return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "NLopt failed: %s", res.result);
     } else {
       st[s].f = res.f;
@@ -634,8 +640,9 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
   int n_starts = 0;
   if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
   double y[PF_FIT_MAX_FREE], f = INFINITY;
+  if (s == PF_OK) polish_best(R, st, n_starts, y, &f, res);
+  if (s == PF_OK && R->nomem) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   if (s == PF_OK) {
-    polish_best(R, st, n_starts, y, &f, res);
     start_stats(res, st, n_starts, R->fp.n_rows);
     if (f < 1e29) f = ssr_at(y, R); /* the problem's state is the best point */
     if (!(f < 1e29) || fp_write_params(&R->fp, &res->fitted) != PF_OK) {
@@ -647,7 +654,10 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
     s = all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
     if (s == PF_OK) s = uncertainty(res, &R->fp, data, n_data, f);
     if (s == PF_OK && opt->profile_u_c) profile_u_c(R, res, y, f);
-    if (s != PF_OK) {
+    if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
+    if (s == PF_ERR_NOMEM) {
+      pf_error_set(err, s, NULL, 0, "out of memory");
+    } else if (s != PF_OK) {
       res->status = PF_FIT_FAILED;
       snprintf(res->message, sizeof res->message, "the fitted parameters cannot be evaluated");
       s = PF_OK;

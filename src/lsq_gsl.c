@@ -155,22 +155,30 @@ enum pf_status pf_lsq_covariance(const double *J, size_t n, size_t p, double s2,
                                  double rcond, double *cov, int *degenerate,
                                  double *cond) {
   if (n < p || p == 0) return PF_ERR_INVALID;
-  gsl_matrix *A = gsl_matrix_alloc(n, p), *V = gsl_matrix_alloc(p, p);
-  gsl_vector *S = gsl_vector_alloc(p), *work = gsl_vector_alloc(p);
-  gsl_vector *scale = gsl_vector_alloc(p);
-  enum pf_status st = A && V && S && work && scale ? PF_OK : PF_ERR_NOMEM;
-  if (st == PF_OK) {
-    for (size_t j = 0; j < p; j++) {
-      double nn = 0;
-      for (size_t i = 0; i < n; i++) nn += J[i * p + j] * J[i * p + j];
-      double s = nn > 0 ? 1.0 / sqrt(nn) : 1.0;
-      gsl_vector_set(scale, j, s);
-      for (size_t i = 0; i < n; i++) gsl_matrix_set(A, i, j, J[i * p + j] * s);
-    }
-    if (gsl_linalg_SV_decomp(A, V, S, work) != GSL_SUCCESS) st = PF_ERR_DOMAIN;
+  /* One block and views on it: GSL 2.7's gsl_matrix_alloc leaks the
+   * matrix struct when allocating its data fails (test_alloc_failure). */
+  double *mem = malloc(sizeof(double) * (n * p + p * p + 2 * p));
+  if (mem == NULL) return PF_ERR_NOMEM;
+  gsl_matrix_view Av = gsl_matrix_view_array(mem, n, p);
+  gsl_matrix_view Vv = gsl_matrix_view_array(mem + n * p, p, p);
+  gsl_vector_view Sv = gsl_vector_view_array(mem + n * p + p * p, p);
+  gsl_vector_view scv = gsl_vector_view_array(mem + n * p + p * p + p, p);
+  gsl_matrix *A = &Av.matrix, *V = &Vv.matrix;
+  gsl_vector *S = &Sv.vector, *scale = &scv.vector;
+  enum pf_status st = PF_OK;
+  for (size_t j = 0; j < p; j++) {
+    double nn = 0;
+    for (size_t i = 0; i < n; i++) nn += J[i * p + j] * J[i * p + j];
+    double s = nn > 0 ? 1.0 / sqrt(nn) : 1.0;
+    gsl_vector_set(scale, j, s);
+    for (size_t i = 0; i < n; i++) gsl_matrix_set(A, i, j, J[i * p + j] * s);
   }
+  /* One-sided Jacobi, not gsl_linalg_SV_decomp: it allocates nothing,
+   * while GSL 2.7's bidiagonalisation allocates a workspace it does not
+   * check (a segfault when that malloc fails: test_alloc_failure). */
+  if (gsl_linalg_SV_decomp_jacobi(A, V, S) != GSL_SUCCESS) st = PF_ERR_DOMAIN;
   if (st == PF_OK) {
-    double smax = gsl_vector_get(S, 0), smin = gsl_vector_get(S, p - 1);
+    double smax = gsl_vector_max(S), smin = gsl_vector_min(S);
     *cond = smin > 0 ? smax / smin : INFINITY;
     memset(cov, 0, p * p * sizeof *cov);
     memset(degenerate, 0, p * sizeof *degenerate);
@@ -189,11 +197,7 @@ enum pf_status pf_lsq_covariance(const double *J, size_t n, size_t p, double s2,
       for (size_t b = 0; b < p; b++)
         cov[a * p + b] *= s2 * gsl_vector_get(scale, a) * gsl_vector_get(scale, b);
   }
-  gsl_matrix_free(A);
-  gsl_matrix_free(V);
-  gsl_vector_free(S);
-  gsl_vector_free(work);
-  gsl_vector_free(scale);
+  free(mem);
   return st;
 }
 

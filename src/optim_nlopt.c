@@ -101,6 +101,7 @@ enum pf_status pf_optim_minimize(const char *algorithm, int n, double *y,
                    r == NLOPT_ROUNDOFF_LIMITED;
   nlopt_destroy(local);
   nlopt_destroy(o);
+  if (r == NLOPT_OUT_OF_MEMORY) return PF_ERR_NOMEM;
   if (r < 0 && r != NLOPT_ROUNDOFF_LIMITED && r != NLOPT_FORCED_STOP && !isfinite(fmin))
     return PF_ERR_INTERNAL;
   return PF_OK;

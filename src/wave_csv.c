@@ -218,7 +218,8 @@ static enum pf_status on_row(void *user, long line, size_t n,
     if (r != PF_OK) return r;
     if (st->tcol >= 0) {
       st->s->t_s = malloc(sizeof(double));
-      if (st->s->t_s == NULL) return PF_ERR_NOMEM;
+      if (st->s->t_s == NULL)
+        return pf_error_set(err, PF_ERR_NOMEM, st->path, line, "out of memory");
       st->s->cap = 0;
     }
     if (hdr) return PF_OK;
