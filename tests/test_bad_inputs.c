@@ -21,7 +21,7 @@
 #define BAD "tests/bad-inputs/"
 
 /* The command a case runs. */
-enum cmd { INSPECT, MODEL, FIT };
+enum cmd { INSPECT, MODEL, FIT, MANIFEST };
 
 /* One catalogue entry. */
 struct bad_case {
@@ -80,6 +80,8 @@ static const struct bad_case cases[] = {
     {"params-fit-incomplete.ini", MODEL, 3, ":23: [term F] expected 'NUMBER [UNIT] [fit LO HI]'"},
     {"params-eps-b2-nonpositive.ini", MODEL, 3, ":20: term F: eps_b^2 = -0.981005 <= 0, but Eq. (24) needs eps_b > 0"},
     {"params-n-zero.ini", FIT, 3, ":24: F.n = 0  is outside its domain"},
+    {"manifest-dotdot.csv", MANIFEST, 3, "manifest-dotdot.csv:2: path '../../datasets/mimic_041s01_abp_beat1.csv' is outside the manifest's directory"},
+    {"manifest-absolute-outside.csv", MANIFEST, 3, "manifest-absolute-outside.csv:2: path '/etc/passwd' is outside the manifest's directory"},
 };
 
 /* Bytes of a file (malloc'd), *n its size; NULL when unreadable. */
@@ -118,6 +120,9 @@ static struct pf_run run_case(enum cmd cmd, const char *path, const char *dir) {
     return pf_run_cli("model", path, "-o", out, NULL);
   }
   snprintf(out, sizeof out, "%s/fit", dir);
+  if (cmd == MANIFEST)
+    return pf_run_cli("batch", "--manifest", path, "--params", "fits/aorta.ini", "-o", out, "-q",
+                      NULL);
   if (strstr(path, ".ini") != NULL)
     return pf_run_cli("fit", "datasets/sphygmocor_named_pwa.txt", "--params", path, "-o",
                       out, "-q", NULL);
@@ -267,6 +272,66 @@ static void test_an_output_naming_the_input_is_refused(void **state) {
   free(i1);
 }
 
+/* Runs `batch DIR -o OUTDIR` (or --manifest M when dir is NULL) and checks
+ * the exit code and the one-line message. */
+static void check_batch_outdir(const char *dir, const char *manifest, const char *outdir,
+                               int exit_code, const char *message) {
+  struct pf_run r = manifest ? pf_run_cli("batch", "--manifest", manifest, "--params",
+                                          "fits/aorta.ini", "-o", outdir, "-q", NULL)
+                             : pf_run_cli("batch", dir, "--params", "fits/aorta.ini", "-o",
+                                          outdir, "-q", NULL);
+  if (r.status != exit_code || strstr(r.err, message) == NULL)
+    print_error("-o %s: exit %d, stderr: %s", outdir, r.status, r.err);
+  assert_int_equal(r.status, exit_code);
+  assert_true(strncmp(r.err, "pulsefit: error: ", 17) == 0);
+  assert_non_null(strstr(r.err, message));
+  assert_true(strchr(r.err, '\n')[1] == '\0');
+  pf_run_free(&r);
+}
+
+/* Output directories of `pulsefit batch` that cannot be used: a regular
+ * file (or a path below one), a directory nothing can be written in (we
+ * run as root, which ignores permission bits, so /proc/self/fdinfo stands
+ * for a read-only one), the input directory itself (DIR or the manifest's
+ * directory). Each is one line and its exit code before any fit, nothing
+ * is written and the input is unchanged. A missing OUTDIR is created (with
+ * its parents) and only it is written. */
+static void test_unusable_batch_output_directories_are_refused(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *other = pf_test_temp_dir();
+  char csv[128], file[128], below[128], man[128], fresh[128], cmd[1024];
+  snprintf(csv, sizeof csv, "%s/in.csv", dir);
+  snprintf(man, sizeof man, "%s/m.csv", dir);
+  snprintf(file, sizeof file, "%s/a-file", other);
+  snprintf(below, sizeof below, "%s/a-file/out", other);
+  snprintf(cmd, sizeof cmd, "cp " BAD "crlf.csv %s && printf 'id,aorta\\nx,in.csv\\n' > %s && "
+           "printf 'keep' > %s", csv, man, file);
+  assert_int_equal(system(cmd), 0);
+  size_t n0, n1, m0, m1;
+  char *c0 = slurp(csv, &n0), *f0 = slurp(file, &m0);
+  check_batch_outdir(dir, NULL, file, 1, "a-file: output path exists and is not a directory");
+  check_batch_outdir(dir, NULL, below, 1, "a-file: output path exists and is not a directory");
+  check_batch_outdir(dir, NULL, "/proc/self/fdinfo", 1,
+                     "/proc/self/fdinfo: cannot write in the output directory");
+  check_batch_outdir(dir, NULL, dir, 2, "the output directory is the input directory");
+  check_batch_outdir(NULL, man, dir, 2, "the output directory is the input directory");
+  assert_int_equal(entries(dir), 2);
+  assert_int_equal(entries(other), 1);
+  char *c1 = slurp(csv, &n1), *f1 = slurp(file, &m1);
+  assert_true(n0 == n1 && memcmp(c0, c1, n0) == 0);
+  assert_true(m0 == m1 && memcmp(f0, f1, m0) == 0);
+  /* missing (with a missing parent): created; an empty DIR gives just the summary */
+  const char *empty = pf_test_temp_dir();
+  snprintf(fresh, sizeof fresh, "%s/new/out", other);
+  struct pf_run r = pf_run_cli("batch", empty, "--params", "fits/aorta.ini", "-o", fresh, "-q", NULL);
+  assert_int_equal(r.status, 0);
+  assert_int_equal(entries(fresh), 2); /* summary.csv, summary.json (no probe file left) */
+  assert_int_equal(entries(other), 2);
+  assert_int_equal(entries(empty), 0);
+  pf_run_free(&r);
+  free(c0), free(c1), free(f0), free(f1);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_each_catalogue_file_fails_cleanly_or_reads),
@@ -275,6 +340,7 @@ int main(void) {
       cmocka_unit_test(test_a_2_gb_file_is_refused_with_bounded_memory),
       cmocka_unit_test(test_a_wfdb_data_file_that_is_a_device_is_refused),
       cmocka_unit_test(test_an_output_naming_the_input_is_refused),
+      cmocka_unit_test(test_unusable_batch_output_directories_are_refused),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -5,6 +5,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fnmatch.h>
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -211,6 +212,7 @@ struct manifest {
   struct batch_list *l;  /* the list being filled */
   const char *path;      /* the manifest */
   char base[4096];       /* its directory, for relative paths */
+  char real_base[PATH_MAX]; /* that directory resolved (realpath) */
   int col[3];            /* columns of id, aorta, radial (-1 = absent) */
 };
 
@@ -237,6 +239,25 @@ static char *manifest_path(const struct manifest *m, const char *p) {
   return dup_text(buf);
 }
 
+/* 1 when path is real_base or below it. */
+static int below(const char *real_base, const char *path) {
+  size_t n = strlen(real_base);
+  if (n == 1) return path[0] == '/'; /* the manifest is in / */
+  return strncmp(path, real_base, n) == 0 && (path[n] == '/' || path[n] == '\0');
+}
+
+/* 1 when manifest path p (full: as manifest_path made it) stays inside the
+ * manifest's directory: no ".." component, and below its real path once
+ * resolved (symbolic links followed); a missing file is judged by its
+ * name (an absolute one must name the directory) and fails later. */
+static int inside_manifest_dir(const struct manifest *m, const char *p, const char *full) {
+  for (const char *c = p; (c = strstr(c, "..")) != NULL; c += 2)
+    if ((c == p || c[-1] == '/') && (c[2] == '\0' || c[2] == '/')) return 0;
+  char real[PATH_MAX];
+  if (realpath(full, real) != NULL) return below(m->real_base, real);
+  return p[0] != '/' || below(m->real_base, p);
+}
+
 static enum pf_status manifest_row(void *user, long line, size_t n, const char *const *f,
                                    struct pf_error *err) {
   struct manifest *m = user;
@@ -254,6 +275,10 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
     it->site_hint[it->n] = c == 1 ? "aorta" : "radial";
     if ((it->path[it->n++] = manifest_path(m, p)) == NULL)
       return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
+    if (!inside_manifest_dir(m, p, it->path[it->n - 1]))
+      return pf_error_set(err, PF_ERR_INVALID, m->path, line,
+                          "path '%.200s' is outside the manifest's directory %.200s "
+                          "(paths must stay below it)", p, m->real_base);
   }
   if (it->n == 0) return pf_error_set(err, PF_ERR_INVALID, m->path, line, "id '%s' has no file", id);
   it->pair = it->n == 2;
@@ -263,11 +288,14 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
 
 enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err) {
-  struct manifest m = {l, path, "", {-2, -1, -1}};
+  struct manifest m = {.l = l, .path = path, .col = {-2, -1, -1}};
   snprintf(m.base, sizeof m.base, "%s", path);
   char *slash = strrchr(m.base, '/');
   if (slash) *slash = '\0';
   else m.base[0] = '\0';
+  if (slash == m.base) snprintf(m.base, sizeof m.base, "/");
+  if (realpath(m.base[0] ? m.base : ".", m.real_base) == NULL)
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
   enum pf_status st = pf_csv_read(path, ',', 1, manifest_row, &m, err);
   if (st == PF_OK && m.col[0] == -2) st = pf_error_set(err, PF_ERR_PARSE, path, 1, "empty manifest");
   if (st == PF_OK) st = sort_unique(l, path, err);

@@ -447,6 +447,18 @@ static int load_params(const char *path, struct pf_params **p, char sha[PF_SHA25
   return st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
 }
 
+/* 1 when OUTDIR (stat st) is the input directory: DIR, or the manifest's. */
+static int outdir_is_input_dir(const struct batch_args *a, const char *dir,
+                               const struct stat *st) {
+  char base[4096];
+  snprintf(base, sizeof base, "%s", a->manifest ? a->manifest : dir);
+  char *slash = a->manifest ? strrchr(base, '/') : NULL;
+  if (a->manifest && slash == NULL) snprintf(base, sizeof base, ".");
+  else if (slash != NULL) slash[slash == base] = '\0';
+  struct stat in;
+  return stat(base, &in) == 0 && in.st_dev == st->st_dev && in.st_ino == st->st_ino;
+}
+
 /* Selects the inputs. Returns an exit code. */
 static int select_inputs(const struct batch_args *a, const char *dir, struct batch_list *l) {
   struct pf_error err = {0};
@@ -455,6 +467,11 @@ static int select_inputs(const struct batch_args *a, const char *dir, struct bat
   if (stat(a->outdir, &st) == 0) {
     sc.skip_dev = st.st_dev;
     sc.skip_ino = st.st_ino;
+    if (outdir_is_input_dir(a, dir, &st)) {
+      cli_error("%s: the output directory is the input directory; give another -o",
+                a->outdir);
+      return CLI_EXIT_USAGE;
+    }
   }
   enum pf_status s = a->manifest ? batch_list_manifest(l, a->manifest, &err)
                                  : batch_list_scan(l, &sc, &err);
@@ -506,10 +523,25 @@ static int check_args(const struct batch_args *a, int n_pos) {
   return -1;
 }
 
+/* Creates and removes a probe file in dir, so that an output directory
+ * nothing can be written in (a read-only file system, /proc; root ignores
+ * permission bits) stops the batch before any fit. PF_ERR_IO, err says why. */
+static enum pf_status probe_writable(const char *dir, struct pf_error *err) {
+  char p[4200];
+  snprintf(p, sizeof p, "%s/.pulsefit-probe-XXXXXX", dir);
+  int fd = mkstemp(p);
+  if (fd < 0)
+    return pf_error_set(err, PF_ERR_IO, dir, 0, "cannot write in the output directory: %s",
+                        strerror(errno));
+  close(fd);
+  unlink(p);
+  return PF_OK;
+}
+
 /* Runs the batch once the inputs are known. Returns an exit code. */
 static int run_list(struct batch_ctx *c) {
   struct pf_error err = {0};
-  if (batch_make_dirs(c->a->outdir, &err) != PF_OK) {
+  if (batch_make_dirs(c->a->outdir, &err) != PF_OK || probe_writable(c->a->outdir, &err) != PF_OK) {
     cli_fail(PF_ERR_IO, &err);
     return CLI_EXIT_RUNTIME;
   }
