@@ -17,6 +17,7 @@
 #include "batch.h"
 #include "batch_inputs.h"
 #include "cli.h"
+#include "fit_opts.h"
 #include "pulsefit/fit_job.h"
 #include "pulsefit/hash.h"
 #include "pulsefit/output.h"
@@ -31,17 +32,7 @@ static const struct cli_opt batch_opts[] = {
     {"jobs", 'j', "N", "worker threads (default: the number of cores)"},
     {"resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
     {"shard", 0, "K/N", "fit only the K-th of N deterministic shards (pulsefit merge joins them)"},
-    {"seed", 0, "N", "seed of the start points (default 1)"},
-    {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
-    {"starts", 0, "N", "multi-start count (default 8 + 8 per term)"},
-    {"maxeval", 0, "N", "cap on model evaluations of each fit (default 200000)"},
-    {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
-    {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
-    {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"},
-    {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},
-    {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"},
-    {"rate", 0, "HZ", "sampling rate of one-column CSVs"},
-    {"plot-format", 0, "png|svg", "format of the plots (default png)"},
+    CLI_FIT_OPTS,
     {"quiet", 'q', NULL, "print nothing but errors (no progress)"},
     {NULL, 0, NULL, NULL}};
 
@@ -87,43 +78,6 @@ static int parse_count_opt(const char *name, const char *arg, long min, long *ou
   return 0;
 }
 
-/* Options that take a positive real number. */
-static int parse_real_opt(struct batch_args *a, const char *name, const char *arg) {
-  double *dst = strcmp(name, "max-omega") == 0 ? &a->fo.max_omega_rad_s
-                : strcmp(name, "resample") == 0 ? &a->resample_hz : &a->ro.rate_hz;
-  char *end = NULL;
-  errno = 0;
-  double d = strtod(arg, &end);
-  if (end == arg || *end != '\0' || errno || !isfinite(d) || d < 0 ||
-      (d == 0 && strcmp(name, "resample") != 0))
-    return cli_usage_error(&cmd_batch, "--%s needs a positive number, got '%s'", name, arg);
-  *dst = d;
-  return 0;
-}
-
-/* The options shared with `pulsefit fit`. */
-static int handle_fit_opt(struct batch_args *a, const char *name, const char *arg) {
-  long v;
-  int r = 0;
-  if (strcmp(name, "no-profile") == 0) a->fo.profile_u_c = 0;
-  else if (strcmp(name, "signal") == 0) a->ro.signal = arg;
-  else if (strcmp(name, "format") == 0) {
-    if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg, &a->ro.format) != 0)
-      return cli_usage_error(&cmd_batch, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
-  } else if (strcmp(name, "seed") == 0) { if (!(r = parse_count_opt(name, arg, 0, &v))) a->fo.seed = (unsigned long)v; }
-  else if (strcmp(name, "starts") == 0) { if (!(r = parse_count_opt(name, arg, 1, &v))) a->fo.n_starts = (int)fmin(v, 256); }
-  else if (strcmp(name, "maxeval") == 0) { if (!(r = parse_count_opt(name, arg, 10, &v))) a->fo.maxeval = v; }
-  else if (strcmp(name, "algorithm") == 0) {
-    if (!pf_fit_algorithm_known(arg))
-      return cli_usage_error(&cmd_batch, "unknown --algorithm '%s' (known: %s)", arg, pf_fit_algorithm_list());
-    snprintf(a->fo.algorithm, sizeof a->fo.algorithm, "%s", arg);
-  } else if (strcmp(name, "plot-format") == 0) {
-    a->plot_fmt = strcmp(arg, "svg") == 0 ? PF_PLOT_SVG : strcmp(arg, "png") == 0 ? PF_PLOT_PNG : PF_PLOT_NONE;
-    if (a->plot_fmt == PF_PLOT_NONE) return cli_usage_error(&cmd_batch, "--plot-format is png or svg");
-  } else r = parse_real_opt(a, name, arg);
-  return r;
-}
-
 /* --shard K/N: whole numbers with 1 <= K <= N. */
 static int parse_shard(struct batch_args *a, const char *arg) {
   char *end = NULL, *end2 = NULL;
@@ -151,7 +105,11 @@ static int handle(void *user, const char *name, const char *arg) {
   else if (strcmp(name, "quiet") == 0) a->quiet = 1;
   else if (strcmp(name, "jobs") == 0) return parse_count_opt(name, arg, 1, &a->jobs);
   else if (strcmp(name, "shard") == 0) return parse_shard(a, arg);
-  else return handle_fit_opt(a, name, arg);
+  else {
+    const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
+    int r = cli_fit_opt(&cmd_batch, &t, name, arg);
+    return r < 0 ? cli_usage_error(&cmd_batch, "unknown option --%s", name) : r;
+  }
   return 0;
 }
 
@@ -184,11 +142,12 @@ static void settings_text(const struct batch_args *a, char *buf, size_t size) {
   snprintf(buf, size,
            "tool=%s;seed=%lu;starts=%d;local_maxeval=%d;polish=%d/%d;maxeval=%ld;"
            "ftol=%.17g;xtol=%.17g;algorithm=%s;max_omega=%.17g;dense=%d;profile=%d;"
-           "resample=%.17g;format=%d;signal=%s;rate=%.17g;plot=%d",
+           "resample=%.17g;format=%d;signal=%s;rate=%.17g;plot=%d;staged=%d",
            PF_VERSION, o->seed, o->n_starts, o->local_maxeval, o->polish_count,
            o->polish_maxiter, o->maxeval, o->ftol_rel, o->xtol_rel, o->algorithm,
            o->max_omega_rad_s, o->dense_factor, o->profile_u_c, a->resample_hz,
-           (int)a->ro.format, a->ro.signal ? a->ro.signal : "", a->ro.rate_hz, (int)a->plot_fmt);
+           (int)a->ro.format, a->ro.signal ? a->ro.signal : "", a->ro.rate_hz, (int)a->plot_fmt,
+           o->staged);
 }
 
 /* The settings as the JSON object of summary.json. */
@@ -207,6 +166,7 @@ static struct pf_json *settings_json(const struct batch_ctx *c) {
   pf_json_add_string(j, "algorithm", a->fo.algorithm);
   pf_json_add_number(j, "max_omega_rad_s", a->fo.max_omega_rad_s);
   pf_json_add_bool(j, "profile_u_c", a->fo.profile_u_c);
+  pf_json_add_bool(j, "staged", a->fo.staged);
   pf_json_add_number(j, "resample_hz", a->resample_hz);
   pf_json_add_string(j, "format", pf_input_format_name(a->ro.format));
   pf_json_add_string(j, "plot_format", a->plot_fmt == PF_PLOT_SVG ? "svg" : "png");

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "fit_opts.h"
 #include "pulsefit/fit.h"
 #include "pulsefit/fit_job.h"
 #include "pulsefit/fit_output.h"
@@ -15,18 +16,7 @@
 static const struct cli_opt fit_opts[] = {
     {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
     {"output", 'o', "DIR", "output directory (created if missing); required"},
-    {"seed", 0, "N", "seed of the start points (default 1)"},
-    {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},
-    {"starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 after the first stage)"},
-    {"maxeval", 0, "N", "cap on model evaluations (default 200000)"},
-    {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},
-    {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},
-    {"no-stages", 0, NULL, "fit all terms at once instead of term by term"},
-    {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"},
-    {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},
-    {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"},
-    {"rate", 0, "HZ", "sampling rate of a one-column CSV"},
-    {"plot-format", 0, "png|svg", "format of the plot (default png)"},
+    CLI_FIT_OPTS,
     {"quiet", 'q', NULL, "print nothing but errors"},
     {NULL, 0, NULL, NULL}};
 
@@ -54,54 +44,17 @@ struct fit_args {
   int quiet;                     /* --quiet */
 };
 
-static int parse_count_opt(const char *name, const char *arg, long min, long *out) {
-  if (cli_parse_count(arg, out) != 0 || *out < min)
-    return cli_usage_error(&cmd_fit, "--%s needs a whole number >= %ld, got '%s'", name, min, arg);
-  return 0;
-}
-
-static int parse_format(struct fit_args *a, const char *arg) {
-  const char *names[] = {"auto", "csv", "sphygmocor", "sphygmocor-summary", "wfdb"};
-  const enum pf_input_format f[] = {PF_FMT_AUTO, PF_FMT_CSV, PF_FMT_SPHYGMOCOR_PWA,
-                                    PF_FMT_SPHYGMOCOR_SUMMARY, PF_FMT_WFDB};
-  for (int i = 0; i < 5; i++)
-    if (strcmp(arg, names[i]) == 0) { a->ro.format = f[i]; return 0; }
-  return cli_usage_error(&cmd_fit, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
-}
-
 static int handle(void *user, const char *name, const char *arg) {
   struct fit_args *a = user;
-  long v;
-  int r = 0;
   if (strcmp(name, "params") == 0) a->params = arg;
   else if (strcmp(name, "output") == 0) a->outdir = arg;
   else if (strcmp(name, "quiet") == 0) a->quiet = 1;
-  else if (strcmp(name, "no-profile") == 0) a->fo.profile_u_c = 0;
-  else if (strcmp(name, "no-stages") == 0) a->fo.staged = 0;
-  else if (strcmp(name, "signal") == 0) a->ro.signal = arg;
-  else if (strcmp(name, "format") == 0) r = parse_format(a, arg);
-  else if (strcmp(name, "seed") == 0) { if (!(r = parse_count_opt(name, arg, 0, &v))) a->fo.seed = (unsigned long)v; }
-  else if (strcmp(name, "starts") == 0) { if (!(r = parse_count_opt(name, arg, 1, &v))) a->fo.n_starts = (int)fmin(v, 256); }
-  else if (strcmp(name, "maxeval") == 0) { if (!(r = parse_count_opt(name, arg, 10, &v))) a->fo.maxeval = v; }
-  else if (strcmp(name, "algorithm") == 0) {
-    if (!pf_fit_algorithm_known(arg))
-      return cli_usage_error(&cmd_fit, "unknown --algorithm '%s' (known: %s)", arg, pf_fit_algorithm_list());
-    snprintf(a->fo.algorithm, sizeof a->fo.algorithm, "%s", arg);
-  } else if (strcmp(name, "plot-format") == 0) {
-    a->plot_fmt = strcmp(arg, "svg") == 0 ? PF_PLOT_SVG : strcmp(arg, "png") == 0 ? PF_PLOT_PNG : PF_PLOT_NONE;
-    if (a->plot_fmt == PF_PLOT_NONE) return cli_usage_error(&cmd_fit, "--plot-format is png or svg");
-  } else {
-    double *dst = strcmp(name, "max-omega") == 0 ? &a->fo.max_omega_rad_s
-                  : strcmp(name, "resample") == 0 ? &a->resample_hz : &a->ro.rate_hz;
-    char *end = NULL;
-    errno = 0;
-    double d = strtod(arg, &end);
-    if (end == arg || *end != '\0' || errno || !isfinite(d) || d < 0 ||
-        (d == 0 && strcmp(name, "resample") != 0))
-      return cli_usage_error(&cmd_fit, "--%s needs a positive number, got '%s'", name, arg);
-    *dst = d;
+  else {
+    const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
+    int r = cli_fit_opt(&cmd_fit, &t, name, arg);
+    return r < 0 ? cli_usage_error(&cmd_fit, "unknown option --%s", name) : r;
   }
-  return r;
+  return 0;
 }
 
 /* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */

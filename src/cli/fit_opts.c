@@ -1,0 +1,71 @@
+/* fit_opts.c: the options `pulsefit fit` and `pulsefit batch` share
+ * (fit_opts.h). */
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit_opts.h"
+
+/* A whole number >= min. */
+static int count(const struct cli_command *cmd, const char *name, const char *arg, long min,
+                 long *out) {
+  if (cli_parse_count(arg, out) != 0 || *out < min)
+    return cli_usage_error(cmd, "--%s needs a whole number >= %ld, got '%s'", name, min, arg);
+  return 0;
+}
+
+/* A finite number > 0 (>= 0 where zero_ok). */
+static int real(const struct cli_command *cmd, const char *name, const char *arg, int zero_ok,
+                double *out) {
+  char *end = NULL;
+  errno = 0;
+  double d = strtod(arg, &end);
+  if (end == arg || *end != '\0' || errno || !isfinite(d) || d < 0 || (d == 0 && !zero_ok))
+    return cli_usage_error(cmd, "--%s needs a positive number, got '%s'", name, arg);
+  *out = d;
+  return 0;
+}
+
+int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t,
+                const char *name, const char *arg) {
+  struct pf_fit_options *fo = t->fo;
+  long v;
+  int r;
+  if (strcmp(name, "no-profile") == 0) fo->profile_u_c = 0;
+  else if (strcmp(name, "no-stages") == 0) fo->staged = 0;
+  else if (strcmp(name, "signal") == 0) t->ro->signal = arg;
+  else if (strcmp(name, "format") == 0) {
+    if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg,
+                              &t->ro->format) != 0)
+      return cli_usage_error(cmd, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
+  } else if (strcmp(name, "seed") == 0) {
+    if ((r = count(cmd, name, arg, 0, &v)) != 0) return r;
+    fo->seed = (unsigned long)v;
+  } else if (strcmp(name, "starts") == 0) {
+    if ((r = count(cmd, name, arg, 1, &v)) != 0) return r;
+    fo->n_starts = (int)fmin((double)v, 256);
+  } else if (strcmp(name, "maxeval") == 0) {
+    if ((r = count(cmd, name, arg, 10, &v)) != 0) return r;
+    fo->maxeval = v;
+  } else if (strcmp(name, "algorithm") == 0) {
+    if (!pf_fit_algorithm_known(arg))
+      return cli_usage_error(cmd, "unknown --algorithm '%s' (known: %s)", arg,
+                             pf_fit_algorithm_list());
+    snprintf(fo->algorithm, sizeof fo->algorithm, "%s", arg);
+  } else if (strcmp(name, "plot-format") == 0) {
+    *t->plot_fmt = strcmp(arg, "svg") == 0   ? PF_PLOT_SVG
+                   : strcmp(arg, "png") == 0 ? PF_PLOT_PNG
+                                             : PF_PLOT_NONE;
+    if (*t->plot_fmt == PF_PLOT_NONE) return cli_usage_error(cmd, "--plot-format is png or svg");
+  } else if (strcmp(name, "max-omega") == 0) {
+    return real(cmd, name, arg, 0, &fo->max_omega_rad_s);
+  } else if (strcmp(name, "resample") == 0) {
+    return real(cmd, name, arg, 1, t->resample_hz);
+  } else if (strcmp(name, "rate") == 0) {
+    return real(cmd, name, arg, 0, &t->ro->rate_hz);
+  } else {
+    return -1;
+  }
+  return 0;
+}

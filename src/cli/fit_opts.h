@@ -1,0 +1,41 @@
+/* fit_opts.h: the options `pulsefit fit` and `pulsefit batch` share: one
+ * table fragment for their option tables (and so for --help and the man
+ * page) and one handler, so the two commands cannot drift apart. */
+#ifndef PULSEFIT_CLI_FIT_OPTS_H
+#define PULSEFIT_CLI_FIT_OPTS_H
+
+#include "cli.h"
+#include "pulsefit/fit.h"
+#include "pulsefit/plot.h"
+#include "pulsefit/waveform.h"
+
+/* Entries of struct cli_opt, for the middle of a command's table. */
+#define CLI_FIT_OPTS                                                                      \
+  {"seed", 0, "N", "seed of the start points and of NLopt (default 1)"},                   \
+  {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},        \
+  {"starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 later)"},        \
+  {"maxeval", 0, "N", "cap on model evaluations of a fit (default 200000)"},               \
+  {"max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},                   \
+  {"no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},                  \
+  {"no-stages", 0, NULL, "fit all terms at once instead of term by term"},                 \
+  {"resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"}, \
+  {"format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},       \
+  {"signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"}, \
+  {"rate", 0, "HZ", "sampling rate of a one-column CSV"},                                  \
+  {"plot-format", 0, "png|svg", "format of the plots (default png)"}
+
+/* Where the shared options go. */
+struct cli_fit_targets {
+  struct pf_fit_options *fo;     /* fit options */
+  struct pf_read_opts *ro;       /* input options */
+  double *resample_hz;           /* --resample (< 0: automatic) */
+  enum pf_plot_format *plot_fmt; /* --plot-format */
+};
+
+/* Handles option `name` if it is one of CLI_FIT_OPTS: returns 0 when done,
+ * an exit code after a usage error, or -1 when name is not a shared
+ * option. */
+int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t,
+                const char *name, const char *arg);
+
+#endif
