@@ -9,6 +9,7 @@
 
 #include <csv.h>
 
+#include "textfile.h"
 #include "pulsefit/csvio.h"
 #include "pulsefit/output.h"
 
@@ -104,25 +105,6 @@ static void on_row(int c, void *data) {
 static int space_only(unsigned char c) { return c == CSV_SPACE; }
 static int space_or_tab(unsigned char c) { return c == CSV_SPACE || c == CSV_TAB; }
 
-/* Refuses what is not text, before a line is read: a UTF-16 byte-order
- * mark, or a NUL byte in the first 4 KiB (binary data, UTF-16 without a
- * mark, a zero-filled or sparse file, which would otherwise be read as one
- * endless line). Leaves f at its start. */
-static enum pf_status check_text(FILE *f, const char *path, struct pf_error *err) {
-  unsigned char buf[4096];
-  size_t n = fread(buf, 1, sizeof buf, f);
-  rewind(f);
-  if (n >= 2 && ((buf[0] == 0xFF && buf[1] == 0xFE) || (buf[0] == 0xFE && buf[1] == 0xFF)))
-    return pf_error_set(err, PF_ERR_PARSE, path, 1, "UTF-16 text (byte-order mark "
-                        "%02X %02X): save the file as UTF-8 or ASCII", buf[0], buf[1]);
-  const unsigned char *z = memchr(buf, 0, n);
-  if (z == NULL) return PF_OK;
-  long line = 1;
-  for (const unsigned char *c = buf; c < z; c++) line += *c == '\n';
-  return pf_error_set(err, PF_ERR_PARSE, path, line, "binary data (a NUL byte at "
-                      "byte %zu): not a text file", (size_t)(z - buf) + 1);
-}
-
 /* Feeds f to the parser line by line so each row knows its line. */
 static enum pf_status feed(struct csv_parser *p, FILE *f, int skip_hash,
                            struct reader *r) {
@@ -153,7 +135,7 @@ enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  enum pf_status chk = check_text(f, path, err);
+  enum pf_status chk = pf_text_check(f, path, "not a text file", err);
   if (chk != PF_OK) {
     fclose(f);
     return chk;
@@ -205,7 +187,7 @@ enum pf_status pf_csv_detect_delim(const char *path, char *delim,
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  enum pf_status chk = check_text(f, path, err);
+  enum pf_status chk = pf_text_check(f, path, "not a text file", err);
   if (chk != PF_OK) {
     fclose(f);
     return chk;

@@ -8,6 +8,7 @@
 
 #include <ini.h>
 
+#include "textfile.h"
 #include "pulsefit/params.h"
 
 /* Where a section of the file lives in the output. */
@@ -270,23 +271,6 @@ static void init(struct parse *ps, struct pf_params *out, const char *name,
   pf_error_clear(err);
 }
 
-/* Refuses a file that is not text: a UTF-16 byte-order mark or a NUL byte
- * in its first 4 KiB (inih would report "line too long" or worse). */
-static enum pf_status check_text(FILE *f, const char *path, struct pf_error *err) {
-  unsigned char buf[4096];
-  size_t n = fread(buf, 1, sizeof buf, f);
-  rewind(f);
-  if (n >= 2 && ((buf[0] == 0xFF && buf[1] == 0xFE) || (buf[0] == 0xFE && buf[1] == 0xFF)))
-    return pf_error_set(err, PF_ERR_PARSE, path, 1, "UTF-16 text (byte-order mark "
-                        "%02X %02X): save the file as UTF-8 or ASCII", buf[0], buf[1]);
-  const unsigned char *z = memchr(buf, 0, n);
-  if (z == NULL) return PF_OK;
-  long line = 1;
-  for (const unsigned char *c = buf; c < z; c++) line += *c == '\n';
-  return pf_error_set(err, PF_ERR_PARSE, path, line, "binary data (a NUL byte at "
-                      "byte %zu): not a parameter file", (size_t)(z - buf) + 1);
-}
-
 enum pf_status pf_params_read_file(const char *path, struct pf_params *out,
                                    struct pf_error *err) {
   struct parse ps;
@@ -294,7 +278,7 @@ enum pf_status pf_params_read_file(const char *path, struct pf_params *out,
   ps.file = fopen(path, "r");
   if (ps.file == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open parameter file");
-  enum pf_status st = check_text(ps.file, path, err);
+  enum pf_status st = pf_text_check(ps.file, path, "not a parameter file", err);
   if (st == PF_OK) st = run(&ps, read_file_line);
   fclose(ps.file);
   return st;
