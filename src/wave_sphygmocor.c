@@ -367,3 +367,83 @@ void pf_summary_free(struct pf_summary *s) {
   free(s->row);
   free(s);
 }
+
+/* ---- patient id and date of a waveform export's header ----------------- */
+
+/* 1 when text (spaces trimmed by the reader) is one of names. */
+static int is_name(const char *text, const char *const *names) {
+  for (const char *const *nm = names; *nm; nm++)
+    if (pf_streq_ci(text, *nm)) return 1;
+  return 0;
+}
+
+/* Copies text to out without surrounding blanks. */
+static void copy_trimmed(char *out, size_t size, const char *text) {
+  while (*text == ' ' || *text == '\t') text++;
+  size_t n = strlen(text);
+  while (n > 0 && (text[n - 1] == ' ' || text[n - 1] == '\t')) n--;
+  snprintf(out, size, "%.*s", (int)(n < size ? n : size - 1), text);
+}
+
+/* "NAME=VALUE" / "NAME: VALUE" in one field: the value when NAME is one of
+ * names, else NULL. */
+static const char *inline_value(const char *field, const char *const *names) {
+  const char *sep = strpbrk(field, "=:");
+  if (sep == NULL || sep == field) return NULL;
+  char name[64];
+  size_t n = (size_t)(sep - field);
+  snprintf(name, sizeof name, "%.*s", (int)(n < sizeof name ? n : sizeof name - 1), field);
+  char trimmed[64];
+  copy_trimmed(trimmed, sizeof trimmed, name);
+  return is_name(trimmed, names) ? sep + 1 : NULL;
+}
+
+/* The value the header rows give to a field of names (rules in
+ * waveform.h), copied to out; out is "" when there is none. */
+static void header_value(const struct pwa_state *st, const char *const *names, char *out,
+                         size_t size) {
+  out[0] = '\0';
+  for (int r = 0; r < st->n_hdr; r++)
+    for (size_t i = 0; i < st->hdr[r].n; i++) {
+      const struct hrow *h = &st->hdr[r];
+      const char *v = inline_value(h->f[i], names);
+      if (v == NULL && is_name(h->f[i], names)) {
+        const struct hrow *below = r + 1 < st->n_hdr ? &st->hdr[r + 1] : NULL;
+        if (h->n == 2 && i == 0) v = h->f[1];
+        else if (below && i < below->n && !pf_blank(below->f[i])) v = below->f[i];
+        else if (i + 1 < h->n) v = h->f[i + 1];
+      }
+      if (v == NULL || pf_blank(v)) continue;
+      copy_trimmed(out, size, v);
+      return;
+    }
+}
+
+/* Row callback: keeps the header rows, stops at the first data row. */
+static enum pf_status head_row(void *user, long line, size_t n, const char *const *f,
+                               struct pf_error *err) {
+  struct pwa_state *st = user;
+  if (data_row(n, f)) {
+    st->data = 1;
+    return PF_ERR_NOCONV; /* stop; st->data says it is not a failure */
+  }
+  if (keep_header(st, n, f) != PF_OK)
+    return pf_error_set(err, PF_ERR_NOMEM, st->path, line, "out of memory");
+  return PF_OK;
+}
+
+enum pf_status pf_pwa_header_read(const char *path, struct pf_pwa_header *h,
+                                  struct pf_error *err) {
+  struct pwa_state st;
+  memset(&st, 0, sizeof st);
+  memset(h, 0, sizeof *h);
+  st.path = path;
+  enum pf_status r = pf_csv_read(path, '\t', 0, head_row, &st, err);
+  if (r == PF_ERR_NOCONV && st.data) r = PF_OK;
+  if (r == PF_OK) {
+    header_value(&st, id_names, h->patient_id, sizeof h->patient_id);
+    header_value(&st, date_names, h->date_time, sizeof h->date_time);
+  }
+  free_hrows(&st);
+  return r;
+}

@@ -2,9 +2,14 @@
  * recordings gives a row per input in id order and exit 4; -j 1 and -j 2
  * give the same per-file outputs apart from time_s; --resume after kill -9
  * completes the run with nothing lost or duplicated; manifests and
- * ID_aortic/ID_radial pairs are fitted jointly; usage errors exit 2/3.
+ * ID_aortic/ID_radial pairs are fitted jointly; usage errors exit 2/3; a
+ * SphygmoCor summary export gives each input its patient id and brachial
+ * SBP/DBP (by the waveform header's id and date_time, else the id stem;
+ * the last of repeat rows), a malformed one is reported and exits 4, and
+ * --resume and --shard + merge carry the matched cells through the rows.
  * The good recordings are noise-free beats of the forward model (pulsefit
  * synth on fits/aorta.ini), so they need no reference values. */
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +19,7 @@
 #include <unistd.h>
 
 #include "helpers.h"
+#include "pulsefit/csvio.h"
 
 #define AORTA "fits/aorta.ini"
 #define PAIR "fits/pair.ini"
@@ -337,6 +343,295 @@ static void test_batch_bad_command_lines_and_inputs(void **state) {
       pf_run_free(&g);
 }
 
+
+/* ---- SphygmoCor summary exports -------------------------------------- */
+
+/* The expected brachial SP/DP below are the values written into the
+ * summary exports of these tests (invented numbers, no other source). */
+
+/* Writes a SphygmoCor waveform export of the synthetic beat in csv_path
+ * (time_s,pressure_mmHg): a header naming PATIENT_ID, DATETIME and the
+ * rate over their values, a note, the column names, then the beat in all
+ * four columns. */
+static void write_pwa(const char *csv_path, const char *path, const char *patient,
+                      const char *date_time) {
+  FILE *in = fopen(csv_path, "r"), *out = fopen(path, "w");
+  assert_non_null(in);
+  assert_non_null(out);
+  char line[256];
+  double t[2] = {0, 0}, p;
+  char *rows = calloc(1, 1 << 16);
+  assert_non_null(rows);
+  int n = 0;
+  assert_non_null(fgets(line, sizeof line, in)); /* header */
+  while (fgets(line, sizeof line, in)) {
+    char *comma = strchr(line, ',');
+    assert_non_null(comma);
+    if (n < 2) t[n] = strtod(line, NULL);
+    p = strtod(comma + 1, NULL);
+    size_t len = strlen(rows);
+    snprintf(rows + len, (1 << 16) - len, "%.10g\t%.10g\t%.10g\t%.10g\n", p, p, p, p);
+    n++;
+  }
+  fprintf(out, "PATIENT_ID\tDATETIME\tSAMPLE_RATE\n%s\t%s\t%.10g\nsynthetic export for "
+          "test_batch\nPeripheral Signal\tCentral Signal\tPeripheral Pulse\tCentral Pulse\n%s",
+          patient, date_time, 1.0 / (t[1] - t[0]), rows);
+  free(rows);
+  fclose(in);
+  fclose(out);
+}
+
+/* A study folder: P001.csv, P002_aortic.csv (two rows, the recording names
+ * no date), visit_b_pwa.txt (its header names P003 and the date of the
+ * first of P003's two rows), P004.csv (no row) and summary.txt (a row of
+ * P009, who has no recording). */
+static const char *make_study(void) {
+  const char *dir = pf_test_temp_dir();
+  char p[512], q[512];
+  const char *names[] = {"P001.csv", "P002_aortic.csv", "P004.csv"};
+  for (int i = 0; i < 3; i++) {
+    snprintf(p, sizeof p, "%s/%s", dir, names[i]);
+    synth(AORTA, NULL, i == 1 ? "0.81" : "0.8", p);
+  }
+  snprintf(p, sizeof p, "%s/P001.csv", dir);
+  snprintf(q, sizeof q, "%s/visit_b_pwa.txt", dir);
+  write_pwa(p, q, "P003", "2024-03-01 09:00");
+  snprintf(p, sizeof p, "%s/summary.txt", dir);
+  write_text(p, "PATIENT_ID\tDATETIME\tSP\tDP\tMP\tHR\n"
+                "P001\t2024-01-02 10:00\t120\t80\t93\t75\n"
+                "P002\t2024-01-03 11:30\t135\t85\t102\t62\n"
+                "P002\t2024-02-03 11:30\t140\t90\t104\t64\n"
+                "P003\t2024-03-01 09:00\t118\t76\t90\t70\n"
+                "P003\t2024-04-01 09:00\t125\t79\t94\t71\n"
+                "P009\t2024-04-01 09:00\t111\t71\t84\t66\n");
+  return dir;
+}
+
+/* A CSV table read back (header first), up to 16 rows of 200 cells. */
+struct table {
+  int n, cols;            /* rows including the header; cells of the header */
+  char *cell[16][200];    /* [row][col] */
+};
+
+static enum pf_status keep_cells(void *user, long line, size_t n, const char *const *f,
+                                 struct pf_error *err) {
+  (void)line, (void)err;
+  struct table *t = user;
+  assert_true(t->n < 16 && n <= 200);
+  if (t->n == 0) t->cols = (int)n;
+  assert_int_equal((int)n, t->cols);
+  for (size_t i = 0; i < n; i++) t->cell[t->n][i] = strdup(f[i]);
+  t->n++;
+  return PF_OK;
+}
+
+static void read_table(const char *out, const char *name, struct table *t) {
+  char p[512];
+  snprintf(p, sizeof p, "%s/%s", out, name);
+  *t = (struct table){0};
+  assert_int_equal(pf_csv_read(p, ',', 0, keep_cells, t, NULL), PF_OK);
+}
+
+static void table_free(struct table *t) {
+  for (int r = 0; r < t->n; r++)
+    for (int c = 0; c < t->cols; c++) free(t->cell[r][c]);
+}
+
+/* The cell of column key in the row whose first cell is id. */
+static const char *cell(const struct table *t, const char *id, const char *key) {
+  int col = -1;
+  for (int c = 0; c < t->cols; c++)
+    if (strcmp(t->cell[0][c], key) == 0) col = c;
+  if (col < 0) fail_msg("no column %s", key);
+  for (int r = 1; r < t->n; r++)
+    if (strcmp(t->cell[r][0], id) == 0) return t->cell[r][col];
+  fail_msg("no row %s", id);
+  return NULL;
+}
+
+/* The number in a cell, NaN when empty. */
+static double num(const struct table *t, const char *id, const char *key) {
+  const char *v = cell(t, id, key);
+  return v[0] ? strtod(v, NULL) : NAN;
+}
+
+/* Checks id's patient id and brachial SP/DP (NaN: empty). */
+static void check_match(const struct table *t, const char *id, const char *patient,
+                        double sbp, double dbp) {
+  assert_string_equal(cell(t, id, "patient_id"), patient);
+  double got[2] = {num(t, id, "brachial_sbp_mmHg"), num(t, id, "brachial_dbp_mmHg")};
+  double want[2] = {sbp, dbp};
+  for (int k = 0; k < 2; k++)
+    if (isnan(want[k])) assert_true(isnan(got[k]));
+    else assert_close(got[k], want[k], 1e-12);
+}
+
+static void test_batch_summary_export_gives_patient_ids_and_brachial_pressures(void **state) {
+  (void)state;
+  const char *dir = make_study(), *out = pf_test_temp_dir();
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, NULL);
+  assert_int_equal(r.status, 0);
+  assert_null(strstr(r.err, "not merged")); /* the old warning is gone */
+  /* one warning counts the rows without a recording: P009 only */
+  assert_non_null(strstr(r.err, "1 summary-export rows are of patients without a recording: P009"));
+  assert_non_null(strstr(r.err, "1 inputs have several summary rows"));
+  struct table t;
+  read_table(out, "summary.csv", &t);
+  assert_int_equal(t.n, 5); /* 4 inputs: the export is read, not fitted */
+  assert_string_equal(t.cell[0][0], "id");
+  assert_string_equal(t.cell[0][1], "patient_id");
+  check_match(&t, "P001", "P001", 120, 80);
+  check_match(&t, "P002_aortic", "P002", 140, 90);   /* the id stem; the last row */
+  check_match(&t, "visit_b_pwa", "P003", 118, 76);   /* the header's id and date */
+  check_match(&t, "P004", "P004", NAN, NAN);         /* no row: empty, and why */
+  assert_non_null(strstr(cell(&t, "P001", "summary_match"), "summary.txt:2"));
+  assert_non_null(strstr(cell(&t, "P002_aortic", "summary_match"), "summary.txt:4 (last of 2 rows"));
+  assert_non_null(strstr(cell(&t, "visit_b_pwa", "summary_match"), "summary.txt:5 (date_time"));
+  assert_non_null(strstr(cell(&t, "P004", "summary_match"), "none: no summary row for patient P004"));
+  table_free(&t);
+  char *js = slurp(out, "summary.json");
+  assert_non_null(strstr(js, "\"patient_id\":\t\"P003\""));
+  assert_non_null(strstr(js, "\"brachial_sbp_mmHg\":\tnull"));
+  assert_non_null(strstr(js, "\"brachial_sbp_mmHg\":\t118"));
+  assert_non_null(strstr(js, "\"summary_exports_sha256\":\t\""));
+  free(js);
+  /* the index: the patient id and brachial pressures next to the recording's */
+  struct pf_run x = pf_run_cli("index", out, NULL);
+  assert_int_equal(x.status, 0);
+  read_table(out, "index.csv", &t);
+  assert_string_equal(t.cell[0][1], "patient_id");
+  for (int c = 0; c + 3 < t.cols; c++)
+    if (strcmp(t.cell[0][c], "dbp_mmHg") == 0) {
+      assert_string_equal(t.cell[0][c + 1], "brachial_sbp_mmHg");
+      assert_string_equal(t.cell[0][c + 2], "brachial_dbp_mmHg");
+    }
+  check_match(&t, "visit_b_pwa", "P003", 118, 76);
+  check_match(&t, "P004", "P004", NAN, NAN);
+  assert_false(isnan(num(&t, "P004", "sbp_mmHg"))); /* the recording's own SBP stays */
+  table_free(&t);
+  pf_run_free(&x);
+  pf_run_free(&r);
+}
+
+static void test_batch_pattern_keeps_the_export_and_resume_updates_the_rows(void **state) {
+  (void)state;
+  const char *dir = make_study(), *out = pf_test_temp_dir();
+  /* the export summary.txt does not match the pattern: it is read anyway */
+  struct pf_run a = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "--pattern", "P00*", NULL);
+  assert_int_equal(a.status, 0);
+  struct table t;
+  read_table(out, "summary.csv", &t);
+  assert_int_equal(t.n, 4);
+  check_match(&t, "P001", "P001", 120, 80);
+  table_free(&t);
+  /* a corrected export: --resume refits nothing but updates the row */
+  char p[512];
+  snprintf(p, sizeof p, "%s/summary.txt", dir);
+  write_text(p, "PATIENT_ID\tDATETIME\tSP\tDP\nP001\t2024-01-02 10:00\t122\t81\n");
+  struct pf_run b = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "--pattern", "P00*",
+                               "--resume", NULL);
+  assert_int_equal(b.status, 0);
+  assert_non_null(strstr(b.err, "P001: up to date"));
+  assert_non_null(strstr(b.err, "P002_aortic: up to date"));
+  read_table(out, "summary.csv", &t);
+  check_match(&t, "P001", "P001", 122, 81);
+  check_match(&t, "P002_aortic", "P002", NAN, NAN);
+  table_free(&t);
+  /* --no-summary: no export read */
+  struct pf_run c = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, "--pattern", "P00*",
+                               "--resume", "--no-summary", NULL);
+  read_table(out, "summary.csv", &t);
+  check_match(&t, "P001", "P001", NAN, NAN);
+  assert_string_equal(cell(&t, "P001", "summary_match"), "none: no summary export");
+  table_free(&t);
+  pf_run_free(&a), pf_run_free(&b), pf_run_free(&c);
+}
+
+static void test_batch_malformed_and_conflicting_exports_are_reported(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *out = pf_test_temp_dir(), *out2 = pf_test_temp_dir();
+  char p[512], m[512], a[512], b[512];
+  snprintf(p, sizeof p, "%s/P001.csv", dir);
+  synth(AORTA, NULL, "0.8", p);
+  snprintf(p, sizeof p, "%s/bad_summary.txt", dir);
+  write_text(p, "PATIENT_ID\tSP\tDP\nP001\t120\t80\nP002\tabc\t80\n");
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, FAST, NULL);
+  assert_int_equal(r.status, 4); /* every fit ok, but an export could not be read */
+  assert_non_null(strstr(r.err, "pulsefit: error: "));
+  assert_non_null(strstr(r.err, "bad_summary.txt:3: column SP: 'abc' is not a number"));
+  struct table t;
+  read_table(out, "summary.csv", &t);
+  assert_string_equal(cell(&t, "P001", "status"), "ok");
+  check_match(&t, "P001", "P001", NAN, NAN);
+  assert_non_null(strstr(cell(&t, "P001", "summary_match"), "1 summary export could not be read"));
+  table_free(&t);
+  char *js = slurp(out, "summary.json");
+  assert_non_null(strstr(js, "\"summary_exports_failed\":\t1"));
+  free(js);
+  /* a manifest with two --summary exports that disagree on one measurement */
+  snprintf(m, sizeof m, "%s/m.csv", dir);
+  write_text(m, "id,aorta\nS1,P001.csv\n");
+  snprintf(a, sizeof a, "%s/a.tsv", out2);
+  snprintf(b, sizeof b, "%s/b.tsv", out2);
+  write_text(a, "PATIENT_ID\tDATETIME\tSP\tDP\nS1\t2024-01-02\t125\t80\n");
+  write_text(b, "PATIENT_ID\tDATETIME\tSP\tDP\nS1\t2024-01-02\t120\t80\n");
+  const char *out3 = pf_test_temp_dir();
+  struct pf_run s = pf_run_cli("batch", "--manifest", m, "--summary", a, "--summary", b,
+                               "--params", AORTA, "-o", out3, FAST, NULL);
+  assert_int_equal(s.status, 0);
+  assert_non_null(strstr(s.err, "summary exports disagree: patient S1 at 2024-01-02"));
+  read_table(out3, "summary.csv", &t);
+  check_match(&t, "S1", "S1", 120, 80); /* the last row, and said so */
+  assert_non_null(strstr(cell(&t, "S1", "summary_match"), "b.tsv:2 (last of 2 rows"));
+  table_free(&t);
+  /* a --summary file that does not exist stops before any fit */
+  struct pf_run u = pf_run_cli("batch", dir, "--summary", "/nonexistent.txt", "--params", AORTA,
+                               "-o", out3, FAST, NULL);
+  assert_int_equal(u.status, 3);
+  assert_non_null(strstr(u.err, "/nonexistent.txt"));
+  pf_run_free(&r), pf_run_free(&s), pf_run_free(&u);
+}
+
+static void test_batch_shards_merge_to_the_unsharded_summary_with_an_export(void **state) {
+  (void)state;
+  const char *dir = make_study(), *ref = pf_test_temp_dir(), *m = pf_test_temp_dir();
+  struct pf_run u = pf_run_cli("batch", dir, "--params", AORTA, "-o", ref, FAST, NULL);
+  assert_int_equal(u.status, 0);
+  const char *sh[2] = {pf_test_temp_dir(), pf_test_temp_dir()};
+  struct pf_run r[2];
+  for (int k = 0; k < 2; k++) {
+    r[k] = pf_run_cli("batch", dir, "--params", AORTA, "-o", sh[k], FAST, "--shard",
+                      k ? "2/2" : "1/2", NULL);
+    assert_int_equal(r[k].status, 0);
+  }
+  struct pf_run g = pf_run_cli("merge", sh[0], sh[1], "-o", m, NULL);
+  assert_int_equal(g.status, 0);
+  const char *names[] = {"summary.csv", "summary.json"};
+  for (int i = 0; i < 2; i++) {
+    char *x = slurp(ref, names[i]), *y = slurp(m, names[i]);
+    char *x2 = without_time(x), *y2 = without_time(y);
+    assert_string_equal(x2, y2);
+    assert_non_null(strstr(x2, "P003"));
+    free(x), free(y), free(x2), free(y2);
+  }
+  struct table t;
+  read_table(m, "summary.csv", &t);
+  check_match(&t, "visit_b_pwa", "P003", 118, 76);
+  check_match(&t, "P002_aortic", "P002", 140, 90);
+  table_free(&t);
+  /* a shard made with another export is refused */
+  char p[512];
+  snprintf(p, sizeof p, "%s/summary.txt", dir);
+  write_text(p, "PATIENT_ID\tSP\tDP\nP001\t100\t60\n");
+  const char *other = pf_test_temp_dir(), *m2 = pf_test_temp_dir();
+  struct pf_run o = pf_run_cli("batch", dir, "--params", AORTA, "-o", other, FAST, "--shard", "2/2", NULL);
+  struct pf_run h = pf_run_cli("merge", sh[0], other, "-o", m2, NULL);
+  assert_int_equal(h.status, 3);
+  assert_non_null(strstr(h.err, "summary_exports_sha256"));
+  pf_run_free(&u), pf_run_free(&r[0]), pf_run_free(&r[1]), pf_run_free(&g), pf_run_free(&o),
+      pf_run_free(&h);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_batch_mixed_folder_rows_in_id_order_and_exit_4),
@@ -345,6 +640,10 @@ int main(void) {
       cmocka_unit_test(test_batch_changed_settings_refit_on_resume),
       cmocka_unit_test(test_batch_pairs_by_name_and_by_manifest),
       cmocka_unit_test(test_batch_bad_command_lines_and_inputs),
+      cmocka_unit_test(test_batch_summary_export_gives_patient_ids_and_brachial_pressures),
+      cmocka_unit_test(test_batch_pattern_keeps_the_export_and_resume_updates_the_rows),
+      cmocka_unit_test(test_batch_malformed_and_conflicting_exports_are_reported),
+      cmocka_unit_test(test_batch_shards_merge_to_the_unsharded_summary_with_an_export),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -4,7 +4,9 @@
  * error row without one). Every number of the table, the JSON form and the
  * cohort summary is checked. The expected table cells are the summary's own
  * values (copied through) and (hi - lo) / u_c worked by hand; the quartiles
- * are numpy 1.24 numpy.quantile(x, [0.25, 0.5, 0.75]) (method 'linear'). */
+ * are numpy 1.24 numpy.quantile(x, [0.25, 0.5, 0.75]) (method 'linear').
+ * The patient id and brachial SBP/DBP of a summary export are copied from
+ * the batch summary (or the id stands in for a missing patient id). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -88,14 +90,19 @@ static void table_free(struct table *t) {
     for (int c = 0; c < t->cols; c++) free(t->cell[r][c]);
 }
 
+/* The column of key in the header, or -1. */
+static int column(const struct table *t, const char *key) {
+  for (int c = 0; c < t->cols; c++)
+    if (strcmp(t->cell[0][c], key) == 0) return c;
+  return -1;
+}
+
 /* The cell of (row whose id and site are given, column key). */
 static const char *cell(const struct table *t, const char *id, const char *site, const char *key) {
-  int col = -1;
-  for (int c = 0; c < t->cols; c++)
-    if (strcmp(t->cell[0][c], key) == 0) col = c;
-  if (col < 0) fail_msg("no column %s", key);
+  int col = column(t, key), sc = column(t, "site");
+  if (col < 0 || sc < 0) fail_msg("no column %s or site", key);
   for (int r = 1; r < t->n; r++)
-    if (strcmp(t->cell[r][0], id) == 0 && strcmp(t->cell[r][1], site) == 0) return t->cell[r][col];
+    if (strcmp(t->cell[r][0], id) == 0 && strcmp(t->cell[r][sc], site) == 0) return t->cell[r][col];
   fail_msg("no row %s/%s", id, site);
   return NULL;
 }
@@ -130,7 +137,11 @@ static void test_index_table_has_every_value_flag_and_reason(void **state) {
   struct table t = {0};
   assert_int_equal(pf_csv_read(p, ',', 0, keep, &t, NULL), PF_OK);
   assert_int_equal(t.n, 9); /* header + 8 lines: P05 has two sites */
-  assert_int_equal(t.cols, 21);
+  assert_int_equal(t.cols, 24);
+  /* no patient_id column in this summary: the id stands in; no brachial values */
+  assert_string_equal(t.cell[0][1], "patient_id");
+  assert_string_equal(cell(&t, "P05", "radial", "patient_id"), "P05");
+  assert_true(isnan(num(&t, "P01", "aorta", "brachial_sbp_mmHg")));
   const double p01[13] = {0.5, 0.05, 0.4, 0.6, 0.4, 1.2, 0.998, 120, 80, 40, 95, 60, 20};
   const double p02[13] = {0.3, 0.03, 0.25, 0.36, 1.5, 0.9, 0.97, 110, 70, 40, 85, 72, 10};
   const double p05a[13] = {0.7, 0.07, 0.6, 0.85, 0.6, 1.9, 0.995, 100, 70, 30, 82, 75, 15};
@@ -174,8 +185,8 @@ static void test_index_table_has_every_value_flag_and_reason(void **state) {
   }
   /* in summary order, P05's sites in column order */
   assert_string_equal(t.cell[5][0], "P05");
-  assert_string_equal(t.cell[5][1], "aorta");
-  assert_string_equal(t.cell[6][1], "radial");
+  assert_string_equal(t.cell[5][2], "aorta");
+  assert_string_equal(t.cell[6][2], "radial");
   /* cohort: aorta ok u_c = {0.5, 0.7, 0.6}: quantiles 0.55, 0.6, 0.65 (numpy) */
   assert_non_null(strstr(r.out, "index: 7 patients, 8 rows: 3 ok (37.5%), 3 poor (37.5%), 2 failed (25.0%)"));
   assert_non_null(strstr(r.out, "site aorta: 6 rows (3 ok, 2 poor, 1 failed); u_c of the 3 ok: "
@@ -249,8 +260,8 @@ static void test_index_stdout_table_and_plot(void **state) {
   snprintf(png, sizeof png, "%s/cohort.png", dir);
   struct pf_run r = pf_run_cli("index", dir, "-o", "-", "--plot", png, "--max-ci-rel-width", "2", NULL);
   assert_int_equal(r.status, 0);
-  assert_true(strncmp(r.out, "id,site,u_c_m_s,", 16) == 0);
-  assert_non_null(strstr(r.out, "\nP05,radial,0.9,0.2,0.5,1.5,profile,poor,dense-grid deviation 2.5 mmHg > 2 mmHg,"));
+  assert_true(strncmp(r.out, "id,patient_id,site,u_c_m_s,", 27) == 0);
+  assert_non_null(strstr(r.out, "\nP05,P05,radial,0.9,0.2,0.5,1.5,profile,poor,dense-grid deviation 2.5 mmHg > 2 mmHg,"));
   assert_non_null(strstr(r.err, "index: 7 patients, 8 rows")); /* the summary moves to stderr */
   char *img = pf_test_read_file(png);
   assert_non_null(img);
@@ -288,6 +299,71 @@ static void test_index_bad_input_writes_nothing(void **state) {
   pf_run_free(&a), pf_run_free(&b), pf_run_free(&c);
 }
 
+/* A batch summary with the summary-export columns: A_pwa matched (P003,
+ * 118/76 mmHg), B unmatched (empty patient_id and pressures). */
+static const char EXPORT_SUMMARY[] =
+    "id,patient_id,files,status,message,brachial_sbp_mmHg,brachial_dbp_mmHg,summary_match,"
+    "aorta.u_c_m_s,aorta.rmse_mmHg,aorta.dense_max_dev_mmHg,aorta.u_c_ci95_lo_m_s,"
+    "aorta.u_c_ci95_hi_m_s,aorta.sbp_mmHg,aorta.dbp_mmHg,stem\n"
+    "A_pwa,P003,a_pwa.txt,ok,,118,76,s.txt:5,0.5,0.4,1.2,0.4,0.6,108,80,a_pwa\n"
+    "B,,b.csv,ok,,,,none: no summary export,0.6,0.4,1.2,0.5,0.7,110,79,b\n";
+
+/* Writes text as DIR/summary.csv of a fresh DIR. */
+static const char *summary_dir(const char *text) {
+  const char *dir = pf_test_temp_dir();
+  char p[512];
+  snprintf(p, sizeof p, "%s/summary.csv", dir);
+  FILE *f = fopen(p, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  fclose(f);
+  return dir;
+}
+
+static void test_index_carries_patient_id_and_brachial_pressures(void **state) {
+  (void)state;
+  const char *dir = summary_dir(EXPORT_SUMMARY);
+  struct pf_run r = pf_run_cli("index", dir, "-q", NULL);
+  assert_int_equal(r.status, 0);
+  char p[512];
+  snprintf(p, sizeof p, "%s/index.csv", dir);
+  struct table t = {0};
+  assert_int_equal(pf_csv_read(p, ',', 0, keep, &t, NULL), PF_OK);
+  assert_int_equal(t.n, 3);
+  /* next to the recording's own SBP/DBP */
+  int d = column(&t, "dbp_mmHg");
+  assert_true(d > 0 && d + 2 < t.cols);
+  assert_string_equal(t.cell[0][d - 1], "sbp_mmHg");
+  assert_string_equal(t.cell[0][d + 1], "brachial_sbp_mmHg");
+  assert_string_equal(t.cell[0][d + 2], "brachial_dbp_mmHg");
+  assert_string_equal(cell(&t, "A_pwa", "aorta", "patient_id"), "P003");
+  assert_close(num(&t, "A_pwa", "aorta", "brachial_sbp_mmHg"), 118, 1e-12);
+  assert_close(num(&t, "A_pwa", "aorta", "brachial_dbp_mmHg"), 76, 1e-12);
+  assert_close(num(&t, "A_pwa", "aorta", "sbp_mmHg"), 108, 1e-12);
+  assert_string_equal(cell(&t, "B", "aorta", "patient_id"), "B"); /* empty: the id */
+  assert_true(isnan(num(&t, "B", "aorta", "brachial_sbp_mmHg")));
+  assert_close(num(&t, "B", "aorta", "dbp_mmHg"), 79, 1e-12);
+  table_free(&t);
+  /* JSON: the patient id as text, a missing pressure as null */
+  snprintf(p, sizeof p, "%s/index.json", dir);
+  struct pf_run j = pf_run_cli("index", dir, "-q", "-o", p, NULL);
+  assert_int_equal(j.status, 0);
+  struct pf_json *doc = NULL;
+  assert_int_equal(pf_json_read_file(p, &doc, NULL), PF_OK);
+  const struct pf_json *rows = pf_json_get(doc, "rows");
+  assert_string_equal(pf_json_text(pf_json_get(pf_json_at(rows, 0), "patient_id")), "P003");
+  assert_close(pf_json_number(pf_json_get(pf_json_at(rows, 0), "brachial_dbp_mmHg")), 76, 1e-12);
+  assert_true(isnan(pf_json_number(pf_json_get(pf_json_at(rows, 1), "brachial_sbp_mmHg"))));
+  pf_json_free(doc);
+  /* a brachial cell that is not a number: file, line and column named */
+  const char *bad = summary_dir(
+      "id,patient_id,status,brachial_sbp_mmHg,aorta.rmse_mmHg\nA,P1,ok,high,0.4\n");
+  struct pf_run b = pf_run_cli("index", bad, NULL);
+  assert_int_equal(b.status, 3);
+  assert_non_null(strstr(b.err, "summary.csv:2: column brachial_sbp_mmHg: 'high' is not a number"));
+  pf_run_free(&r), pf_run_free(&j), pf_run_free(&b);
+}
+
 static void test_index_bad_command_lines_exit_2(void **state) {
   (void)state;
   const char *dir = make_outdir(ROWS);
@@ -312,6 +388,7 @@ int main(void) {
       cmocka_unit_test(test_index_json_form_and_limits_from_options),
       cmocka_unit_test(test_index_stdout_table_and_plot),
       cmocka_unit_test(test_index_bad_input_writes_nothing),
+      cmocka_unit_test(test_index_carries_patient_id_and_brachial_pressures),
       cmocka_unit_test(test_index_bad_command_lines_exit_2),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

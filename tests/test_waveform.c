@@ -717,6 +717,30 @@ static void test_sphygmocor_bad_signal_and_inner_missing(void **state) {
   expect_bad("h1\nh2\n80\t1\nx\t1\n", "_pwa.txt", "--signal=radial", ":4:", "not a number");
 }
 
+/* The patient id and date-time of a waveform export's header: the values
+ * are those written in datasets/sphygmocor_*_pwa.txt (datasets/README.md)
+ * and in the small files below. */
+static void test_pwa_header_names_patient_and_date_time(void **state) {
+  (void)state;
+  struct pf_pwa_header h;
+  struct pf_error err;
+  assert_int_equal(pf_pwa_header_read("datasets/sphygmocor_named_pwa.txt", &h, &err), PF_OK);
+  assert_string_equal(h.patient_id, "SYN-001"); /* the field below PATIENT_ID */
+  assert_string_equal(h.date_time, "2024-01-02 10:00");
+  assert_int_equal(pf_pwa_header_read("datasets/sphygmocor_positional_pwa.txt", &h, &err), PF_OK);
+  assert_string_equal(h.patient_id, "SYN-002"); /* "Patient<TAB>SYN-002" */
+  assert_string_equal(h.date_time, "");
+  const char *inl = pf_test_write_temp("export\nPatient ID: P 17\tDate= 2024-05-06 08:30\nx\n"
+                                       "80\t1\t2\t3\n81\t1\t2\t3\n", "_pwa.txt");
+  assert_int_equal(pf_pwa_header_read(inl, &h, &err), PF_OK);
+  assert_string_equal(h.patient_id, "P 17");
+  assert_string_equal(h.date_time, "2024-05-06 08:30");
+  const char *none = pf_test_write_temp("h1\nh2\nPATIENT_ID\n80\t1\t2\t3\n", "_pwa.txt");
+  assert_int_equal(pf_pwa_header_read(none, &h, &err), PF_OK);
+  assert_string_equal(h.patient_id, ""); /* named, but no value before the data */
+  assert_int_equal(pf_pwa_header_read("/nonexistent_pwa.txt", &h, &err), PF_ERR_IO);
+}
+
 static void test_summary_rows_patient_ids_and_missing(void **state) {
   (void)state;
   struct pf_summary *s = NULL;
@@ -774,6 +798,7 @@ int main(void) {
       cmocka_unit_test(test_sphygmocor_named_columns_nan_padding_9999),
       cmocka_unit_test(test_sphygmocor_positional_zero_padding),
       cmocka_unit_test(test_sphygmocor_bad_signal_and_inner_missing),
+      cmocka_unit_test(test_pwa_header_names_patient_and_date_time),
       cmocka_unit_test(test_summary_rows_patient_ids_and_missing),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -176,6 +176,24 @@ int pf_input_format_parse(const char *name, enum pf_input_format *f);
 enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
                                struct pf_error *err);
 
+/* What the header lines of a SphygmoCor waveform export say about the
+ * measurement ("" where they say nothing). */
+struct pf_pwa_header {
+  char patient_id[64];   /* patient id / number */
+  char date_time[64];    /* date and time of the measurement */
+};
+
+/* Reads the header lines (those before the numeric block) of the SphygmoCor
+ * waveform export path and fills h with the patient id and date-time they
+ * name. A field named as a summary-export column (PATIENT_ID, PATIENT,
+ * PATIENT_NUMBER, ID, SUBJECT; DATETIME, DATE_TIME, DATE; case-insensitive)
+ * gives its value: after '=' or ':' in the field itself ("Patient: P001"),
+ * the second field of a two-field line ("Patient<TAB>P001"), the field
+ * below it in the next header line, or else the next field of its line.
+ * PF_ERR_IO when path cannot be opened, PF_ERR_PARSE on malformed quoting. */
+enum pf_status pf_pwa_header_read(const char *path, struct pf_pwa_header *h,
+                                  struct pf_error *err);
+
 /* One measurement (row) of a SphygmoCor summary export. Missing numbers
  * are NaN. */
 struct pf_summary_row {

@@ -25,8 +25,12 @@ void batch_row_clear(struct batch_row *r);  /* frees the cells; r reusable */
 enum pf_status batch_row_put(struct batch_row *r, const char *key, const char *text);
 /* Appends KEY=number (%.10g; NaN/Inf as ""). */
 enum pf_status batch_row_num(struct batch_row *r, const char *key, double v);
+/* Sets KEY=text: replaces the cell of key, or appends it. PF_ERR_NOMEM. */
+enum pf_status batch_row_set(struct batch_row *r, const char *key, const char *text);
 /* The cell of key, or NULL. */
 const char *batch_row_get(const struct batch_row *r, const char *key);
+
+struct batch_match; /* batch_summary.h */
 
 /* What a worker knows about one input when it writes its row. */
 struct batch_outcome {
@@ -40,10 +44,17 @@ struct batch_outcome {
   const char *params_sha256;        /* hash of the parameter file used */
   const char *settings_sha256;      /* hash of the settings */
   double time_s;                    /* wall time of the whole job */
+  const struct batch_match *match;  /* its summary-export match, or NULL */
 };
 
 /* Fills row with every column of o (docs/cli.md, `pulsefit batch`). */
 enum pf_status batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o);
+
+/* Sets the summary-export cells of row (patient_id, brachial_sbp_mmHg,
+ * brachial_dbp_mmHg, summary_match) from m (NULL: empty). *changed = 1
+ * when a cell was missing or differed. PF_ERR_NOMEM. */
+enum pf_status batch_row_set_match(struct batch_row *row, const struct batch_match *m,
+                                   int *changed);
 
 /* Writes row as PATH (header line and value line), atomically. */
 enum pf_status batch_row_write(const struct batch_row *row, const char *path,
@@ -83,8 +94,9 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
  * names the directory) when one cannot be made or is not a directory. */
 enum pf_status batch_make_dirs(const char *dir, struct pf_error *err);
 
-/* 1 when the cells of column key are text in JSON (id, files, status,
- * message, stem, outputs, *_sha256, *_method), 0 when numbers. */
+/* 1 when the cells of column key are text in JSON (id, patient_id, files,
+ * status, message, summary_match, stem, outputs, *_sha256, *_method), 0
+ * when numbers. */
 int batch_text_column(const char *key);
 
 #endif

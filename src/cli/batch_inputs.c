@@ -1,7 +1,8 @@
 /* batch_inputs.c: the inputs of `pulsefit batch`: the recordings under a
  * directory (optionally recursive, narrowed by a glob), aortic-radial pairs
  * named ID_aortic.* / ID_radial.*, or a manifest CSV (id,aorta,radial);
- * each input gets a unique id, and the list is sorted by id. */
+ * each input gets a unique id, and the list is sorted by id. The
+ * SphygmoCor summary exports met in the scan are listed, not fitted. */
 #include <dirent.h>
 #include <errno.h>
 #include <fnmatch.h>
@@ -17,8 +18,12 @@
 #include "pulsefit/waveform.h"
 
 void batch_list_free(struct batch_list *l) {
-  for (size_t i = 0; i < l->n; i++)
+  for (size_t i = 0; i < l->n; i++) {
     for (int k = 0; k < 2; k++) free(l->item[i].path[k]);
+    free(l->item[i].match);
+  }
+  for (size_t i = 0; i < l->n_summaries; i++) free(l->summary[i]);
+  free(l->summary);
   free(l->item);
   *l = (struct batch_list){0};
 }
@@ -73,16 +78,28 @@ static void make_id(const char *rel, char *id, size_t size) {
     if (*c == '/') *c = '_';
 }
 
-/* Adds the file dir/rel as a single-recording input. */
+/* Keeps path as a summary export. */
+static enum pf_status add_summary(struct batch_list *l, const char *path, struct pf_error *err) {
+  char **p = realloc(l->summary, (l->n_summaries + 1) * sizeof *p);
+  if (p == NULL || (p[l->n_summaries] = dup_text(path)) == NULL) {
+    if (p) l->summary = p;
+    return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  }
+  l->summary = p;
+  l->n_summaries++;
+  return PF_OK;
+}
+
+/* Adds the file dir/rel (named name) as a single-recording input when its
+ * name matches the pattern; a summary export is kept whatever its name. */
 static enum pf_status add_file(struct batch_list *l, const struct batch_scan *sc,
-                               const char *path, const char *rel, struct pf_error *err) {
+                               const char *path, const char *rel, const char *name,
+                               struct pf_error *err) {
   enum pf_input_format f = PF_FMT_CSV;
   if (!ends_ci(path, ".hea") && pf_input_detect(path, &f, NULL) == PF_OK &&
-      f == PF_FMT_SPHYGMOCOR_SUMMARY) {
-    l->n_summaries++;
-    return PF_OK;
-  }
-  (void)sc;
+      f == PF_FMT_SPHYGMOCOR_SUMMARY)
+    return add_summary(l, path, err);
+  if (sc->pattern && fnmatch(sc->pattern, name, 0) != 0) return PF_OK;
   struct batch_item *it = add_item(l);
   if (it == NULL || (it->path[0] = dup_text(path)) == NULL)
     return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
@@ -110,8 +127,7 @@ static enum pf_status scan_entry(struct batch_list *l, const struct batch_scan *
     return scan_dir(l, sc, path, sub, depth + 1, err);
   }
   if (!S_ISREG(st.st_mode) || !recording_name(name)) return PF_OK;
-  if (sc->pattern && fnmatch(sc->pattern, name, 0) != 0) return PF_OK;
-  return add_file(l, sc, path, sub, err);
+  return add_file(l, sc, path, sub, name, err);
 }
 
 /* qsort comparison of strings. */
@@ -332,6 +348,7 @@ void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, un
     }
     l->n_pairs -= it->pair != 0;
     for (int j = 0; j < 2; j++) free(it->path[j]);
+    free(it->match);
   }
   l->n = kept;
 }

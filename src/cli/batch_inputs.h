@@ -8,6 +8,8 @@
 
 #include "pulsefit/status.h"
 
+struct batch_match; /* batch_summary.h */
+
 /* One input of a batch: a recording, or an aortic-radial pair. */
 struct batch_item {
   char id[256];              /* unique id: OUTDIR/ID/ holds its outputs */
@@ -15,6 +17,7 @@ struct batch_item {
   char *path[2];             /* the files (malloc'd); a pair is aortic, radial */
   const char *site_hint[2];  /* "aorta" / "radial" from a manifest, or NULL */
   int pair;                  /* 1: fit jointly with the pair parameter file */
+  struct batch_match *match; /* its summary-export match (malloc'd), or NULL */
 };
 
 /* The inputs. */
@@ -23,7 +26,8 @@ struct batch_list {
   struct batch_item *item;   /* sorted by id */
   size_t n_pairs;            /* pair items */
   size_t n_unpaired;         /* *_aortic / *_radial files left single (no pair file) */
-  size_t n_summaries;        /* SphygmoCor summary exports seen (not fitted) */
+  size_t n_summaries;        /* SphygmoCor summary exports found (read, not fitted) */
+  char **summary;            /* their paths (malloc'd), in scan order */
 };
 
 /* How to scan a directory. */
@@ -38,8 +42,9 @@ struct batch_scan {
 
 void batch_list_free(struct batch_list *l);
 
-/* Adds the recordings (.csv .tsv .txt .hea; SphygmoCor summary exports are
- * counted, not added) under sc->dir. The id is the path below DIR without
+/* Adds the recordings (.csv .tsv .txt .hea) under sc->dir whose name
+ * matches sc->pattern; SphygmoCor summary exports (whatever the pattern)
+ * go to l->summary instead. The id is the path below DIR without
  * its extension, '/' written '_'. PF_ERR_INVALID when two files give one id. */
 enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
                                struct pf_error *err);
@@ -53,7 +58,7 @@ enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
  * of key, modulo n. Stable across machines, runs and directory names. */
 unsigned long batch_shard_of(const char *key, unsigned long n);
 
-/* Keeps only the items of shard k (0-based) of n: for a directory scan the
+/* Keeps only the items of shard k (0-based) of n (summary paths stay): for a directory scan the
  * key is the first file's path relative to dir, for a manifest (dir NULL
  * or "") the id. The dropped items are freed; the order is kept. */
 void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n);

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "batch.h"
+#include "batch_summary.h"
 #include "pulsefit/csvio.h"
 #include "pulsefit/fit_job.h"
 #include "pulsefit/indices.h"
@@ -58,6 +59,18 @@ enum pf_status batch_row_num(struct batch_row *r, const char *key, double v) {
   return batch_row_put(r, key, buf);
 }
 
+enum pf_status batch_row_set(struct batch_row *r, const char *key, const char *text) {
+  for (size_t i = 0; i < r->n; i++) {
+    if (strcmp(r->key[i], key) != 0) continue;
+    char *v = dup_text(text ? text : "");
+    if (v == NULL) return PF_ERR_NOMEM;
+    free(r->val[i]);
+    r->val[i] = v;
+    return PF_OK;
+  }
+  return batch_row_put(r, key, text);
+}
+
 const char *batch_row_get(const struct batch_row *r, const char *key) {
   for (size_t i = 0; i < r->n; i++)
     if (strcmp(r->key[i], key) == 0) return r->val[i];
@@ -65,7 +78,8 @@ const char *batch_row_get(const struct batch_row *r, const char *key) {
 }
 
 int batch_text_column(const char *key) {
-  static const char *const text[] = {"id", "files", "status", "message", "stem", "outputs"};
+  static const char *const text[] = {"id", "patient_id", "files", "status", "message",
+                                     "summary_match", "stem", "outputs"};
   for (size_t i = 0; i < sizeof text / sizeof *text; i++)
     if (strcmp(key, text[i]) == 0) return 1;
   size_t n = strlen(key);
@@ -183,10 +197,13 @@ enum pf_status batch_row_from_outcome(struct batch_row *row, const struct batch_
   outputs_text(o, outputs, sizeof outputs);
   double q[3] = {NAN, NAN, NAN};
   if (o->res) pooled_quality(o->res, q);
+  int changed = 0;
   enum pf_status st = batch_row_put(row, "id", o->id);
+  if (st == PF_OK) st = batch_row_put(row, "patient_id", "");
   if (st == PF_OK) st = batch_row_put(row, "files", o->files);
   if (st == PF_OK) st = batch_row_put(row, "status", o->status);
   if (st == PF_OK) st = batch_row_put(row, "message", o->message);
+  if (st == PF_OK) st = batch_row_set_match(row, o->match, &changed);
   if (st == PF_OK) st = batch_row_num(row, "rmse_mmHg", q[0]);
   if (st == PF_OK) st = batch_row_num(row, "dense_max_dev_mmHg", q[1]);
   if (st == PF_OK) st = batch_row_num(row, "r2", q[2]);
@@ -200,6 +217,29 @@ enum pf_status batch_row_from_outcome(struct batch_row *row, const struct batch_
   if (st == PF_OK) st = batch_row_put(row, "inputs_sha256", o->inputs_sha256);
   if (st == PF_OK) st = batch_row_put(row, "params_sha256", o->params_sha256);
   if (st == PF_OK) st = batch_row_put(row, "settings_sha256", o->settings_sha256);
+  return st;
+}
+
+/* Text of a pressure cell (%.10g, "" when NaN). */
+static void pressure_text(char *buf, size_t size, double v) {
+  buf[0] = '\0';
+  if (isfinite(v)) snprintf(buf, size, "%.10g", v);
+}
+
+enum pf_status batch_row_set_match(struct batch_row *row, const struct batch_match *m,
+                                   int *changed) {
+  char sbp[64], dbp[64];
+  pressure_text(sbp, sizeof sbp, m ? m->sbp_mmhg : NAN);
+  pressure_text(dbp, sizeof dbp, m ? m->dbp_mmhg : NAN);
+  const char *key[4] = {"patient_id", "brachial_sbp_mmHg", "brachial_dbp_mmHg", "summary_match"};
+  const char *val[4] = {m ? m->patient_id : "", sbp, dbp, m ? m->note : ""};
+  enum pf_status st = PF_OK;
+  for (int k = 0; k < 4 && st == PF_OK; k++) {
+    const char *old = batch_row_get(row, key[k]);
+    if (old && strcmp(old, val[k]) == 0) continue;
+    *changed = 1;
+    st = batch_row_set(row, key[k], val[k]);
+  }
   return st;
 }
 

@@ -16,6 +16,7 @@
 
 #include "batch.h"
 #include "batch_inputs.h"
+#include "batch_summary.h"
 #include "cli.h"
 #include "fit_opts.h"
 #include "pulsefit/fit_job.h"
@@ -28,6 +29,8 @@ static const struct cli_opt batch_opts[] = {
     {"pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
     {"recursive", 'r', NULL, "descend into subdirectories"},
     {"manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
+    {"summary", 0, "FILE", "SphygmoCor summary export: patient ids, brachial SBP/DBP (repeatable)"},
+    {"no-summary", 0, NULL, "do not read the summary exports found in DIR (--summary still is)"},
     {"pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
     {"jobs", 'j', "N", "worker threads (default: the number of cores)"},
     {"resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
@@ -44,16 +47,24 @@ const struct cli_command cmd_batch = {
     "Fits each recording under DIR (.csv .tsv .txt .hea; --pattern, --recursive)\n"
     "or each row of --manifest, as 'pulsefit fit' would, with -j worker\n"
     "threads. ID_aortic.* and ID_radial.* (or a manifest row with both) are\n"
-    "fitted jointly with --pair-params. Writes OUTDIR/ID/ (the fit's files and\n"
-    "row.csv) and OUTDIR/summary.csv and summary.json in id order.\n"
+    "fitted jointly with --pair-params. SphygmoCor summary exports found in DIR\n"
+    "(whatever --pattern) or given with --summary give each input its patient\n"
+    "id and brachial SBP/DBP (docs/formats.md). Writes OUTDIR/ID/ (the fit's\n"
+    "files and row.csv) and OUTDIR/summary.csv and summary.json in id order.\n"
     "Exit status 0 when every input was fitted, 4 when some failed (their rows\n"
-    "say why), 130 when interrupted (the summary holds what was done).",
+    "say why) or a summary export could not be read, 130 when interrupted (the\n"
+    "summary holds what was done).",
     batch_opts, run_batch};
+
+#define BATCH_MAX_SUMMARY 16 /* --summary files */
+#define BATCH_BAD_KEPT 8     /* unreadable summary exports named in summary.json */
 
 /* Options of one run. */
 struct batch_args {
   const char *params, *pair_params, *outdir; /* --params, --pair-params, -o */
   const char *pattern, *manifest;            /* --pattern, --manifest */
+  const char *summary[BATCH_MAX_SUMMARY];    /* --summary FILE ... */
+  int n_summary, no_summary;                 /* how many; --no-summary */
   int recursive, resume, quiet;              /* flags */
   long jobs;                                 /* -j, 0 = cores */
   long shard_k, shard_n;                     /* --shard K/N (1-based K), 0/0 = all */
@@ -100,6 +111,12 @@ static int handle(void *user, const char *name, const char *arg) {
   else if (strcmp(name, "output") == 0) a->outdir = arg;
   else if (strcmp(name, "pattern") == 0) a->pattern = arg;
   else if (strcmp(name, "manifest") == 0) a->manifest = arg;
+  else if (strcmp(name, "no-summary") == 0) a->no_summary = 1;
+  else if (strcmp(name, "summary") == 0) {
+    if (a->n_summary == BATCH_MAX_SUMMARY)
+      return cli_usage_error(&cmd_batch, "at most %d --summary files", BATCH_MAX_SUMMARY);
+    a->summary[a->n_summary++] = arg;
+  }
   else if (strcmp(name, "recursive") == 0) a->recursive = 1;
   else if (strcmp(name, "resume") == 0) a->resume = 1;
   else if (strcmp(name, "quiet") == 0) a->quiet = 1;
@@ -128,6 +145,10 @@ struct batch_ctx {
   size_t done, failed, skipped;      /* progress counts */
   double t_start;                    /* wall clock at the start */
   int tty;                           /* 1: progress bar; 0: a line per input */
+  struct batch_summaries sums;       /* the summary exports read */
+  char sums_sha[PF_SHA256_HEX];      /* their combined hash, "" when none */
+  size_t n_bad;                      /* summary exports that could not be read */
+  char bad[BATCH_BAD_KEPT][PF_ERROR_TEXT_MAX + 80]; /* the first ones: FILE:LINE: what */
 };
 
 static double now_s(void) {
@@ -173,6 +194,13 @@ static struct pf_json *settings_json(const struct batch_ctx *c) {
   if (a->pattern) pf_json_add_string(j, "pattern", a->pattern);
   if (a->manifest) pf_json_add_string(j, "manifest", a->manifest);
   pf_json_add_bool(j, "recursive", a->recursive);
+  struct pf_json *files = pf_json_array(), *bad = pf_json_array();
+  for (size_t i = 0; files && i < c->sums.n_files; i++) pf_json_add_string(files, NULL, c->sums.file[i]);
+  for (size_t i = 0; bad && i < c->n_bad && i < BATCH_BAD_KEPT; i++) pf_json_add_string(bad, NULL, c->bad[i]);
+  pf_json_add(j, "summary_exports", files);
+  pf_json_add_string(j, "summary_exports_sha256", c->sums_sha);
+  pf_json_add_number(j, "summary_exports_failed", (double)c->n_bad);
+  pf_json_add(j, "summary_errors", bad);
   return j;
 }
 
@@ -221,6 +249,19 @@ static int up_to_date(const char *dir, const char *row_path, const char *inputs_
   *ok = good && strcmp(status, "ok") == 0;
   batch_row_clear(&row);
   return good;
+}
+
+/* --resume of an up-to-date row: its summary-export cells are set to this
+ * run's match, and the row rewritten when they changed (no refit: the
+ * export does not enter the fit). */
+static enum pf_status refresh_match(const char *row_path, const struct batch_match *m) {
+  struct batch_row row = {0};
+  int changed = 0;
+  enum pf_status st = batch_row_read(row_path, &row, NULL);
+  if (st == PF_OK) st = batch_row_set_match(&row, m, &changed);
+  if (st == PF_OK && changed) st = batch_row_write(&row, row_path, NULL);
+  batch_row_clear(&row);
+  return st;
 }
 
 /* Removes temporary files (NAME.tmpXXXXXX) left in dir by a killed run. */
@@ -292,6 +333,7 @@ static int run_item(struct batch_ctx *c, size_t i, struct pf_fit_result *res, st
   int ok = 0;
   if (st == PF_OK && c->a->resume && up_to_date(dir, row_path, r->inputs_sha, psha, c->settings_sha, &ok)) {
     *skipped = 1;
+    if (refresh_match(row_path, it->match) != PF_OK) return -1;
     c->row_path[i] = strdup(row_path);
     return ok;
   }
@@ -306,7 +348,7 @@ static int run_item(struct batch_ctx *c, size_t i, struct pf_fit_result *res, st
   join_paths(it, files, sizeof files);
   struct batch_outcome o = {it->id, files, r->status, r->message, st == PF_OK ? &r->job : NULL,
                             r->have_res ? res : NULL, r->inputs_sha, psha, c->settings_sha,
-                            now_s() - t0};
+                            now_s() - t0, it->match};
   struct batch_row row = {0};
   st = batch_row_from_outcome(&row, &o);
   if (st == PF_OK) st = batch_row_write(&row, row_path, NULL);
@@ -419,8 +461,78 @@ static int outdir_is_input_dir(const struct batch_args *a, const char *dir,
   return stat(base, &in) == 0 && in.st_dev == st->st_dev && in.st_ino == st->st_ino;
 }
 
-/* Selects the inputs. Returns an exit code. */
-static int select_inputs(const struct batch_args *a, const char *dir, struct batch_list *l) {
+/* Reads one summary export into c->sums. An export that cannot be read is
+ * reported (FILE:LINE: what) and counted; the batch goes on. Returns an
+ * exit code: 3 when a --summary file (given) cannot be opened. */
+static int read_summary(struct batch_ctx *c, const char *path, int given) {
+  struct pf_error err = {0};
+  enum pf_status st = batch_summaries_add(&c->sums, path, &err);
+  if (st == PF_OK) return CLI_EXIT_OK;
+  if (given && st == PF_ERR_IO) return cli_fail(st, &err);
+  char text[PF_ERROR_TEXT_MAX + 64];
+  pf_error_format(&err, text, sizeof text);
+  cli_error("%s (summary export not used)", text);
+  if (c->n_bad < BATCH_BAD_KEPT) snprintf(c->bad[c->n_bad], sizeof c->bad[0], "%s", text);
+  c->n_bad++;
+  return CLI_EXIT_OK;
+}
+
+/* 1 when path is also one of the --summary files. */
+static int given_summary(const struct batch_args *a, const char *path) {
+  for (int k = 0; k < a->n_summary; k++)
+    if (pf_same_file(a->summary[k], path)) return 1;
+  return 0;
+}
+
+/* The warnings of the matching: rows without a recording, last rows taken,
+ * conflicts between exports. */
+static void match_warnings(const struct batch_ctx *c, const struct batch_list *l) {
+  size_t last = 0;
+  for (size_t i = 0; i < l->n; i++) last += l->item[i].match && l->item[i].match->chose_last;
+  char some[1024];
+  size_t unused = batch_summaries_unused(&c->sums, some, sizeof some);
+  if (unused)
+    cli_warn("%zu summary-export rows are of patients without a recording: %s%s", unused, some,
+             unused > 3 ? ", ..." : "");
+  if (last)
+    cli_warn("%zu inputs have several summary rows and no date_time to choose by: the last row "
+             "was taken (column summary_match says which)", last);
+  for (size_t k = 0; k < c->sums.n_conflicts && k < BATCH_CONFLICTS_KEPT; k++)
+    cli_warn("summary exports disagree: %s", c->sums.conflict[k]);
+  if (c->sums.n_conflicts > BATCH_CONFLICTS_KEPT)
+    cli_warn("%zu more disagreements between summary exports", c->sums.n_conflicts - BATCH_CONFLICTS_KEPT);
+}
+
+/* Reads the summary exports (those found unless --no-summary, then the
+ * --summary files) and matches every input, before any sharding so that
+ * each shard matches as the whole run does. Returns an exit code. */
+static int match_summaries(struct batch_ctx *c, struct batch_list *l) {
+  const struct batch_args *a = c->a;
+  int rc = CLI_EXIT_OK;
+  for (size_t i = 0; !a->no_summary && i < l->n_summaries && rc == CLI_EXIT_OK; i++)
+    if (!given_summary(a, l->summary[i])) rc = read_summary(c, l->summary[i], 0);
+  for (int k = 0; k < a->n_summary && rc == CLI_EXIT_OK; k++) rc = read_summary(c, a->summary[k], 1);
+  if (rc != CLI_EXIT_OK) return rc;
+  if (batch_summaries_finish(&c->sums) != PF_OK) {
+    cli_error("out of memory");
+    return CLI_EXIT_RUNTIME;
+  }
+  batch_summaries_hash(&c->sums, c->sums_sha);
+  for (size_t i = 0; i < l->n; i++) {
+    if ((l->item[i].match = malloc(sizeof *l->item[i].match)) == NULL) {
+      cli_error("out of memory");
+      return CLI_EXIT_RUNTIME;
+    }
+    batch_match_item(&c->sums, &l->item[i], a->ro.format, c->n_bad, l->item[i].match);
+  }
+  if (!a->quiet) match_warnings(c, l);
+  return CLI_EXIT_OK;
+}
+
+/* Selects the inputs and matches them to the summary exports. Returns an
+ * exit code. */
+static int select_inputs(struct batch_ctx *c, const char *dir, struct batch_list *l) {
+  const struct batch_args *a = c->a;
   struct pf_error err = {0};
   struct batch_scan sc = {dir, a->pattern, a->recursive, a->pair_params != NULL, 0, 0};
   struct stat st;
@@ -436,15 +548,14 @@ static int select_inputs(const struct batch_args *a, const char *dir, struct bat
   enum pf_status s = a->manifest ? batch_list_manifest(l, a->manifest, &err)
                                  : batch_list_scan(l, &sc, &err);
   if (s != PF_OK) return cli_fail(s, &err);
+  int rc = match_summaries(c, l);
+  if (rc != CLI_EXIT_OK) return rc;
   if (a->shard_n > 0)
     batch_list_shard(l, a->manifest ? NULL : dir, (unsigned long)(a->shard_k - 1),
                      (unsigned long)a->shard_n);
   if (!a->quiet && l->n_unpaired)
     cli_warn("%zu files are named *_aortic / *_radial: fitted one by one; give "
              "--pair-params (e.g. fits/pair.ini) to fit the pairs jointly", l->n_unpaired);
-  if (!a->quiet && l->n_summaries)
-    cli_warn("%zu SphygmoCor summary exports in %s are not fitted (their patient ids and "
-             "brachial pressures are not merged yet)", l->n_summaries, dir);
   return CLI_EXIT_OK;
 }
 
@@ -469,7 +580,7 @@ static int finish(struct batch_ctx *c) {
            c->a->shard_n ? ": " : "", c->list->n, done, c->skipped, c->failed,
            stop_requested ? ", interrupted" : "", c->a->outdir);
   if (stop_requested) return CLI_EXIT_INTERRUPTED;
-  return failed ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
+  return failed || c->n_bad ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
 }
 
 /* Checks the command line. Returns -1 to go on, or an exit code. */
@@ -540,7 +651,7 @@ static int run_batch(int argc, char **argv) {
   struct batch_list list = {0};
   int rc = load_params(a.params, &p, c.params_sha);
   if (rc == CLI_EXIT_OK && a.pair_params) rc = load_params(a.pair_params, &pair, c.pair_sha);
-  if (rc == CLI_EXIT_OK) rc = select_inputs(&a, a.manifest ? "" : argv[first], &list);
+  if (rc == CLI_EXIT_OK) rc = select_inputs(&c, a.manifest ? "" : argv[first], &list);
   if (rc == CLI_EXIT_OK) {
     c.list = &list;
     c.params = p;
@@ -548,6 +659,7 @@ static int run_batch(int argc, char **argv) {
     rc = run_list(&c);
   }
   batch_list_free(&list);
+  batch_summaries_free(&c.sums);
   free(p);
   free(pair);
   return rc;

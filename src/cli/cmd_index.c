@@ -36,8 +36,9 @@ const struct cli_command cmd_index = {
     "Reads OUTDIR/summary.csv of 'pulsefit batch' and writes one row per patient\n"
     "and site: u_c_m_s with its 95% interval (profile likelihood where computed,\n"
     "else Wald), a quality flag ok/poor/failed (limits on RMSE, dense-grid\n"
-    "deviation and CI width; docs/clinical-index.md) and the recording's SBP,\n"
-    "DBP, PP, MAP, HR, AIx and AIx@75. Prints the cohort summary per site (n,\n"
+    "deviation and CI width; docs/clinical-index.md), the recording's SBP,\n"
+    "DBP, PP, MAP, HR, AIx and AIx@75, and the patient id and brachial SBP/DBP\n"
+    "of a SphygmoCor summary export. Prints the cohort summary per site (n,\n"
     "median and IQR of u_c over the ok rows, shares ok/poor/failed).\n"
     "u_c is a research index, not a validated diagnostic.",
     index_opts, run_index};
@@ -86,15 +87,17 @@ struct col {
   const char *src;  /* source column suffix, or NULL */
 };
 
-enum { C_ID, C_SITE, C_UC, C_UC_SE, C_LO, C_HI, C_METHOD, C_QUALITY, C_REASON, C_SBP,
-       C_DBP, C_PP, C_MAP, C_HR, C_AIX, C_AIX75, C_RMSE, C_DENSE, C_R2, C_RELW, C_STATUS, N_COLS };
+enum { C_ID, C_PATIENT, C_SITE, C_UC, C_UC_SE, C_LO, C_HI, C_METHOD, C_QUALITY, C_REASON,
+       C_SBP, C_DBP, C_BSBP, C_BDBP, C_PP, C_MAP, C_HR, C_AIX, C_AIX75, C_RMSE, C_DENSE, C_R2,
+       C_RELW, C_STATUS, N_COLS };
 
 static const struct col COLS[N_COLS] = {
-    {"id", 1, NULL}, {"site", 1, NULL}, {"u_c_m_s", 0, "u_c_m_s"},
+    {"id", 1, NULL}, {"patient_id", 1, NULL}, {"site", 1, NULL}, {"u_c_m_s", 0, "u_c_m_s"},
     {"u_c_stderr_m_s", 0, "u_c_stderr_m_s"}, {"u_c_ci95_lo_m_s", 0, "u_c_ci95_lo_m_s"},
     {"u_c_ci95_hi_m_s", 0, "u_c_ci95_hi_m_s"}, {"u_c_ci95_method", 1, "u_c_ci95_method"},
     {"quality", 1, NULL}, {"quality_reason", 1, NULL}, {"sbp_mmHg", 0, "sbp_mmHg"},
-    {"dbp_mmHg", 0, "dbp_mmHg"}, {"pp_mmHg", 0, "pp_mmHg"}, {"map_mmHg", 0, "map_mmHg"},
+    {"dbp_mmHg", 0, "dbp_mmHg"}, {"brachial_sbp_mmHg", 0, NULL}, {"brachial_dbp_mmHg", 0, NULL},
+    {"pp_mmHg", 0, "pp_mmHg"}, {"map_mmHg", 0, "map_mmHg"},
     {"hr_per_min", 0, "hr_per_min"}, {"aix_pct", 0, "aix_pct"}, {"aix75_pct", 0, "aix75_pct"},
     {"rmse_mmHg", 0, "rmse_mmHg"}, {"dense_max_dev_mmHg", 0, "dense_max_dev_mmHg"},
     {"r2", 0, "r2"}, {"u_c_ci95_rel_width", 0, NULL}, {"fit_status", 1, NULL}};
@@ -148,7 +151,9 @@ static enum pf_status site_index(struct index_run *r, const char *name, int *out
   return PF_OK;
 }
 
-/* Fills line from the SITE.* cells of row and flags it. */
+/* Fills line from the SITE.* cells of row and flags it; patient_id and the
+ * brachial SBP/DBP of the summary export are per row (patient_id falls
+ * back to the id for summaries without the column). */
 static enum pf_status fill_line(struct index_run *r, const struct batch_row *row,
                                 const char *site, struct line *l) {
   const char *status = batch_row_get(row, "status"), *msg = batch_row_get(row, "message");
@@ -168,7 +173,11 @@ static enum pf_status fill_line(struct index_run *r, const struct batch_row *row
   enum pf_uc_flag flag = pf_uc_flag_site(&s, &r->a->lim, l->reason, sizeof l->reason);
   if (!fitted)
     snprintf(l->reason, sizeof l->reason, "%s%s%s", status, msg && msg[0] ? ": " : "", msg ? msg : "");
+  const char *pid = batch_row_get(row, "patient_id");
+  if (st == PF_OK) st = cell_number(r, row, "brachial_sbp_mmHg", &l->num[C_BSBP]);
+  if (st == PF_OK) st = cell_number(r, row, "brachial_dbp_mmHg", &l->num[C_BDBP]);
   l->txt[C_ID] = batch_row_get(row, "id");
+  l->txt[C_PATIENT] = pid && pid[0] ? pid : l->txt[C_ID];
   l->txt[C_SITE] = site;
   l->txt[C_QUALITY] = pf_uc_flag_name(flag);
   l->txt[C_REASON] = l->reason;

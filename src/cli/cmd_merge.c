@@ -34,9 +34,11 @@ const struct cli_command cmd_merge = {
     "--shard K/N'): refuses outputs of different parameter files or settings,\n"
     "an id found twice and, without --partial, a missing shard. Copies each\n"
     "OUTk/ID/ to OUT/ID/ (--move renames them) and writes OUT/summary.csv and\n"
-    "summary.json, equal to those of one unsharded run apart from time_s.\n"
-    "Exit status 0 when every input is ok, 4 when some failed or a shard was\n"
-    "interrupted.",
+    "summary.json, equal to those of one unsharded run apart from time_s\n"
+    "(the summary-export columns come from the shards' rows; shards that read\n"
+    "other summary exports are refused). Exit status 0 when every input is ok,\n"
+    "4 when some failed, a shard was interrupted or a summary export could not\n"
+    "be read.",
     merge_opts, run_merge};
 
 /* Options. */
@@ -97,13 +99,16 @@ static int same_text(const struct shard *a, const struct shard *b, const char *k
 /* Checks that the shards belong together. */
 static enum pf_status check_shards(const struct shard *sh, int m, int partial,
                                    struct pf_error *err) {
-  static const char *const keys[] = {"settings_sha256", "params_sha256", "pair_params_sha256"};
+  static const char *const keys[] = {"settings_sha256", "params_sha256", "pair_params_sha256",
+                                     "summary_exports_sha256"};
+  static const char *const what[] = {"settings", "parameter files", "parameter files",
+                                     "summary exports"};
   for (int i = 1; i < m; i++) {
     for (size_t k = 0; k < sizeof keys / sizeof *keys; k++)
       if (!same_text(&sh[0], &sh[i], keys[k]))
         return pf_error_set(err, PF_ERR_INVALID, sh[i].dir, 0,
                             "made with other %s than %s (%s differs)",
-                            k ? "parameter files" : "settings", sh[0].dir, keys[k]);
+                            what[k], sh[0].dir, keys[k]);
     if ((sh[i].n == 0) != (sh[0].n == 0) || sh[i].n != sh[0].n)
       return pf_error_set(err, PF_ERR_INVALID, sh[i].dir, 0,
                           "shard %ld/%ld does not go with %s (shard %ld/%ld)", sh[i].k, sh[i].n,
@@ -248,6 +253,7 @@ static int merge_into(const struct merge_args *a, const struct shard *sh, int m,
     info.interrupted |= sh[i].interrupted;
   }
   if (info.tool_version == NULL) info.tool_version = PF_VERSION;
+  double bad = pf_json_number(pf_json_get(sh[0].settings, "summary_exports_failed"));
   if (st == PF_OK) st = batch_summary_write(a->out, rows, l->n, &info, &err);
   for (size_t i = 0; rows && i < l->n; i++) free(rows[i]);
   free(rows);
@@ -258,7 +264,7 @@ static int merge_into(const struct merge_args *a, const struct shard *sh, int m,
   if (!a->quiet)
     printf("merge: %d outputs, %zu inputs, %zu failed%s; wrote %s/summary.csv\n", m, l->n,
            info.n_failed, info.interrupted ? ", some interrupted" : "", a->out);
-  return info.n_failed || info.interrupted ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
+  return info.n_failed || info.interrupted || bad > 0 ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
 }
 
 /* Reads and checks the shards, then merges. Returns an exit code. */
