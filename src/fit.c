@@ -371,6 +371,7 @@ static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_pr
     fpp->lo = lst[k]->lo;
     fpp->hi = lst[k]->hi;
     fpp->info = info[k];
+    fpp->profile_lo = fpp->profile_hi = NAN;
     double tol = 1e-6 * (fpp->hi - fpp->lo);
     fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
     fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
@@ -394,14 +395,12 @@ static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_pr
   return st == PF_ERR_INVALID ? PF_OK : st;
 }
 
-/* Sum of squares with u_c (linear parameter l) held at u and the rest
- * re-polished from y0 by a short LM run. */
-static double ssr_with_uc(struct run *R, struct fp_linear *l, double u, const double *y0) {
-  double y[PF_FIT_MAX_FREE];
-  memcpy(y, y0, sizeof(double) * (size_t)R->fp.n_coord);
+/* Sum of squares with linear parameter l held at v and the nonlinear
+ * coordinates re-polished from y by a short LM run; y gets the new point. */
+static double ssr_with_linear(struct run *R, struct fp_linear *l, double v, double *y) {
   double keep = l->param->value;
   l->free = 0;
-  l->param->value = u;
+  l->param->value = v;
   char why[64];
   int ok;
   double f = polish(R, y, 15, why, sizeof why, &ok);
@@ -410,51 +409,83 @@ static double ssr_with_uc(struct run *R, struct fp_linear *l, double u, const do
   return f;
 }
 
-/* One end of the profile-likelihood interval: from u0 outwards (dir = +-1)
- * until the sum of squares passes thr, then bisection. */
-static double profile_end(struct run *R, struct fp_linear *l, double u0, double step,
-                          double dir, double thr, const double *y0) {
-  /* For a quadratic sum of squares the end is at about 2 step (step =
-   * stderr): bracket it from 1.5 step outwards, then bisect. */
-  double inside = u0, outside = NAN, bound = dir > 0 ? l->hi : l->lo;
-  for (int k = 0; k < 6; k++) {
-    double u = u0 + dir * step * 1.5 * pow(2.0, k);
-    if ((dir > 0 && u >= bound) || (dir < 0 && u <= bound)) {
-      if (ssr_with_uc(R, l, bound, y0) <= thr) return bound;
-      outside = bound;
-      break;
+/* One end of the profile-likelihood interval of linear parameter l: the
+ * distance d from v0 (direction dir = +-1) where the profile sum of squares
+ * reaches thr. The signed root z(d) = sqrt(SSR(d) - ssr0) is linear in d
+ * for a quadratic sum of squares, so the search starts at the Wald end d1
+ * and steps by secant / regula falsi on z until z is within 1% of its
+ * target (the end within ~1% of the half-width). Returns the bound when
+ * the profile stays below thr up to it, NaN when it cannot be bracketed. */
+static double profile_end(struct run *R, struct fp_linear *l, double v0, double d1,
+                          double dir, double ssr0, double thr, const double *y0) {
+  double zt = sqrt(thr - ssr0), bound = dir > 0 ? l->hi : l->lo, dmax = fabs(bound - v0);
+  double d_in = 0, z_in = 0, d_out = NAN, z_out = NAN, d = fmin(d1, dmax);
+  double y[PF_FIT_MAX_FREE];
+  memcpy(y, y0, sizeof(double) * (size_t)R->fp.n_coord);
+  for (int it = 0; it < 10 && d > 0; it++) {
+    double f = ssr_with_linear(R, l, v0 + dir * d, y);
+    if (!(f < 1e29)) {            /* infeasible there: the end lies before */
+      d_out = d;
+      z_out = INFINITY;
+    } else {
+      double z = sqrt(fmax(f - ssr0, 0.0));
+      if (fabs(z - zt) <= 0.01 * zt) return v0 + dir * d;
+      if (z < zt) {
+        if (d >= dmax) return bound;
+        d_in = d;
+        z_in = z;
+      } else {
+        d_out = d;
+        z_out = z;
+      }
     }
-    if (ssr_with_uc(R, l, u, y0) > thr) {
-      outside = u;
-      break;
-    }
-    inside = u;
+    double next;
+    if (isnan(d_out)) /* not bracketed: extrapolate z linearly, at most x4 */
+      next = z_in > 0 ? fmin(d_in * zt / z_in, 4 * d_in) : 4 * d_in;
+    else if (isfinite(z_out)) /* regula falsi, kept off the bracket ends */
+      next = d_in + (d_out - d_in) * (zt - z_in) / (z_out - z_in);
+    else
+      next = 0.5 * (d_in + d_out);
+    double gap = isnan(d_out) ? 0 : d_out - d_in;
+    if (gap > 0) next = fmin(fmax(next, d_in + 0.05 * gap), d_out - 0.05 * gap);
+    d = fmin(next, dmax);
   }
-  if (isnan(outside)) return NAN;
-  for (int k = 0; k < 4; k++) {
-    double mid = 0.5 * (inside + outside);
-    if (ssr_with_uc(R, l, mid, y0) > thr) outside = mid;
-    else inside = mid;
-  }
-  return 0.5 * (inside + outside);
+  return isnan(d_out) ? NAN : v0 + dir * 0.5 * (d_in + d_out);
 }
 
-/* Profile-likelihood 95% interval of each linear u_c: where the sum of
- * squares rises to SSR_min (1 + F(0.95; 1, dof)/dof). */
-static void profile_u_c(struct run *R, struct pf_fit_result *res, const double *y, double ssr) {
-  double thr = ssr * (1.0 + pf_lsq_f1_quantile(0.95, res->dof) / res->dof);
+/* The reported free parameter for linear parameter l, or NULL. */
+static struct pf_fit_param *linear_entry(struct run *R, struct pf_fit_result *res,
+                                         const struct fp_linear *l) {
+  char q[PF_NAME_MAX + 16];
+  int site = l->kind == FL_UC ? R->fp.data[l->data].site : R->fp.data[0].site;
+  snprintf(q, sizeof q, "%s.%s", R->fp.p.site[site].name, l->kind == FL_UC ? "u_c" : "P_ref");
+  for (int i = 0; i < res->n_free; i++)
+    if (strcmp(res->param[i].qname, q) == 0) return &res->param[i];
+  return NULL;
+}
+
+/* Profile-likelihood 95% intervals of the free u_c (the clinical index):
+ * where the sum of squares, re-minimised over everything else, rises to
+ * SSR_min (1 + F(0.95; 1, dof)/dof). The code serves any linear parameter;
+ * P_ref's was measured (recovery study, docs/fitting.md) to cover no better
+ * than its Wald interval, so it is not computed. */
+static void profile_linear(struct run *R, struct pf_fit_result *res, const double *y,
+                           double ssr) {
+  if (res->dof <= 0) return;
+  double F = pf_lsq_f1_quantile(0.95, res->dof), thr = ssr * (1.0 + F / res->dof);
   for (int k = 0; k < R->fp.n_lin; k++) {
     struct fp_linear *l = &R->fp.lin[k];
-    if (l->kind != FL_UC || !l->free || res->dof <= 0) continue;
-    double u0 = l->value, se = NAN;
-    char q[PF_NAME_MAX + 16];
-    snprintf(q, sizeof q, "%s.u_c", R->fp.p.site[R->fp.data[l->data].site].name);
-    for (int i = 0; i < res->n_free; i++)
-      if (strcmp(res->param[i].qname, q) == 0) se = res->param[i].stderr_;
-    double step = isfinite(se) && se > 0 ? se : fmax(1e-3, 0.05 * fabs(u0));
-    struct pf_fit_site *s = &res->site[l->data];
-    s->u_c_profile_lo = profile_end(R, l, u0, step, -1, thr, y);
-    s->u_c_profile_hi = profile_end(R, l, u0, step, +1, thr, y);
+    if (l->kind != FL_UC || !l->free) continue;
+    struct pf_fit_param *e = linear_entry(R, res, l);
+    if (e == NULL) continue;
+    double v0 = l->value, se = e->stderr_;
+    double d1 = isfinite(se) && se > 0 ? sqrt(F) * se : fmax(1e-3, 0.05 * fabs(v0));
+    e->profile_lo = profile_end(R, l, v0, d1, -1, ssr, thr, y);
+    e->profile_hi = profile_end(R, l, v0, d1, +1, ssr, thr, y);
+    if (l->kind == FL_UC) {
+      res->site[l->data].u_c_profile_lo = e->profile_lo;
+      res->site[l->data].u_c_profile_hi = e->profile_hi;
+    }
   }
   ssr_at(y, R); /* leave the problem at the optimum */
 }
@@ -519,6 +550,57 @@ static int cmp_cand(const void *a, const void *b) {
   return (fa > fb) - (fa < fb);
 }
 
+/* 1 for the coordinates of P_s's shape (t_s, t0 of Eq. 59): moving them
+ * costs no Bessel evaluation, only the basis and the linear solve. */
+static int is_ps_shape(const struct fit_problem *fp, int i) {
+  const struct fp_coord *c = &fp->coord[i];
+  return c->kind == FP_PAPER &&
+         (c->param == &fp->p.sol.p[PF_SOL_T_S] || c->param == &fp->p.sol.p[PF_SOL_T0]);
+}
+
+/* Sweeps each P_s shape coordinate of y over its whole range (SWEEP_POINTS
+ * steps in unit coordinates) with the rest held, and moves y to the best
+ * point. The sum of squares is bimodal in t_s: besides the true basin there
+ * is one at large t_s with b1 at its bound, where the flow shape is right
+ * but P_s is not, and local runs from there stay there. Returns the sum of
+ * squares at y (f when no point is better). */
+#define SWEEP_POINTS 24
+static double sweep_ps(struct run *R, double *y, double f) {
+  for (int i = 0; i < R->fp.n_coord; i++) {
+    if (!is_ps_shape(&R->fp, i)) continue;
+    double best = y[i];
+    for (int k = 0; k <= SWEEP_POINTS; k++) {
+      y[i] = (double)k / SWEEP_POINTS;
+      double g = ssr_at(y, R);
+      if (g < f) {
+        f = g;
+        best = y[i];
+      }
+    }
+    y[i] = best;
+  }
+  return f;
+}
+
+/* After a polish of candidate c: if a P_s sweep finds a lower sum of
+ * squares, polish again from there and keep what is better. */
+static void sweep_and_repolish(struct run *R, struct cand *c, int iters) {
+  int n = R->fp.n_coord;
+  double y[PF_FIT_MAX_FREE];
+  memcpy(y, c->y, sizeof(double) * (size_t)n);
+  double f = sweep_ps(R, y, c->f);
+  if (!(f < c->f)) return;
+  int ok;
+  char why[48];
+  f = polish(R, y, iters, why, sizeof why, &ok);
+  if (f < c->f) {
+    c->f = f;
+    c->ok = ok;
+    memcpy(c->y, y, sizeof(double) * (size_t)n);
+    snprintf(c->why, sizeof c->why, "%s", why);
+  }
+}
+
 /* Successive halving over the best local optima: up to polish_count of
  * them get a short LM run (a quarter of polish_maxiter), the best two a
  * full one, and the winner, if still not converged, five times that. */
@@ -547,6 +629,7 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
       memcpy(c[m].y, st[k].y, bytes);
       c[m].f = ssr_at(c[m].y, R);
     }
+    sweep_and_repolish(R, &c[m], short_iter);
     m++;
   }
   qsort(c, (size_t)m, sizeof *c, cmp_cand);
@@ -653,7 +736,7 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
   if (final && s == PF_OK && res->status != PF_FIT_FAILED) {
     s = all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
     if (s == PF_OK) s = uncertainty(res, &R->fp, data, n_data, f);
-    if (s == PF_OK && opt->profile_u_c) profile_u_c(R, res, y, f);
+    if (s == PF_OK && opt->profile_u_c) profile_linear(R, res, y, f);
     if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
     if (s == PF_ERR_NOMEM) {
       pf_error_set(err, s, NULL, 0, "out of memory");

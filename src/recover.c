@@ -52,6 +52,10 @@ static void accumulate(struct pf_recover_result *res, const struct pf_fit_result
     rp->mean_stderr += isfinite(fr->param[k].stderr_) ? fr->param[k].stderr_ : 0.0;
     rp->covered += fr->param[k].ci95_lo <= rp->truth && rp->truth <= fr->param[k].ci95_hi;
     rp->within5 += fabs(e) <= 0.05 * fabs(rp->truth);
+    if (!isnan(fr->param[k].profile_lo) && !isnan(fr->param[k].profile_hi)) {
+      rp->profiled++;
+      rp->profile_covered += fr->param[k].profile_lo <= rp->truth && rp->truth <= fr->param[k].profile_hi;
+    }
   }
 }
 

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "helpers.h"
 
@@ -43,6 +44,17 @@ static int parse(const char *page, struct cmd *c) {
   return n;
 }
 
+/* Writes command text to f with every "build/pulsefit" replaced by bin
+ * (the binary under test, which may live in another build directory). */
+static void write_command(FILE *f, const char *text, const char *bin) {
+  const char *at = text, *hit;
+  while (bin && (hit = strstr(at, "build/pulsefit")) != NULL) {
+    fprintf(f, "%.*s%s", (int)(hit - at), at, bin);
+    at = hit + strlen("build/pulsefit");
+  }
+  fprintf(f, "%s\n", at);
+}
+
 static void test_every_tutorial_command_still_works(void **state) {
   (void)state;
   char *page = pf_test_read_file("docs/tutorial.md");
@@ -51,15 +63,19 @@ static void test_every_tutorial_command_still_works(void **state) {
   int n = parse(page, c), run = 0;
   assert_true(n >= 8);
   assert_int_equal(system("rm -rf tutorial"), 0);
+  const char *bin = getenv("PULSEFIT");
+  char script[64], outp[64], sh[192];
+  snprintf(script, sizeof script, "/tmp/pf_tutorial_%ld.sh", (long)getpid());
+  snprintf(outp, sizeof outp, "/tmp/pf_tutorial_%ld.out", (long)getpid());
+  snprintf(sh, sizeof sh, "bash %s >%s 2>&1 </dev/null", script, outp);
   for (int i = 0; i < n; i++) {
     if (strncmp(c[i].text, "make", 4) == 0) continue;
-    FILE *f = fopen("/tmp/pf_tutorial_cmd.sh", "w");
+    FILE *f = fopen(script, "w");
     assert_non_null(f);
-    fprintf(f, "%s\n", c[i].text);
+    write_command(f, c[i].text, bin);
     fclose(f);
-    const char *sh = "bash /tmp/pf_tutorial_cmd.sh >/tmp/pf_tutorial_out.txt 2>&1 </dev/null";
     int st = system(sh);
-    char *out = pf_test_read_file("/tmp/pf_tutorial_out.txt");
+    char *out = pf_test_read_file(outp);
     if (st != 0) fail_msg("tutorial command failed (%d): %s\n%s", st, c[i].text, out);
     if (c[i].first[0] != '\0' && strncmp(out, c[i].first, strlen(c[i].first)) != 0)
       fail_msg("tutorial command '%s' now prints\n%s\ninstead of\n%s", c[i].text, out, c[i].first);
@@ -67,6 +83,8 @@ static void test_every_tutorial_command_still_works(void **state) {
     run++;
   }
   assert_true(run >= 8);
+  remove(script);
+  remove(outp);
   assert_int_equal(system("rm -rf tutorial"), 0);
   free(page);
 }

@@ -61,6 +61,8 @@ struct pf_fit_param {
   double value;                 /* fitted value */
   double stderr_;               /* standard error (NaN when not estimable) */
   double ci95_lo, ci95_hi;      /* 95% confidence interval (Student t) */
+  double profile_lo, profile_hi; /* profile-likelihood 95% interval of a linear
+                                  * parameter (u_c, P_ref); NaN when not computed */
   double lo, hi;                /* bounds */
   int at_bound;                 /* 1 when within 1e-6 of a bound (relative) */
   int outside_bounds;           /* 1 when the mapped value left its bounds */

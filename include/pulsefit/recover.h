@@ -25,7 +25,9 @@ struct pf_recover_param {
   double bias;                  /* mean - truth */
   double rmse;                  /* RMS of estimate - truth */
   double mean_stderr;           /* mean reported standard error (calibration: ~ rmse) */
-  int covered;                  /* trials whose 95% CI holds the truth */
+  int covered;                  /* trials whose Wald 95% CI holds the truth */
+  int profiled;                 /* trials with a profile-likelihood interval */
+  int profile_covered;          /* trials whose profile interval holds the truth */
   int within5;                  /* trials within 5% of the truth */
 };
 

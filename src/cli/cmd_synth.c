@@ -142,16 +142,24 @@ static int run_synth(int argc, char **argv) {
   return rc;
 }
 
+/* The coverage of the profile-likelihood intervals, "-" where none. */
+static void profile_coverage(const struct pf_recover_param *q, char *buf, size_t size) {
+  if (q->profiled == 0) snprintf(buf, size, "-");
+  else snprintf(buf, size, "%.0f%%", 100.0 * q->profile_covered / q->profiled);
+}
+
 static void print_study(const struct pf_recover_result *res) {
   printf("trials %d, converged %d, median RMSE %.3f mmHg, %.1f s\n", res->trials, res->ok,
          res->rmse_mmhg_median, res->time_s);
-  printf("%-16s %13s %13s %13s %13s %11s %9s %9s\n", "parameter", "truth", "bias", "rmse",
-         "mean_stderr", "coverage95", "within5%", "rel.bias");
+  printf("%-16s %13s %13s %13s %13s %11s %10s %9s %9s\n", "parameter", "truth", "bias", "rmse",
+         "mean_stderr", "coverage95", "profile95", "within5%", "rel.bias");
   for (int k = 0; k < res->n_param; k++) {
     const struct pf_recover_param *q = &res->param[k];
-    printf("%-16s %13.6g %13.4g %13.4g %13.4g %10.0f%% %8.0f%% %8.1f%%\n", q->qname, q->truth,
-           q->bias, q->rmse, q->mean_stderr, 100.0 * q->covered / fmax(res->ok, 1), 100.0 * q->within5 / fmax(res->ok, 1),
-           100.0 * q->bias / fabs(q->truth));
+    char prof[16];
+    profile_coverage(q, prof, sizeof prof);
+    printf("%-16s %13.6g %13.4g %13.4g %13.4g %10.0f%% %10s %8.0f%% %8.1f%%\n", q->qname,
+           q->truth, q->bias, q->rmse, q->mean_stderr, 100.0 * q->covered / fmax(res->ok, 1),
+           prof, 100.0 * q->within5 / fmax(res->ok, 1), 100.0 * q->bias / fabs(q->truth));
   }
 }
 
