@@ -413,27 +413,34 @@ static double ssr_with_linear(struct run *R, struct fp_linear *l, double v, doub
  * distance d from v0 (direction dir = +-1) where the profile sum of squares
  * reaches thr. The signed root z(d) = sqrt(SSR(d) - ssr0) is linear in d
  * for a quadratic sum of squares, so the search starts at the Wald end d1
- * and steps by secant / regula falsi on z until z is within 1% of its
- * target (the end within ~1% of the half-width). Returns the bound when
- * the profile stays below thr up to it, NaN when it cannot be bracketed. */
+ * and steps by secant / regula falsi on z until z is within 2% of its
+ * target or the bracket is 1% wide (the inner polishes are short, so z is
+ * known to about that), at most PROFILE_STEPS polishes. Each polish starts
+ * from the point of the farthest d found inside. Returns the bound when the
+ * profile stays below thr up to it, NaN when it cannot be bracketed. */
+#define PROFILE_STEPS 6
 static double profile_end(struct run *R, struct fp_linear *l, double v0, double d1,
                           double dir, double ssr0, double thr, const double *y0) {
   double zt = sqrt(thr - ssr0), bound = dir > 0 ? l->hi : l->lo, dmax = fabs(bound - v0);
   double d_in = 0, z_in = 0, d_out = NAN, z_out = NAN, d = fmin(d1, dmax);
-  double y[PF_FIT_MAX_FREE];
-  memcpy(y, y0, sizeof(double) * (size_t)R->fp.n_coord);
-  for (int it = 0; it < 10 && d > 0; it++) {
+  if (!(dmax > 0)) return bound; /* at the bound already */
+  double y_in[PF_FIT_MAX_FREE], y[PF_FIT_MAX_FREE];
+  size_t bytes = sizeof(double) * (size_t)R->fp.n_coord;
+  memcpy(y_in, y0, bytes);
+  for (int it = 0; it < PROFILE_STEPS && d > 0; it++) {
+    memcpy(y, y_in, bytes);
     double f = ssr_with_linear(R, l, v0 + dir * d, y);
-    if (!(f < 1e29)) {            /* infeasible there: the end lies before */
+    if (!(f < 1e29)) { /* infeasible there: the end lies before */
       d_out = d;
       z_out = INFINITY;
     } else {
       double z = sqrt(fmax(f - ssr0, 0.0));
-      if (fabs(z - zt) <= 0.01 * zt) return v0 + dir * d;
+      if (fabs(z - zt) <= 0.02 * zt) return v0 + dir * d;
       if (z < zt) {
         if (d >= dmax) return bound;
         d_in = d;
         z_in = z;
+        memcpy(y_in, y, bytes);
       } else {
         d_out = d;
         z_out = z;
@@ -447,6 +454,7 @@ static double profile_end(struct run *R, struct fp_linear *l, double v0, double 
     else
       next = 0.5 * (d_in + d_out);
     double gap = isnan(d_out) ? 0 : d_out - d_in;
+    if (gap > 0 && gap <= 0.01 * d_out) break;
     if (gap > 0) next = fmin(fmax(next, d_in + 0.05 * gap), d_out - 0.05 * gap);
     d = fmin(next, dmax);
   }
@@ -582,14 +590,16 @@ static double sweep_ps(struct run *R, double *y, double f) {
   return f;
 }
 
-/* After a polish of candidate c: if a P_s sweep finds a lower sum of
- * squares, polish again from there and keep what is better. */
+/* After a polish of candidate c: if a P_s sweep finds a sum of squares
+ * lower by SWEEP_GAIN or more (another basin, not the same one polished
+ * further), polish again from there and keep what is better. */
+#define SWEEP_GAIN 0.02
 static void sweep_and_repolish(struct run *R, struct cand *c, int iters) {
   int n = R->fp.n_coord;
   double y[PF_FIT_MAX_FREE];
   memcpy(y, c->y, sizeof(double) * (size_t)n);
   double f = sweep_ps(R, y, c->f);
-  if (!(f < c->f)) return;
+  if (!(f < (1.0 - SWEEP_GAIN) * c->f)) return;
   int ok;
   char why[48];
   f = polish(R, y, iters, why, sizeof why, &ok);
