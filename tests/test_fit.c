@@ -230,6 +230,31 @@ static void test_flat_direction_c_with_L_is_reported(void **state) {
   free(truth);
 }
 
+/* The sum of squares is bimodal in t_s: at large t_s, with b1 at its bound,
+ * P_s bends to mimic the true one and local runs stay there (3 of 40
+ * recovery trials ended there before the P_s sweep). A fit started in that
+ * basin must come out in the true one. Reference: the generating values. */
+static void test_fit_started_in_the_large_t_s_basin_finds_the_true_one(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY), *start = malloc(sizeof *start);
+  assert_non_null(start);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 6, &b, &err), PF_OK);
+  *start = *p;
+  start->sol.p[PF_SOL_T_S].value = 1.5;
+  start->sol.p[PF_SOL_B1].value = start->sol.p[PF_SOL_B1].lo;
+  struct pf_fit_result *r = fit_one(start, b, 1, 0);
+  assert_int_equal(r->status, PF_FIT_OK);
+  assert_close(param(r, "solitary.t_s")->value, 0.182, 0.25);
+  assert_false(param(r, "solitary.b1")->at_bound);
+  assert_true(r->site[0].rmse_mmhg < 0.55);
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(start);
+  free(p);
+}
+
 /* A fast version of the recovery study of docs/validation.md (40 trials
  * there): 8 seeded replicates at 128 Hz with 0.5 mmHg noise, fitted from
  * perturbed starts. The reference is the generating parameter set. */
@@ -253,10 +278,10 @@ static void test_recovery_study_recovers_u_c_within_5_percent(void **state) {
     covered += r->param[k].covered;
     total += r->ok;
   }
-  /* Coverage of the 95% CIs over all free parameters: nominal 95%; the
-   * Wald intervals of the strongly nonlinear ones (kappa, gamma, t_s)
-   * undercover (docs/validation.md), so the fast test asks for 70%. */
-  assert_true(covered >= 0.70 * total);
+  /* Coverage of the 95% CIs over all free parameters: nominal 95%, 88-100%
+   * per parameter in the 40-trial study (docs/validation.md); 8 trials are
+   * noisy (85% here), so the fast test asks for 80%. */
+  assert_true(covered >= 0.80 * total);
   assert_true(r->rmse_mmhg_median > 0.4 && r->rmse_mmhg_median < 0.55);
   free(r);
   free(p);
@@ -274,6 +299,7 @@ int main(void) {
       cmocka_unit_test(test_no_free_parameter_is_invalid_input),
       cmocka_unit_test(test_kappa_bounds_above_the_data_rate_are_refused),
       cmocka_unit_test(test_flat_direction_c_with_L_is_reported),
+      cmocka_unit_test(test_fit_started_in_the_large_t_s_basin_finds_the_true_one),
       cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
