@@ -396,14 +396,24 @@ static enum pf_status uncertainty(struct pf_fit_result *res, const struct fit_pr
 }
 
 /* Sum of squares with linear parameter l held at v and the nonlinear
- * coordinates re-polished from y by a short LM run; y gets the new point. */
+ * coordinates re-minimised from y by a short LM run (PROFILE_ITER
+ * iterations, no retry: a profile point needs the sum of squares to about
+ * 1%, not a converged point); y gets the new point. */
+#define PROFILE_ITER 15
 static double ssr_with_linear(struct run *R, struct fp_linear *l, double v, double *y) {
-  double keep = l->param->value;
+  double keep = l->param->value, w[PF_FIT_MAX_FREE];
+  int n = R->fp.n_coord, iters = 0;
   l->free = 0;
   l->param->value = v;
+  for (int i = 0; i < n; i++) w[i] = Y2V(y[i]);
   char why[64];
-  int ok;
-  double f = polish(R, y, 15, why, sizeof why, &ok);
+  enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, w, PROFILE_ITER,
+                                        1e-7, 1e-4, &iters, why, sizeof why)
+                            : PF_OK;
+  if (st == PF_ERR_NOMEM) R->nomem = 1;
+  if (st == PF_OK || st == PF_ERR_NOCONV)
+    for (int i = 0; i < n; i++) y[i] = V2Y(w[i]);
+  double f = ssr_at(y, R);
   l->free = 1;
   l->param->value = keep;
   return f;
