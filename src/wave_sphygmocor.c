@@ -406,6 +406,7 @@ static void header_value(const struct pwa_state *st, const char *const *names, c
   for (int r = 0; r < st->n_hdr; r++)
     for (size_t i = 0; i < st->hdr[r].n; i++) {
       const struct hrow *h = &st->hdr[r];
+      if (h->f[i] == NULL) continue; /* not reached: kept fields are copies */
       const char *v = inline_value(h->f[i], names);
       if (v == NULL && is_name(h->f[i], names)) {
         const struct hrow *below = r + 1 < st->n_hdr ? &st->hdr[r + 1] : NULL;

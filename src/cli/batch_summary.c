@@ -162,12 +162,14 @@ void batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HE
   if (s->n_files == 0) return;
   char *all = malloc(s->n_files * PF_SHA256_HEX + 1);
   if (all == NULL) return;
-  all[0] = '\0';
+  size_t k = 0;
   for (size_t i = 0; i < s->n_files; i++) {
-    if (i) strcat(all, ";");
-    strcat(all, s->sha[i]);
+    if (i) all[k++] = ';';
+    size_t m = strlen(s->sha[i]);
+    memcpy(all + k, s->sha[i], m);
+    k += m;
   }
-  pf_sha256_buffer(all, strlen(all), hex);
+  pf_sha256_buffer(all, k, hex);
   free(all);
 }
 

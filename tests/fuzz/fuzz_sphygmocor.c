@@ -1,9 +1,11 @@
 /* fuzz_sphygmocor.c: libFuzzer harness of both SphygmoCor layouts
  * (src/wave_sphygmocor.c): the waveform export (*_pwa.txt) read as a beat
  * for two of its signals (radial-avg, the default single beat, and aortic,
- * the continuous signal), and the summary export (pf_summary_read). A
+ * the continuous signal), its header's patient id and date-time
+ * (pf_pwa_header_read), and the summary export (pf_summary_read). A
  * summary that reads has consistent rows and cells. */
 #include <stdint.h>
+#include <string.h>
 
 #include "fuzz_common.h"
 #include "pulsefit/waveform.h"
@@ -27,6 +29,20 @@ static void pf_fuzz_summary(const char *path) {
   pf_summary_free(s);
 }
 
+/* The header's patient id and date-time: terminated strings, or a failure
+ * with its message. */
+static void pf_fuzz_header(const char *path) {
+  struct pf_pwa_header h;
+  struct pf_error err = {0};
+  enum pf_status st = pf_pwa_header_read(path, &h, &err);
+  if (st != PF_OK) {
+    pf_fuzz_check_failure(st, &err);
+    return;
+  }
+  PF_FUZZ_CHECK(memchr(h.patient_id, '\0', sizeof h.patient_id) != NULL, "patient id terminated");
+  PF_FUZZ_CHECK(memchr(h.date_time, '\0', sizeof h.date_time) != NULL, "date-time terminated");
+}
+
 static int pf_fuzz_sphygmocor_one(const uint8_t *data, size_t size) {
   char path[128];
   pf_fuzz_write("in_pwa.txt", data, size, path, sizeof path);
@@ -36,6 +52,7 @@ static int pf_fuzz_sphygmocor_one(const uint8_t *data, size_t size) {
   pf_fuzz_beat(path, &o);
   o.signal = "aortic";
   pf_fuzz_beat(path, &o);
+  pf_fuzz_header(path);
   pf_fuzz_summary(path);
   return 0;
 }
