@@ -154,16 +154,52 @@ static int cmp_start(const void *a, const void *b) {
   return (fa > fb) - (fa < fb);
 }
 
+/* Peak flows tried for each fresh term of a screened point, m/s, with
+ * both signs: a log grid over the random range (0.03 .. 3 m/s). */
+static const double SCREEN_PEAKS_M_S[] = {0.03, 0.1, 0.3, 1.0, 3.0};
+#define N_SCREEN_PEAKS (sizeof SCREEN_PEAKS_M_S / sizeof SCREEN_PEAKS_M_S[0])
+
+/* The sum of squares of a random point y; in a later stage, with each
+ * fresh term's peak flow set to the best of its random value and
+ * SCREEN_PEAKS_M_S (y keeps the best). There a shape judged at a random
+ * amplitude is mostly judged by the amplitude, and the best-looking new
+ * terms would be the ones that nearly vanish and leave the last stage's
+ * fit as it was. A peak-flow change costs no Bessel evaluation (the
+ * shape is cached). In a first stage, where every term is new, the scan
+ * was measured to make starts less diverse and fits worse. */
+static double screen_point(struct run *R, double *y) {
+  double f = ssr_at(y, R);
+  for (int i = 0; i < R->fp.n_coord && !R->first; i++) {
+    const struct fp_coord *c = &R->fp.coord[i];
+    if (!R->fresh[i] || c->kind != FP_AMP) continue;
+    double best = y[i];
+    for (size_t k = 0; k < 2 * N_SCREEN_PEAKS; k++) {
+      double a = (k % 2 ? -1.0 : 1.0) * SCREEN_PEAKS_M_S[k / 2];
+      y[i] = fp_to_unit(&R->fp, i, fmin(fmax(a, c->lo), c->hi));
+      double g = ssr_at(y, R);
+      if (g < f) {
+        f = g;
+        best = y[i];
+      }
+    }
+    y[i] = best;
+  }
+  return f;
+}
+
 /* The start points: the parameter file's values, then the best of
- * SCREEN_PER_START random points per remaining start (screened by one
- * evaluation each: cheap, and far better than blind starts in a landscape
- * as multi-modal as the oscillation phase and front time make it). */
+ * SCREEN_PER_START random points per remaining start (SCREEN_PER_LATER in
+ * a later stage, where each point also scans its new term's peak flow;
+ * screen_point), screened by their sum of squares: cheap, and far better
+ * than blind starts in a landscape as multi-modal as the oscillation
+ * phase and front time make it. */
 #define SCREEN_PER_START 64
+#define SCREEN_PER_LATER 32 /* later stages: each point scans its new term's peak flow */
 static void screen(struct run *R, struct start *st, int n_starts, unsigned long long *seed) {
   fp_start_unit(&R->fp, st[0].y);
   int m = n_starts - 1, n = R->fp.n_coord;
   if (m <= 0) return;
-  int total = m * SCREEN_PER_START;
+  int total = m * (R->first ? SCREEN_PER_START : SCREEN_PER_LATER);
   struct start *pool = malloc(sizeof *pool * (size_t)total);
   if (pool == NULL) { /* the fit ends PF_ERR_NOMEM (no silent fallback) */
     R->nomem = 1;
@@ -171,7 +207,7 @@ static void screen(struct run *R, struct start *st, int n_starts, unsigned long 
   }
   for (int i = 0; i < total; i++) {
     random_start(&R->fp, R->fresh, seed, pool[i].y);
-    pool[i].f = ssr_at(pool[i].y, R);
+    pool[i].f = screen_point(R, pool[i].y);
   }
   R->budget -= total;
   qsort(pool, (size_t)total, sizeof *pool, cmp_start);
