@@ -255,6 +255,32 @@ static void test_fit_started_in_the_large_t_s_basin_finds_the_true_one(void **st
   free(p);
 }
 
+/* Three terms added one stage at a time used to stall: the new term's
+ * screened starts were the nearly vanishing ones, and on this bundled ABP
+ * beat of MIMIC 041s01 seed 2 ended at 0.63 mmHg (seed 1 at 0.15). The
+ * reference is model-notes §5's multi-start trial, 0.06 mmHg on a beat of
+ * 041s01; the bar is the issue's 0.2 mmHg for ABP beats, per seed. */
+static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **state) {
+  (void)state;
+  struct pf_params *p = load("fits/radial.ini");
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_beat_read("datasets/mimic_041s01_abp_beat1.csv", NULL, &b, NULL, &err), PF_OK);
+  for (unsigned long seed = 1; seed <= 2; seed++) {
+    struct pf_fit_options o;
+    pf_fit_options_init(&o);
+    o.seed = seed;
+    o.profile_u_c = 0;
+    struct pf_fit_result *r = pf_fit_result_alloc();
+    struct pf_fit_data d = {0, b, NULL};
+    assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+    if (!(r->site[0].rmse_mmhg < 0.1)) fail_msg("seed %lu: RMSE %.3f mmHg", seed, r->site[0].rmse_mmhg);
+    pf_fit_result_free(r);
+  }
+  pf_beat_free(b);
+  free(p);
+}
+
 /* A fast version of the recovery study of docs/validation.md (40 trials
  * there): 8 seeded replicates at 128 Hz with 0.5 mmHg noise, fitted from
  * perturbed starts. The reference is the generating parameter set. */
@@ -300,6 +326,7 @@ int main(void) {
       cmocka_unit_test(test_kappa_bounds_above_the_data_rate_are_refused),
       cmocka_unit_test(test_flat_direction_c_with_L_is_reported),
       cmocka_unit_test(test_fit_started_in_the_large_t_s_basin_finds_the_true_one),
+      cmocka_unit_test(test_staged_three_term_fit_of_an_abp_beat_does_not_stall),
       cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
