@@ -374,13 +374,10 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
   if (k < 0) {
     k = 1 - t->last;
     t->valid[k] = 0;
-    double b[3];
-    for (size_t j = 0; j < d->n; j++) {
-      /* Eq. (24): tau_b = w t, eta_b = w T. */
-      if (pf_eigen_bessel3(t->q, t->w * d->t_s[j], t->w * t->T, b) != PF_OK)
-        return PF_ERR_DOMAIN;
-      for (int a = 0; a < 3; a++) t->slot[k][a][j] = b[a];
-    }
+    /* Eq. (24): tau_b = w t, eta_b = w T, along the (increasing) times. */
+    if (pf_eigen_bessel3_grid(t->q, t->w, t->T, d->t_s, d->n, t->slot[k][0],
+                              t->slot[k][1], t->slot[k][2]) != PF_OK)
+      return PF_ERR_DOMAIN;
     t->key[k][0] = t->q;
     t->key[k][1] = t->T;
     t->key[k][2] = t->w;

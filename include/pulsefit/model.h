@@ -69,6 +69,18 @@ enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
  * pf_eigen_psi3. The fitter caches these while t_b and amplitudes move. */
 enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]);
 
+/* pf_eigen_bessel3 along a grid: b0[m], b1[m], b2[m] = b[0..2] at
+ * tau = w t_s[m], eta = w T (Eq. 24), w in rad/s, T and t_s in s, q >= 0.
+ * Past the near-front series it carries J_q and J_q' from s = 1 (where the
+ * series gives them) along the increasing arguments s by Taylor steps of
+ * Bessel's equation: no GSL call, about a quarter of pf_eigen_bessel3's
+ * cost, and accurate to ~1e-14 of the values' size (pf_eigen_bessel3's GSL
+ * J_nu is off by up to ~1e-9 relative near nu = 15). Unsorted times only
+ * restart the march.
+ * Returns PF_ERR_DOMAIN if a Bessel evaluation fails or q < 0. */
+enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
+                                     size_t n, double *b0, double *b1, double *b2);
+
 /* Eq. (30): Psi_q = d psi_q/d tau from psi3 = {psi_{q-1}, psi_q, psi_{q+1}}. */
 double pf_eigen_dtau(const double psi3[3], double eps);
 
