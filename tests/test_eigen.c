@@ -2,7 +2,8 @@
  * (eigen.c), and the real-order Bessel adapter (bessel_gsl.c): Eqs. (30)
  * and (31) against central finite differences, the Klein-Gordon equation
  * (27), negative orders, continuity at integer q, the front, and the switch
- * between the internal series (s <= 1) and GSL (s > 1). */
+ * between the internal series (s <= 1) and GSL (s > 1); the fitter's grid
+ * evaluation (Taylor steps of Bessel's equation) against scipy and GSL. */
 #include <math.h>
 #include <stdio.h>
 
@@ -314,6 +315,139 @@ static void test_order_minus_one_at_q0_is_finite_at_the_front(void **state) {
   assert_close(v[1], e, 1e-9);
 }
 
+/* The grid evaluation pf_eigen_bessel3_grid, at t_j = j/128 s (j = 0..127),
+ * against b_i = r^(nu/2) J_nu(s) of scipy.special.jv (scipy 1.10.1,
+ * Debian's python3-scipy; J_-1 = -J_1), r = (t-T)/(t+T), s = w sqrt(t^2-T^2)
+ * (Eq. 24). The first case is where GSL's J_nu is off by ~1e-9 relative
+ * (nu near 15, s from 1.2 to 16); the grid must be within 1e-12 of each
+ * order's largest value on the grid (max[], from scipy too). */
+struct grid_ref {
+  double q, w, T;      /* order, rate (rad/s), front (s) */
+  double max[3];       /* max_j |b_i| over the grid */
+  int j[4];            /* sample indices checked */
+  double b[4][3];      /* b_0..b_2 there */
+};
+static const struct grid_ref GRID_REFS[] = {
+    {14.9721, 15.8442, 0.0537666,
+     {0.12687652146273448, 0.10030019649730071, 0.067398102687890815},
+     {31, 60, 100, 127},
+     {{2.6328688370014281e-09, 2.6644286289553202e-10, 2.5230245639154926e-11},
+      {8.0704214025869691e-05, 1.8853370026817276e-05, 4.0962681445920131e-06},
+      {0.031726120595181671, 0.015090371119373674, 0.0065140034282448198},
+      {0.12687652146273448, 0.10030019649730071, 0.067398102687890815}}},
+    {4.0, 20.0, 0.05,
+     {0.21895718240075834, 0.19273034127894767, 0.17490384706254314},
+     {8, 9, 30, 127},
+     {{0.00031423642308422609, 9.8897541548433916e-06, 2.4841220786245456e-07},
+      {0.0013135324178679476, 6.7534860441077323e-05, 2.7662706575646443e-06},
+      {0.21863985493733101, 0.15017484899693115, 0.069479442091260071},
+      {-0.060967471848778286, 0.12364015595655457, 0.10257161236835276}}},
+    {2.25, 45.0, 0.0,
+     {0.55017870249690448, 0.46722845706185989, 0.42374921460230092},
+     {1, 5, 64, 127},
+     {{0.099084975524912661, 0.0077739363161303567, 0.00042140932155592574},
+      {0.52208527445645636, 0.22969786240703291, 0.065941253305548203},
+      {0.10053228587999991, 0.14264706972368449, -0.072002871935263002},
+      {-0.056969905656288268, -0.10716369295578784, 0.046169155500114377}}},
+    {0.0, 10.0, 0.05,
+     {0.77523994968708032, 0.98776950870720237, 0.4500537505056928},
+     {7, 10, 50, 127},
+     {{-0.5202332753042026, 0.98776950870720237, 0.023294027252426984},
+      {-0.61219875132817037, 0.91192087094099805, 0.13438509175496424},
+      {0.019315923901192571, -0.40239854010007703, -0.014932168122198513},
+      {-0.069494536634317108, -0.24096417020979963, 0.062826395188145756}}},
+    {0.5, 30.0, 0.3,
+     {1.1329157146184214, 0.18726758788124534, 0.093908322156163085},
+     {39, 40, 80, 127},
+     {{-0.056157413537413797, 0.18726758788124534, 0.010758434406749715},
+      {-1.1329157146184214, 0.091935504221229716, 0.028124021616497349},
+      {-0.18855757064792783, -0.10222192554839069, 0.062566284261944258},
+      {-0.17425144756956695, -0.012545522348232349, 0.093017839737874905}}},
+    {20.0, 50.0, 0.2,
+     {0.0023671348002348019, 0.0017286299247328319, 0.0015619080701604149},
+     {27, 40, 90, 127},
+     {{1.4256183543078417e-28, 1.9622930094685323e-30, 2.570788149200698e-32},
+      {4.2391336755809279e-10, 6.5777005690884965e-11, 9.622147712043978e-12},
+      {-0.00038657085351363838, 0.0001004484063030008, 0.00030433460010125939},
+      {-0.0023671348002348019, -0.00028650262545185009, 0.0013806657922512415}}},
+};
+#define GRID_N 128
+
+static void test_grid_matches_scipy_to_1e12_of_its_size(void **state) {
+  (void)state;
+  double t[GRID_N], b[3][GRID_N];
+  for (int j = 0; j < GRID_N; j++) t[j] = j / 128.0;
+  for (size_t c = 0; c < sizeof GRID_REFS / sizeof GRID_REFS[0]; c++) {
+    const struct grid_ref *g = &GRID_REFS[c];
+    assert_int_equal(pf_eigen_bessel3_grid(g->q, g->w, g->T, t, GRID_N, b[0], b[1], b[2]), PF_OK);
+    for (int i = 0; i < 3; i++) {
+      double mx = 0;
+      for (int j = 0; j < GRID_N; j++) mx = fmax(mx, fabs(b[i][j]));
+      assert_near(mx, g->max[i], 1e-12 * g->max[i]);
+      for (int k = 0; k < 4; k++) {
+        double got = b[i][g->j[k]], want = g->b[k][i];
+        if (!(fabs(got - want) <= 1e-12 * g->max[i]))
+          print_error("case %zu order %d j %d: grid %.17g scipy %.17g\n", c, i, g->j[k], got, want);
+        assert_near(got, want, 1e-12 * g->max[i]);
+      }
+    }
+  }
+}
+
+/* The grid and pf_eigen_bessel3 (GSL per sample) agree on random grids
+ * over the fitter's range (q in [0, 20], w in [0.5, 400] rad/s, T in
+ * [0, 0.6] s, 128 or 1000 Hz) to GSL's own accuracy, 1e-7 of each order's
+ * size (the grid is the more accurate: see the scipy test above). */
+static void test_grid_matches_per_sample_evaluation(void **state) {
+  (void)state;
+  enum { N = 400 };
+  static double t[N], g[3][N];
+  unsigned long long seed = 12345;
+  for (int c = 0; c < 300; c++) {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    double u1 = (double)(seed >> 11) / 9007199254740992.0;
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    double u2 = (double)(seed >> 11) / 9007199254740992.0;
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    double u3 = (double)(seed >> 11) / 9007199254740992.0;
+    double q = c % 7 == 0 ? floor(20.0 * u1) : 20.0 * u1;
+    double w = 0.5 * pow(800.0, u2), T = 0.6 * u3, dt = c % 2 ? 1.0 / 128 : 1e-3;
+    for (int j = 0; j < N; j++) t[j] = 0.01 + j * dt;
+    assert_int_equal(pf_eigen_bessel3_grid(q, w, T, t, N, g[0], g[1], g[2]), PF_OK);
+    double mx[3] = {0}, err[3] = {0};
+    for (int j = 0; j < N; j++) {
+      double v[3];
+      assert_int_equal(pf_eigen_bessel3(q, w * t[j], w * T, v), PF_OK);
+      for (int i = 0; i < 3; i++) {
+        mx[i] = fmax(mx[i], fabs(v[i]));
+        err[i] = fmax(err[i], fabs(v[i] - g[i][j]));
+      }
+    }
+    for (int i = 0; i < 3; i++) {
+      if (!(err[i] <= 1e-7 * mx[i]))
+        print_error("q %g w %g T %g order %d: max diff %.3g of %.3g\n", q, w, T, i, err[i], mx[i]);
+      assert_true(err[i] <= 1e-7 * mx[i]);
+    }
+  }
+}
+
+/* Times out of order restart the march; the values stay those of sorted
+ * times, and samples at or before the front are zero. */
+static void test_grid_accepts_unsorted_times(void **state) {
+  (void)state;
+  const double t[6] = {0.5, 0.1, 0.9, 0.02, 0.3, 0.3};
+  double g[3][6];
+  assert_int_equal(pf_eigen_bessel3_grid(4.5, 30.0, 0.05, t, 6, g[0], g[1], g[2]), PF_OK);
+  for (int j = 0; j < 6; j++) {
+    double v[3];
+    assert_int_equal(pf_eigen_bessel3(4.5, 30.0 * t[j], 30.0 * 0.05, v), PF_OK);
+    for (int i = 0; i < 3; i++) assert_near(g[i][j], v[i], 1e-7 * fmax(fabs(v[i]), 1e-3));
+  }
+  for (int i = 0; i < 3; i++) assert_true(g[i][3] == 0.0);
+  assert_int_equal(pf_eigen_bessel3_grid(-0.5, 30.0, 0.05, t, 6, g[0], g[1], g[2]),
+                   PF_ERR_DOMAIN);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   const struct CMUnitTest tests[] = {
@@ -330,6 +464,9 @@ int main(void) {
       cmocka_unit_test(test_psi_is_zero_before_and_at_the_front),
       cmocka_unit_test(test_near_front_value_is_finite_and_matches_product_law),
       cmocka_unit_test(test_order_minus_one_at_q0_is_finite_at_the_front),
+      cmocka_unit_test(test_grid_matches_scipy_to_1e12_of_its_size),
+      cmocka_unit_test(test_grid_matches_per_sample_evaluation),
+      cmocka_unit_test(test_grid_accepts_unsorted_times),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
