@@ -155,8 +155,9 @@ static void bessel3_from(double q, double s, double d, double sum, double j,
   b[2] = base * sr * ((q / s) * j - dj);
 }
 
-/* Eq. (29) near the front, s <= SERIES_MAX_S, with ginv[i] the 1/Gamma of
- * order i's series (psi_product_form, computed once per grid). */
+/* Eq. (29) near the front, s <= SERIES_MAX_S: psi_product_form's values
+ * for the three orders, with ginv[i] = 1/Gamma of order i's series
+ * computed once per grid instead of once per sample. */
 static void bessel3_series(double q, double d, double sum, double s,
                            const double ginv[3], double b[3]) {
   for (int i = 0; i < 3; i++) {
