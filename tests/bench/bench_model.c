@@ -3,8 +3,13 @@
  * measured in the same run, the floor: the GSL Bessel calls such an
  * evaluation cannot avoid, two J_nu (J_q and J_{q+1}, gsl_sf_bessel_Jnu_e)
  * per sample after the front and per term, at the same arguments. Prints
- * both medians and their ratio (goal: <= 1.5). A benchmark, not a test: it
- * includes GSL directly, which library code may not. */
+ * both medians and their ratio (goal: <= 1.5). Then, per term, the three
+ * ways to fill the fitter's Bessel cache at those arguments: the two GSL
+ * calls per sample, GSL's own ordered-argument routine
+ * (gsl_sf_bessel_sequence_Jnu_e, orders q and q+1) and the Taylor march
+ * pf_eigen_bessel3_grid the fitter uses, with the march's largest
+ * deviation from GSL. A benchmark, not a test: it includes GSL directly,
+ * which library code may not. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -75,6 +80,65 @@ static double run_floor(const struct floor_set *f) {
   return sum;
 }
 
+/* Median time of fill(q, s, n) over reps repetitions, s. */
+#define FILL_REPS 301
+static double time_fill(int method, const struct pf_model *m, int i, const double *t,
+                        double *out, double *gsl) {
+  const struct pf_term_derived *d = &m->d[i];
+  double q = m->q[i], w = d->tau_per_s, T = d->eta_b / w, s[N_SAMPLES], v[N_SAMPLES];
+  double b0[N_SAMPLES], b1[N_SAMPLES], b2[N_SAMPLES], times[FILL_REPS];
+  int n = 0;
+  for (int j = 0; j < N_SAMPLES; j++) {
+    double tau = w * t[j], eta = d->eta_b;
+    if (tau > eta) s[n++] = sqrt((tau - eta) * (tau + eta));
+  }
+  for (int r = 0; r < FILL_REPS; r++) {
+    double t0 = now_s();
+    if (method == 0) {
+      gsl_sf_result a, b;
+      for (int k = 0; k < n; k++) {
+        gsl_sf_bessel_Jnu_e(q, s[k], &a);
+        gsl_sf_bessel_Jnu_e(q + 1.0, s[k], &b);
+        gsl[k] = a.val;
+      }
+    } else if (method == 1) {
+      for (int o = 0; o < 2; o++) {
+        memcpy(v, s, sizeof(double) * (size_t)n);
+        gsl_sf_bessel_sequence_Jnu_e(q + o, GSL_PREC_DOUBLE, (size_t)n, v);
+      }
+    } else {
+      pf_eigen_bessel3_grid(q, w, T, t, N_SAMPLES, b0, b1, b2);
+    }
+    times[r] = now_s() - t0;
+  }
+  if (method == 2) { /* b1 = r^(q/2) J_q(s) after the front: undo r^(q/2) */
+    int k = 0;
+    *out = 0.0;
+    for (int j = 0; j < N_SAMPLES; j++) {
+      double tau = w * t[j], eta = d->eta_b;
+      if (!(tau > eta)) continue;
+      double jq = b1[j] / pow((tau - eta) / (tau + eta), 0.5 * q);
+      *out = fmax(*out, fabs(jq - gsl[k++]));
+    }
+  }
+  return median(times, FILL_REPS);
+}
+
+/* Per term: the three cache fills (see the file comment). */
+static void compare_fills(const struct pf_model *m, const double *t) {
+  printf("  cache fill per term (median of %d): 2 GSL J_nu per sample | GSL sequence_Jnu "
+         "(q, q+1) | Taylor march (pf_eigen_bessel3_grid), max |march - GSL| of J_q\n",
+         FILL_REPS);
+  for (int i = 0; i < m->n_terms; i++) {
+    double gsl[N_SAMPLES], dev = 0.0;
+    double a = time_fill(0, m, i, t, NULL, gsl), b = time_fill(1, m, i, t, NULL, gsl);
+    double c = time_fill(2, m, i, t, &dev, gsl);
+    printf("  term %d (q %.3g, eps_b/(2 t_b) %.4g rad/s): %8.1f us | %8.1f us | %8.1f us  "
+           "(march/GSL %.2f, sequence/GSL %.1f)  max dev %.1e\n",
+           i, m->q[i], m->d[i].tau_per_s, a * 1e6, b * 1e6, c * 1e6, c / a, b / a, dev);
+  }
+}
+
 static int load(const char *path, struct pf_params *p, struct pf_model *m) {
   struct pf_error err = {0};
   enum pf_status st = pf_params_read_file(path, p, &err);
@@ -119,6 +183,7 @@ int main(int argc, char **argv) {
   printf("  floor: %4d x 2 GSL J_nu     median %8.1f us  (%.3f us a call)\n", f.n,
          mf * 1e6, mf * 1e6 / (2.0 * f.n));
   printf("  ratio evaluation / floor     %.3f  (goal <= 1.5)\n", me / mf);
+  compare_fills(&m, t);
   free(f.q);
   free(f.s);
   return sink == 12345.678 ? 1 : 0;
