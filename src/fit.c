@@ -33,6 +33,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->dense_factor = PF_FIT_DENSE_MIN;
   o->profile_u_c = 1;
   o->staged = 1;
+  o->tries = 1;
 }
 
 int pf_fit_algorithm_known(const char *name) { return pf_optim_known(name); }
@@ -839,9 +840,10 @@ static int stage_params(const struct pf_params *full, const struct pf_params *pr
   return most;
 }
 
-enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
-                          int n_data, const struct pf_fit_options *opt,
-                          struct pf_fit_result *res, struct pf_error *err) {
+/* One seeded fit (pf_fit_run without tries). */
+static enum pf_status fit_once(const struct pf_params *start, const struct pf_fit_data *data,
+                               int n_data, const struct pf_fit_options *opt,
+                               struct pf_fit_result *res, struct pf_error *err) {
   double t0 = now_s();
   memset(res, 0, sizeof *res);
   res->fitted = *start;
@@ -884,5 +886,55 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
   pf_fit_result_free(tmp);
   res->evaluations = evals;
   res->time_s = now_s() - t0;
+  return s;
+}
+
+/* Sum of squares of a result over all sites (infinite when failed). */
+static double result_ssr(const struct pf_fit_result *r) {
+  if (r->status == PF_FIT_FAILED) return INFINITY;
+  double ss = 0;
+  for (int d = 0; d < r->n_sites; d++)
+    ss += r->site[d].rmse_mmhg * r->site[d].rmse_mmhg * (double)r->site[d].n;
+  return ss;
+}
+
+enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
+                          int n_data, const struct pf_fit_options *opt,
+                          struct pf_fit_result *res, struct pf_error *err) {
+  int tries = opt->tries > 1 ? (opt->tries < PF_FIT_MAX_TRIES ? opt->tries : PF_FIT_MAX_TRIES) : 1;
+  enum pf_status s = fit_once(start, data, n_data, opt, res, err);
+  double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res), rows = 0;
+  for (int d = 0; d < n_data; d++) rows += data[d].beat ? (double)data[d].beat->n : 0;
+  try_rmse[0] = isfinite(best) ? sqrt(best / fmax(rows, 1)) : NAN;
+  if (s != PF_OK || tries == 1 || res->status == PF_FIT_FAILED) {
+    res->tries = 1;
+    res->try_rmse_mmhg[0] = try_rmse[0];
+    return s;
+  }
+  /* The best of several seeded fits (seed, seed + 1, ...): the multi-start
+   * search is chaotic enough that another seed can land in a better basin. */
+  struct pf_fit_result *tmp = pf_fit_result_alloc();
+  if (tmp == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  struct pf_fit_options o = *opt;
+  long evals = res->evaluations;
+  double time_s = res->time_s;
+  for (int k = 1; k < tries && s == PF_OK; k++) {
+    o.seed = opt->seed + (unsigned long)k;
+    s = fit_once(start, data, n_data, &o, tmp, err);
+    if (s != PF_OK) break;
+    evals += tmp->evaluations;
+    time_s += tmp->time_s;
+    double f = result_ssr(tmp);
+    try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
+    if (f < best) {
+      best = f;
+      *res = *tmp;
+    }
+  }
+  pf_fit_result_free(tmp);
+  res->evaluations = evals;
+  res->time_s = time_s;
+  res->tries = tries;
+  memcpy(res->try_rmse_mmhg, try_rmse, sizeof(double) * (size_t)tries);
   return s;
 }

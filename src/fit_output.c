@@ -182,6 +182,15 @@ static enum pf_status add_run(struct pf_json *root, const struct pf_fit_result *
   if (st == PF_OK) st = pf_json_add_string(pf, "sha256", info->params_sha256);
   if (st == PF_OK) { st = pf_json_add(root, "parameter_file", pf); pf = NULL; }
   if (st == PF_OK) st = pf_json_add_number(root, "seed", (double)o->seed);
+  if (st == PF_OK) st = pf_json_add_number(root, "tries", res->tries > 1 ? res->tries : 1);
+  if (st == PF_OK && res->tries > 1) { /* the RMSE of each seeded fit, seed first */
+    struct pf_json *tr = pf_json_array();
+    st = tr ? PF_OK : PF_ERR_NOMEM;
+    for (int k = 0; k < res->tries && st == PF_OK; k++)
+      st = pf_json_add_number(tr, NULL, res->try_rmse_mmhg[k]);
+    if (st == PF_OK) st = pf_json_add(root, "try_rmse_mmHg", tr);
+    else pf_json_free(tr);
+  }
   if (st == PF_OK) st = pf_json_add_string(root, "algorithm", o->algorithm);
   if (st == PF_OK) st = pf_json_add_number(root, "evaluations", (double)res->evaluations);
   if (st == PF_OK) st = pf_json_add_number(root, "time_s", res->time_s);

@@ -281,6 +281,43 @@ static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **stat
   free(p);
 }
 
+/* --tries N: the best of the seeded fits seed .. seed+N-1, each exactly the
+ * single fit of its seed. Reference: the single fits themselves, on the
+ * bundled ABP beat, where seeds 1 and 2 end in different optima. */
+static void test_tries_keep_the_best_of_the_seeded_fits(void **state) {
+  (void)state;
+  struct pf_params *p = load("fits/radial.ini");
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_beat_read("datasets/mimic_041s01_abp_beat1.csv", NULL, &b, NULL, &err), PF_OK);
+  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.profile_u_c = 0;
+  struct pf_fit_result *one[2], *best = pf_fit_result_alloc();
+  long evals = 0;
+  for (int k = 0; k < 2; k++) {
+    one[k] = pf_fit_result_alloc();
+    o.seed = 1 + (unsigned long)k;
+    assert_int_equal(pf_fit_run(p, &d, 1, &o, one[k], &err), PF_OK);
+    evals += one[k]->evaluations;
+  }
+  double r0 = one[0]->site[0].rmse_mmhg, r1 = one[1]->site[0].rmse_mmhg;
+  assert_true(fabs(r0 - r1) > 1e-4); /* the precondition: the seeds differ */
+  o.seed = 1;
+  o.tries = 2;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, best, &err), PF_OK);
+  assert_int_equal(best->tries, 2);
+  assert_close(best->try_rmse_mmhg[0], r0, 1e-9);
+  assert_close(best->try_rmse_mmhg[1], r1, 1e-9);
+  assert_true(best->site[0].rmse_mmhg == fmin(r0, r1));
+  assert_int_equal(best->evaluations, evals);
+  for (int k = 0; k < 2; k++) pf_fit_result_free(one[k]);
+  pf_fit_result_free(best);
+  pf_beat_free(b);
+  free(p);
+}
+
 /* A fast version of the recovery study of docs/validation.md (40 trials
  * there): 8 seeded replicates at 128 Hz with 0.5 mmHg noise, fitted from
  * perturbed starts. The reference is the generating parameter set. */
@@ -327,6 +364,7 @@ int main(void) {
       cmocka_unit_test(test_flat_direction_c_with_L_is_reported),
       cmocka_unit_test(test_fit_started_in_the_large_t_s_basin_finds_the_true_one),
       cmocka_unit_test(test_staged_three_term_fit_of_an_abp_beat_does_not_stall),
+      cmocka_unit_test(test_tries_keep_the_best_of_the_seeded_fits),
       cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -15,6 +15,7 @@
 #define PF_FIT_MAX_FREE 96      /* free parameters of one fit */
 #define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
 #define PF_FIT_DENSE_MIN 8      /* dense grid at least 8x the data rate */
+#define PF_FIT_MAX_TRIES 16     /* seeded fits of one --tries run */
 
 /* One measured beat and the site of the parameter file it belongs to. */
 struct pf_fit_data {
@@ -38,6 +39,7 @@ struct pf_fit_options {
   int dense_factor;             /* dense check grid factor (>= 8) */
   int profile_u_c;              /* 1: profile-likelihood interval of u_c */
   int staged;                   /* 1: add each site's terms one stage at a time */
+  int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
 };
 
 void pf_fit_options_init(struct pf_fit_options *o);
@@ -105,6 +107,8 @@ struct pf_fit_result {
   double rank_cond;             /* condition number of the Jacobian */
   int n_data_total;             /* samples in all */
   int dof;                      /* degrees of freedom N - n_free */
+  int tries;                    /* seeded fits run (the result is the best) */
+  double try_rmse_mmhg[PF_FIT_MAX_TRIES]; /* RMSE over all samples of each try */
 };
 
 struct pf_fit_result *pf_fit_result_alloc(void);

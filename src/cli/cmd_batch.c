@@ -163,12 +163,12 @@ static void settings_text(const struct batch_args *a, char *buf, size_t size) {
   snprintf(buf, size,
            "tool=%s;seed=%lu;starts=%d;local_maxeval=%d;polish=%d/%d;maxeval=%ld;"
            "ftol=%.17g;xtol=%.17g;algorithm=%s;max_omega=%.17g;dense=%d;profile=%d;"
-           "resample=%.17g;format=%d;signal=%s;rate=%.17g;plot=%d;staged=%d",
+           "resample=%.17g;format=%d;signal=%s;rate=%.17g;plot=%d;staged=%d;tries=%d",
            PF_VERSION, o->seed, o->n_starts, o->local_maxeval, o->polish_count,
            o->polish_maxiter, o->maxeval, o->ftol_rel, o->xtol_rel, o->algorithm,
            o->max_omega_rad_s, o->dense_factor, o->profile_u_c, a->resample_hz,
            (int)a->ro.format, a->ro.signal ? a->ro.signal : "", a->ro.rate_hz, (int)a->plot_fmt,
-           o->staged);
+           o->staged, o->tries > 1 ? o->tries : 1);
 }
 
 /* The settings as the JSON object of summary.json. */
@@ -182,6 +182,7 @@ static struct pf_json *settings_json(const struct batch_ctx *c) {
   if (a->pair_params) pf_json_add_string(j, "pair_params_sha256", c->pair_sha);
   pf_json_add_string(j, "settings_sha256", c->settings_sha);
   pf_json_add_number(j, "seed", (double)a->fo.seed);
+  pf_json_add_number(j, "tries", a->fo.tries > 1 ? a->fo.tries : 1);
   pf_json_add_number(j, "starts", a->fo.n_starts);
   pf_json_add_number(j, "maxeval", (double)a->fo.maxeval);
   pf_json_add_string(j, "algorithm", a->fo.algorithm);

@@ -105,6 +105,11 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
             p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: see docs/fitting.md)" : p->at_bound ? "  (at bound)" : "");
   }
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
+  if (res->tries > 1) {
+    fprintf(f, "tries %d, RMSE of each:", res->tries);
+    for (int k = 0; k < res->tries; k++) fprintf(f, " %.4g", res->try_rmse_mmhg[k]);
+    fprintf(f, " mmHg (the best is reported)\n");
+  }
   fprintf(f, "starts %d (%d at the best optimum), %ld evaluations, %.2f s\n", res->starts,
           res->starts_at_best, res->evaluations, res->time_s);
   fprintf(f, "wrote %s/%s.{json,ini,residuals.csv,png}\n", outdir, stem);

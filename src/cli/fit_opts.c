@@ -42,6 +42,11 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t,
   } else if (strcmp(name, "seed") == 0) {
     if ((r = count(cmd, name, arg, 0, &v)) != 0) return r;
     fo->seed = (unsigned long)v;
+  } else if (strcmp(name, "tries") == 0) {
+    if ((r = count(cmd, name, arg, 1, &v)) != 0) return r;
+    if (v > PF_FIT_MAX_TRIES)
+      return cli_usage_error(cmd, "--tries is at most %d, got '%s'", PF_FIT_MAX_TRIES, arg);
+    fo->tries = (int)v;
   } else if (strcmp(name, "starts") == 0) {
     if ((r = count(cmd, name, arg, 1, &v)) != 0) return r;
     fo->n_starts = (int)fmin((double)v, 256);

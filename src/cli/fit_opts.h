@@ -12,6 +12,7 @@
 /* Entries of struct cli_opt, for the middle of a command's table. */
 #define CLI_FIT_OPTS                                                                      \
   {"seed", 0, "N", "seed of the start points and of NLopt (default 1)"},                   \
+  {"tries", 0, "N", "keep the best of N fits with seeds S..S+N-1, S = --seed (default 1)"}, \
   {"algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},        \
   {"starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 later)"},        \
   {"maxeval", 0, "N", "cap on model evaluations of a fit (default 200000)"},               \
