@@ -761,7 +761,7 @@ static void mark_fresh(struct run *R, const unsigned *is_new, int first) {
 static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_new, int first,
                                 int final, const struct pf_fit_data *data, int n_data,
                                 const struct pf_fit_options *opt, struct pf_fit_result *res,
-                                long *evals, struct pf_error *err) {
+                                long *evals, double *ssr, struct pf_error *err) {
   struct run *R = calloc(1, sizeof *R);
   struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
   if (st == NULL) {
@@ -803,6 +803,7 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
       s = PF_OK;
     }
   }
+  *ssr = res->status == PF_FIT_FAILED ? INFINITY : f;
   *evals += R->fp.evals;
   fp_free(&R->fp);
   free(R->r);
@@ -840,6 +841,39 @@ static int stage_params(const struct pf_params *full, const struct pf_params *pr
   return most;
 }
 
+/* A later stage that leaves the sum of squares within STALL_GAIN of the
+ * last stage's has stalled: every start let the new term vanish (measured
+ * on the bundled 041s01 ABP beat, where some seeds stall at stage 2 and
+ * end at 0.31 mmHg instead of 0.04-0.06). It is run again, up to
+ * STAGE_RETRIES times, with another seed, and the best run is kept. */
+#define STALL_GAIN 0.01
+#define STAGE_RETRIES 2
+static enum pf_status run_stage_retrying(const struct pf_params *p, const unsigned *is_new,
+                                         int k, int final, const struct pf_fit_data *data,
+                                         int n_data, const struct pf_fit_options *opt,
+                                         struct pf_fit_result *res, long *evals, double *f_prev,
+                                         struct pf_error *err) {
+  double f = INFINITY;
+  enum pf_status s = run_stage(p, is_new, k == 1, final, data, n_data, opt, res, evals, &f, err);
+  struct pf_fit_result *alt = NULL;
+  for (int a = 1; a <= STAGE_RETRIES && s == PF_OK && k > 1 && f >= (1.0 - STALL_GAIN) * *f_prev;
+       a++) {
+    if (alt == NULL && (alt = pf_fit_result_alloc()) == NULL)
+      return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+    struct pf_fit_options o = *opt;
+    o.seed = opt->seed + 7919UL * (unsigned long)a;
+    double fa = INFINITY;
+    s = run_stage(p, is_new, 0, final, data, n_data, &o, alt, evals, &fa, err);
+    if (s == PF_OK && fa < f) {
+      f = fa;
+      *res = *alt;
+    }
+  }
+  pf_fit_result_free(alt);
+  *f_prev = f;
+  return s;
+}
+
 /* One seeded fit (pf_fit_run without tries). */
 static enum pf_status fit_once(const struct pf_params *start, const struct pf_fit_data *data,
                                int n_data, const struct pf_fit_options *opt,
@@ -864,6 +898,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
   enum pf_status s = sub && prev && tmp ? PF_OK : PF_ERR_NOMEM;
   int stages = s == PF_OK ? stage_params(start, NULL, 1, sub, is_new) : 0;
   if (!opt->staged) stages = 1;
+  double f_prev = INFINITY;
   for (int k = 1; k <= stages && s == PF_OK; k++) {
     int final = k == stages;
     if (final && !opt->staged) {
@@ -873,7 +908,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
       stage_params(start, k > 1 ? prev : NULL, k, sub, is_new);
     }
     struct pf_fit_result *r = final ? res : tmp;
-    s = run_stage(sub, is_new, k == 1, final, data, n_data, opt, r, &evals, err);
+    s = run_stage_retrying(sub, is_new, k, final, data, n_data, opt, r, &evals, &f_prev, err);
     if (s == PF_OK && !final && tmp->status == PF_FIT_FAILED) {
       *res = *tmp;
       break;

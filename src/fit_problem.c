@@ -105,9 +105,18 @@ static enum pf_status add_structured(struct fit_problem *fp, int i,
   if (st == PF_OK && t->p[PF_TERM_Q].is_free)
     st = add_coord(fp, FP_Q, i, &t->p[PF_TERM_Q], t->p[PF_TERM_Q].lo,
                    t->p[PF_TERM_Q].hi, 0, err);
-  if (st == PF_OK && t->p[PF_TERM_T_B].is_free)
-    st = add_coord(fp, FP_TB, i, &t->p[PF_TERM_T_B], fmax(t->p[PF_TERM_T_B].lo, 1e-4),
-                   t->p[PF_TERM_T_B].hi, 1, err);
+  /* The envelope e^(-t/(2 t_b)) of Eq. (29) may not decay faster than the
+   * oscillation may turn: 2 t_b >= 1/w_max, about 2.5 samples. A term with
+   * t_b below a sample interval is a spike the samples cannot show (found
+   * as a 1.4 mmHg excess on the dense grid with t_b = 5 ms at 125 Hz). */
+  const struct pf_param *tb = &t->p[PF_TERM_T_B];
+  double tb_lo = fmax(fmax(tb->lo, 1e-4), 0.5 / fp->w_max);
+  if (st == PF_OK && tb->is_free && !(tb_lo < tb->hi))
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, tb->line,
+                        "term %s: the bounds of t_b force an envelope decay faster than "
+                        "the data can show (t_b < %.4g s; model-notes §4)", t->name, tb_lo);
+  if (st == PF_OK && tb->is_free)
+    st = add_coord(fp, FP_TB, i, &t->p[PF_TERM_T_B], tb_lo, tb->hi, 1, err);
   if (st == PF_OK)
     st = add_coord(fp, FP_FRONT, i, &t->p[PF_TERM_GAMMA], z / ub_hi, z / ub_lo, 1, err);
   if (st == PF_OK)

@@ -275,6 +275,10 @@ static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **stat
     struct pf_fit_data d = {0, b, NULL};
     assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
     if (!(r->site[0].rmse_mmhg < 0.1)) fail_msg("seed %lu: RMSE %.3f mmHg", seed, r->site[0].rmse_mmhg);
+    /* No term decays faster than the samples can show: 2 t_b >= 1/w_max,
+     * w_max = Nyquist/8 = pi 125/8 rad/s (the beat is at 125 Hz). */
+    for (int t = 0; t < r->fitted.n_terms; t++)
+      assert_true(r->fitted.term[t].p[PF_TERM_T_B].value >= 0.5 / (3.14159265358979 * 125 / 8) * (1 - 1e-9));
     pf_fit_result_free(r);
   }
   pf_beat_free(b);
@@ -314,6 +318,29 @@ static void test_tries_keep_the_best_of_the_seeded_fits(void **state) {
   assert_int_equal(best->evaluations, evals);
   for (int k = 0; k < 2; k++) pf_fit_result_free(one[k]);
   pf_fit_result_free(best);
+  pf_beat_free(b);
+  free(p);
+}
+
+/* t_b bounds that only allow an envelope faster than the samples can show
+ * (2 t_b < 1/w_max, 10 ms at 128 Hz) are refused as invalid input. */
+static void test_t_b_bounds_below_the_data_rate_are_refused(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
+  struct pf_param *tb = &p->term[0].p[PF_TERM_T_B];
+  tb->lo = 0.002;
+  tb->hi = 0.008;
+  tb->value = 0.005;
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b, NULL};
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
+  assert_non_null(strstr(err.msg, "t_b"));
+  pf_fit_result_free(r);
   pf_beat_free(b);
   free(p);
 }
@@ -365,6 +392,7 @@ int main(void) {
       cmocka_unit_test(test_fit_started_in_the_large_t_s_basin_finds_the_true_one),
       cmocka_unit_test(test_staged_three_term_fit_of_an_abp_beat_does_not_stall),
       cmocka_unit_test(test_tries_keep_the_best_of_the_seeded_fits),
+      cmocka_unit_test(test_t_b_bounds_below_the_data_rate_are_refused),
       cmocka_unit_test(test_recovery_study_recovers_u_c_within_5_percent),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

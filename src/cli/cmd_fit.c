@@ -97,6 +97,10 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
     if (!isnan(s->u_c_profile_lo))
       fprintf(f, "         u_c profile-likelihood 95%% interval [%.4g, %.4g] m/s\n",
               s->u_c_profile_lo, s->u_c_profile_hi);
+    if (s->dense_max_dev_mmhg > s->max_abs_residual_mmhg + 1.0)
+      fprintf(f, "warning: between the samples the fit leaves the data by %.2f mmHg more than at "
+                 "them (a front steeper than the samples show, e.g. q < 2; docs/fitting.md)\n",
+              s->dense_max_dev_mmhg - s->max_abs_residual_mmhg);
   }
   fprintf(f, "%-16s %14s %12s   %-27s %s\n", "parameter", "value", "stderr", "95% CI", "unit");
   for (int i = 0; i < res->n_free; i++) {
