@@ -7,9 +7,9 @@
 
 BUILD   ?= build
 CC      ?= gcc
-PKGS    := gsl nlopt inih libcjson plplot nettle
+PKGS    := gsl nlopt inih libcjson plplot nettle libpng
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
-            libcjson-dev libplplot-dev plplot-driver-cairo pkg-config \
+            libcjson-dev libplplot-dev plplot-driver-cairo libpng-dev pkg-config \
             python3-scipy python3-numpy nettle-dev valgrind clang libclang-rt-14-dev
 
 OPT     ?= -O2 -g

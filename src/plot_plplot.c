@@ -1,15 +1,20 @@
 /* plot_plplot.c: the plot adapter (plot.h) over PLplot and its cairo
- * driver (pngcairo, svgcairo). The only file that includes PLplot. Each
- * plot gets a fresh PLplot stream (plmkstrm ... plend1), drawn into a
- * temporary file that is renamed into place (output.h). */
+ * drivers (memcairo for PNG, svgcairo). The only file that includes
+ * PLplot. Each plot gets a fresh PLplot stream (plmkstrm ... plend1). A PNG
+ * is rendered into memory under the PLplot lock and encoded outside it
+ * (png_write.h), so batch threads compress their plots in parallel; an SVG
+ * is drawn into its file. Both go through a temporary file renamed into
+ * place (output.h). */
 #include <math.h>
 #include <pthread.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
 #include <plplot.h>
 
+#include "png_write.h"
 #include "pulsefit/output.h"
 #include "pulsefit/plot.h"
 
@@ -290,16 +295,22 @@ static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layou
   draw_legend(pa);
 }
 
-/* Opens a fresh PLplot stream on file tmp; returns its number, or -1. */
-static PLINT open_stream(const char *tmp, enum pf_plot_format fmt, int height,
-                         PLINT *errcode, char *errmsg) {
+/* Opens a fresh PLplot stream: PNG into the RGB image rgb (PAGE_W x
+ * height), SVG into the file tmp. Returns its number, or -1. */
+static PLINT open_stream(const char *tmp, unsigned char *rgb, enum pf_plot_format fmt,
+                         int height, PLINT *errcode, char *errmsg) {
   PLINT strm = -1;
   plmkstrm(&strm);
   if (strm < 0) return -1;
   plsError(errcode, errmsg);
-  plsdev(fmt == PF_PLOT_PNG ? "pngcairo" : "svgcairo");
-  plsfnam(tmp);
-  plspage(0, 0, PAGE_W, height, 0, 0);
+  if (fmt == PF_PLOT_PNG) {
+    plsdev("memcairo");
+    plsmem(PAGE_W, height, rgb);
+  } else {
+    plsdev("svgcairo");
+    plsfnam(tmp);
+    plspage(0, 0, PAGE_W, height, 0, 0);
+  }
   plscmap0(PALETTE_R, PALETTE_G, PALETTE_B, (PLINT)(sizeof PALETTE_R / sizeof *PALETTE_R));
   plspause(0);
   plinit();
@@ -308,18 +319,19 @@ static PLINT open_stream(const char *tmp, enum pf_plot_format fmt, int height,
   return strm;
 }
 
-/* Draws the whole figure into tmp under the PLplot lock. */
-static enum pf_status draw_locked(const char *tmp, enum pf_plot_format fmt,
+/* Draws the whole figure (into rgb for PNG, tmp for SVG) under the PLplot
+ * lock. */
+static enum pf_status draw_locked(const char *tmp, unsigned char *rgb, enum pf_plot_format fmt,
                                   const char *title, const struct pf_plot_panel *panels,
                                   int n_panels, const struct layout *lay,
                                   struct pf_error *err) {
-  const char *dev = fmt == PF_PLOT_PNG ? "pngcairo" : "svgcairo";
+  const char *dev = fmt == PF_PLOT_PNG ? "memcairo" : "svgcairo";
   if (!have_device(dev))
     return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0,
                         "PLplot has no '%s' device (install plplot-driver-cairo)", dev);
   PLINT code = 0;
   char msg[1024] = "";
-  if (open_stream(tmp, fmt, lay->height, &code, msg) < 0)
+  if (open_stream(tmp, rgb, fmt, lay->height, &code, msg) < 0)
     return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "PLplot: cannot create a stream");
   for (int p = 0; p < n_panels && code == 0; p++) draw_panel(&panels[p], p, lay, title);
   plend1();
@@ -341,9 +353,18 @@ enum pf_status pf_plot_write(const char *path, enum pf_plot_format fmt,
   compute_layout(panels, n_panels, title != NULL, &lay);
   struct pf_out o;
   if ((st = pf_out_open(&o, path, err)) != PF_OK) return st;
-  pthread_mutex_lock(&plplot_lock);
-  st = draw_locked(o.tmp, fmt, title, panels, n_panels, &lay, err);
-  pthread_mutex_unlock(&plplot_lock);
+  size_t bytes = (size_t)PAGE_W * (size_t)lay.height * 3;
+  unsigned char *rgb = fmt == PF_PLOT_PNG ? malloc(bytes) : NULL;
+  if (fmt == PF_PLOT_PNG && rgb == NULL) st = pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  if (rgb != NULL) memset(rgb, 255, bytes); /* memcairo draws over what is there: white */
+  if (st == PF_OK) {
+    pthread_mutex_lock(&plplot_lock);
+    st = draw_locked(o.tmp, rgb, fmt, title, panels, n_panels, &lay, err);
+    pthread_mutex_unlock(&plplot_lock);
+  }
+  if (st == PF_OK && rgb != NULL) st = pf_png_write_rgb(o.f, path, PAGE_W, lay.height, rgb, err);
+  free(rgb);
+  if (st == PF_OK) fflush(o.f);
   if (st == PF_OK) fseek(o.f, 0, SEEK_END);
   if (st == PF_OK && ftell(o.f) <= 0)
     st = pf_error_set(err, PF_ERR_IO, path, 0, "PLplot wrote an empty plot");
@@ -352,8 +373,8 @@ enum pf_status pf_plot_write(const char *path, enum pf_plot_format fmt,
     if (err != NULL && err->file[0] == '\0') snprintf(err->file, sizeof err->file, "%s", path);
     return st;
   }
-  /* PLplot wrote the file through its own handle; o.f still refers to the
-   * same file, so committing syncs and renames it. */
+  /* An SVG was written by PLplot through its own handle; o.f still refers
+   * to the same file, so committing syncs and renames it. */
   return pf_out_commit(&o, err);
 }
 
