@@ -668,7 +668,7 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
   if (K < 1) K = 1;
   if (K > 16) K = 16;
   int n = R->fp.n_coord, m = 0;
-  struct cand c[16];
+  struct cand c[16] = {{0}};
   size_t bytes = sizeof(double) * (size_t)n;
   int short_iter = R->opt->polish_maxiter / 4 > 5 ? R->opt->polish_maxiter / 4 : 5;
   for (int k = 0; k < n_starts && m < K; k++) {

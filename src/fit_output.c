@@ -288,7 +288,7 @@ static enum pf_status site_curves(const struct pf_fit_result *res, const struct 
     c->base[j] += m->P_ref_Pa / PF_PA_PER_MMHG;
     c->mPb[j] = -c->mPb[j];
   }
-  double Ps[1], P1[1];
+  double Ps[1] = {0}, P1[1] = {0};
   struct pf_model_out o1 = {.P_mmHg = P1, .Ps_mmHg = Ps};
   for (size_t j = 0; j < b->n && st == PF_OK; j++) {
     st = pf_model_eval(m, &b->t_s[j], 1, &o1);

@@ -55,7 +55,7 @@ enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
                               int m, const double *lo, const double *hi,
                               double *z) {
   if (m > LSQ_MAX_M) return PF_ERR_INTERNAL;
-  int free[LSQ_MAX_M];
+  int free[LSQ_MAX_M] = {0};
   for (int k = 0; k < m; k++) free[k] = 1;
   for (int pass = 0; pass <= m; pass++) {
     enum pf_status st = solve_subset(D, y, n, m, free, z);
