@@ -160,14 +160,17 @@ static void bessel3_from(double q, double s, double d, double sum, double j,
  * computed once per grid instead of once per sample. */
 static void bessel3_series(double q, double d, double sum, double s,
                            const double ginv[3], double b[3]) {
+  double half = 0.5 * d, pw = NAN; /* pw = (d/2)^nu, carried from order to order */
   for (int i = 0; i < 3; i++) {
     double nu = q - 1.0 + i;
-    if (nu == -1.0)
+    if (nu == -1.0) {
       b[i] = -0.5 * sum * reduced_series_above(1.0, s, ginv[i]);
-    else if (nu > -1.0)
-      b[i] = pow(0.5 * d, nu) * reduced_series_above(nu, s, ginv[i]);
-    else
+    } else if (nu > -1.0) {
+      pw = isnan(pw) ? pow(half, nu) : pw * half;
+      b[i] = pw * reduced_series_above(nu, s, ginv[i]);
+    } else {
       b[i] = psi_product_form(nu, d, sum, s, 1.0);
+    }
   }
 }
 

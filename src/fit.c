@@ -841,12 +841,13 @@ static int stage_params(const struct pf_params *full, const struct pf_params *pr
   return most;
 }
 
-/* A later stage that leaves the sum of squares within STALL_GAIN of the
- * last stage's has stalled: every start let the new term vanish (measured
- * on the bundled 041s01 ABP beat, where some seeds stall at stage 2 and
- * end at 0.31 mmHg instead of 0.04-0.06). It is run again, up to
- * STAGE_RETRIES times, with another seed, and the best run is kept. */
-#define STALL_GAIN 0.01
+/* A later stage that does not cut the last stage's sum of squares by
+ * STALL_GAIN has stalled: the new term found no basin of its own (on the
+ * bundled 041s01 ABP beat and the 041s01 record, stage 2 cut it by 79-90%
+ * in the runs that went on to fit at 0.04-0.07 mmHg, by 0-17% in those
+ * that ended at 0.2-0.31 mmHg). It is run again, up to STAGE_RETRIES
+ * times, with another seed, and the best run is kept. */
+#define STALL_GAIN 0.5
 #define STAGE_RETRIES 2
 static enum pf_status run_stage_retrying(const struct pf_params *p, const unsigned *is_new,
                                          int k, int final, const struct pf_fit_data *data,

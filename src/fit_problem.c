@@ -186,7 +186,7 @@ static enum pf_status add_paper_term(struct fit_problem *fp, int i,
 
 /* Allocates the arrays: flow per data set, Bessel cache per term, design. */
 static enum pf_status alloc_arrays(struct fit_problem *fp) {
-  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin);
+  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin + 1);
   for (int i = 0; i < fp->n_terms; i++) total += 7 * fp->data[fp->term[i].data].n;
   fp->block = calloc(total, sizeof(double));
   if (fp->block == NULL) return PF_ERR_NOMEM;
@@ -200,8 +200,8 @@ static enum pf_status alloc_arrays(struct fit_problem *fp) {
   }
   fp->target = q;
   q += fp->n_rows;
-  fp->design = q;
-  q += fp->n_rows * (size_t)fp->n_lin;
+  fp->design = q; /* n_lin columns and a scratch one */
+  q += fp->n_rows * ((size_t)fp->n_lin + 1);
   for (int i = 0; i < fp->n_terms; i++) {
     size_t n = fp->data[fp->term[i].data].n;
     struct fp_term *t = &fp->term[i];
@@ -412,17 +412,24 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
 /* Design column of linear parameter k at row (data set d, sample j), mmHg
  * per SI unit of the parameter: Eq. (59) for b1..b3, Eq. (21) for P_ref
  * and u_c. */
-static double column(const struct fit_problem *fp, const struct fp_linear *l,
-                     int d, size_t j) {
+
+/* column() for every sample of data set d at once, into out (n values). */
+static void fill_column(const struct fit_problem *fp, const struct fp_linear *l, int d,
+                        double *out) {
   const struct fp_data *fd = &fp->data[d];
+  const double *src = NULL;
+  double scale = 1.0 / MMHG;
   switch (l->kind) {
-    case FL_B1: return fd->basis[j] / MMHG;
-    case FL_B2: return fd->basis[fd->n + j] / MMHG;
-    case FL_B3: return fd->basis[2 * fd->n + j] / MMHG;
-    case FL_PREF: return 1.0 / MMHG;
-    case FL_UC: return l->data == d ? fp->data[d].rho * fp->data[d].u[j] / MMHG : 0.0;
+    case FL_B1: src = fd->basis; break;
+    case FL_B2: src = fd->basis + fd->n; break;
+    case FL_B3: src = fd->basis + 2 * fd->n; break;
+    case FL_PREF: break;
+    case FL_UC:
+      src = l->data == d ? fd->u : NULL;
+      scale = l->data == d ? fd->rho / MMHG : 0.0;
+      break;
   }
-  return 0.0;
+  for (size_t j = 0; j < fd->n; j++) out[j] = src ? scale * src[j] : scale;
 }
 
 /* Eq. (59)'s basis functions at the data times, recomputed when t_s or
@@ -474,13 +481,15 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
   }
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];
-    for (size_t j = 0; j < fd->n; j++) {
-      double u = fd->u[j], y = fd->p_mmhg[j] + 0.5 * fd->rho * u * u / MMHG;
-      for (int k = 0; k < fp->n_lin; k++)
-        if (!fp->lin[k].free) y -= fp->lin[k].value * column(fp, &fp->lin[k], d, j);
-      fp->target[fd->row + j] = y;
-      for (int a = 0; a < m; a++)
-        fp->design[(size_t)a * fp->n_rows + fd->row + j] = column(fp, &fp->lin[map[a]], d, j);
+    double *y = fp->target + fd->row;
+    for (size_t j = 0; j < fd->n; j++) y[j] = fd->p_mmhg[j] + 0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
+    for (int a = 0; a < m; a++)
+      fill_column(fp, &fp->lin[map[a]], d, fp->design + (size_t)a * fp->n_rows + fd->row);
+    for (int k = 0; k < fp->n_lin; k++) {
+      if (fp->lin[k].free || fp->lin[k].value == 0.0) continue;
+      double *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row; /* scratch */
+      fill_column(fp, &fp->lin[k], d, col);
+      for (size_t j = 0; j < fd->n; j++) y[j] -= fp->lin[k].value * col[j];
     }
   }
   if (m > 0 && pf_lsq_bounded(fp->design, fp->target, fp->n_rows, m, lo, hi, z) != PF_OK)
@@ -513,12 +522,16 @@ enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r) 
   if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];
+    double *rr = r + fd->row, *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row;
+    for (size_t j = 0; j < fd->n; j++) rr[j] = -0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
+    for (int k = 0; k < fp->n_lin; k++) {
+      if (fp->lin[k].value == 0.0) continue;
+      fill_column(fp, &fp->lin[k], d, col);
+      for (size_t j = 0; j < fd->n; j++) rr[j] += fp->lin[k].value * col[j];
+    }
     for (size_t j = 0; j < fd->n; j++) {
-      double u = fd->u[j], model = -0.5 * fd->rho * u * u / MMHG;
-      for (int k = 0; k < fp->n_lin; k++)
-        model += fp->lin[k].value * column(fp, &fp->lin[k], d, j);
-      r[fd->row + j] = model - fd->p_mmhg[j];
-      if (!isfinite(r[fd->row + j])) return PF_ERR_DOMAIN;
+      rr[j] -= fd->p_mmhg[j];
+      if (!isfinite(rr[j])) return PF_ERR_DOMAIN;
     }
   }
   return PF_OK;

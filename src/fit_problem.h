@@ -86,7 +86,7 @@ struct fit_problem {
   struct fp_linear lin[4 + PF_FIT_MAX_DATA];/* b1, b2, b3, P_ref, u_c per site */
   int lin_eligible;                         /* P_ref, u_c linear (all structured) */
   double w_max;                             /* cap on the oscillation rate */
-  double *design;                           /* n_rows x n_lin, column-major */
+  double *design;                           /* n_rows x (n_lin + 1), column-major; the last is scratch */
   double *target;                           /* n_rows */
   double *block;                            /* one allocation for arrays */
   long evals;                               /* residual evaluations */

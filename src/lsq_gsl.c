@@ -19,11 +19,15 @@
  * held at z[k]. Scaled normal equations and Cholesky. */
 static enum pf_status solve_subset(const double *D, const double *y, size_t n,
                                    int m, const int *free, double *z) {
-  int idx[LSQ_MAX_M], f = 0;
-  for (int k = 0; k < m; k++)
+  int idx[LSQ_MAX_M], f = 0, fixed[LSQ_MAX_M], nf = 0;
+  for (int k = 0; k < m; k++) {
     if (free[k]) idx[f++] = k;
+    else fixed[nf++] = k;
+  }
   if (f == 0) return PF_OK;
-  double A[LSQ_MAX_M * LSQ_MAX_M] = {0}, b[LSQ_MAX_M] = {0}, sc[LSQ_MAX_M];
+  double A[LSQ_MAX_M * LSQ_MAX_M], b[LSQ_MAX_M], sc[LSQ_MAX_M], v[LSQ_MAX_M];
+  memset(A, 0, sizeof(double) * (size_t)(f * f));
+  memset(b, 0, sizeof(double) * (size_t)f);
   for (int a = 0; a < f; a++) {
     const double *ca = D + (size_t)idx[a] * n;
     double nn = 0;
@@ -33,12 +37,11 @@ static enum pf_status solve_subset(const double *D, const double *y, size_t n,
   }
   for (size_t i = 0; i < n; i++) {
     double ri = y[i];
-    for (int k = 0; k < m; k++)
-      if (!free[k]) ri -= D[(size_t)k * n + i] * z[k];
+    for (int k = 0; k < nf; k++) ri -= D[(size_t)fixed[k] * n + i] * z[fixed[k]];
+    for (int a = 0; a < f; a++) v[a] = D[(size_t)idx[a] * n + i] * sc[a];
     for (int a = 0; a < f; a++) {
-      double da = D[(size_t)idx[a] * n + i] * sc[a];
-      b[a] += da * ri;
-      for (int c = 0; c <= a; c++) A[a * f + c] += da * D[(size_t)idx[c] * n + i] * sc[c];
+      b[a] += v[a] * ri;
+      for (int c = 0; c <= a; c++) A[a * f + c] += v[a] * v[c];
     }
   }
   for (int a = 0; a < f; a++)
