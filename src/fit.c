@@ -54,6 +54,11 @@ static double rng_unit(unsigned long long *s) {
 /* Everything one run carries around. */
 struct run {
   struct fit_problem fp;        /* the problem */
+  struct fit_problem coarse;    /* the same on every other sample (global stage) */
+  int have_coarse;              /* 1 when coarse is set up */
+  int use_coarse;               /* 1 while ssr_at evaluates coarse (global stage) */
+  struct pf_beat cbeat[PF_FIT_MAX_DATA]; /* coarse's beats (arrays in cbuf) */
+  double *cbuf;                 /* their times and pressures */
   int fresh[PF_FIT_MAX_FREE];   /* 1: coordinate randomised in random starts */
   int n_new_terms;              /* terms added in this stage (for the start count) */
   int first;                    /* 1 in the first stage */
@@ -74,10 +79,60 @@ static double now_s(void) {
 /* Sum of squares at y; infeasible points get a large finite value. */
 static double ssr_at(const double *y, void *user) {
   struct run *R = user;
-  if (fp_residuals(&R->fp, y, R->r) != PF_OK) return 1e30;
+  struct fit_problem *fp = R->use_coarse ? &R->coarse : &R->fp;
+  if (fp_residuals(fp, y, R->r) != PF_OK) return 1e30;
   double s = 0;
-  for (size_t i = 0; i < R->fp.n_rows; i++) s += R->r[i] * R->r[i];
+  for (size_t i = 0; i < fp->n_rows; i++) s += R->r[i] * R->r[i];
   return s;
+}
+
+/* Every COARSE_STEP-th sample of b into c, its arrays at q (2 c->n). */
+#define COARSE_STEP 2
+static void coarse_beat(const struct pf_beat *b, struct pf_beat *c, double *q) {
+  c->n = (b->n + COARSE_STEP - 1) / COARSE_STEP;
+  c->rate_hz = b->rate_hz / COARSE_STEP;
+  c->period_s = b->period_s;
+  c->t_s = q;
+  c->p_mmhg = q + c->n;
+  for (size_t j = 0; j < c->n; j++) {
+    c->t_s[j] = b->t_s[COARSE_STEP * j];
+    c->p_mmhg[j] = b->p_mmhg[COARSE_STEP * j];
+  }
+}
+
+/* The global stage's problem: p fitted to every other sample of each data
+ * set (coarse beats, half the rate). The shape coordinates and their
+ * bounds do not depend on the samples (w_max is passed in, not derived
+ * from them), so a unit point means the same model in both problems, up
+ * to FP_AMP's peak flow being the peak over the samples of each. The
+ * half-rate grid still has 8 samples per turn of the fastest oscillation
+ * allowed (w_max = Nyquist/8 of the full rate, model-notes §4), enough to
+ * rank basins, at half the cost per evaluation; the LM polish then fits
+ * all samples. Leaves have_coarse 0 (the full problem is used) when a
+ * data set would keep fewer than COARSE_MIN_N samples. */
+#define COARSE_MIN_N 16
+static enum pf_status setup_coarse(struct run *R, const struct pf_params *p,
+                                   const struct pf_fit_data *data, int n_data, double w_max,
+                                   struct pf_error *err) {
+  size_t total = 0;
+  for (int d = 0; d < n_data; d++) {
+    size_t n = (data[d].beat->n + COARSE_STEP - 1) / COARSE_STEP;
+    if (n < COARSE_MIN_N) return PF_OK;
+    total += n;
+  }
+  R->cbuf = malloc(sizeof(double) * 2 * total);
+  if (R->cbuf == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  struct pf_fit_data cd[PF_FIT_MAX_DATA];
+  double *q = R->cbuf;
+  for (int d = 0; d < n_data; d++) {
+    coarse_beat(data[d].beat, &R->cbeat[d], q);
+    q += 2 * R->cbeat[d].n;
+    cd[d] = data[d];
+    cd[d].beat = &R->cbeat[d];
+  }
+  enum pf_status st = fp_init(&R->coarse, p, cd, n_data, w_max, err);
+  R->have_coarse = st == PF_OK;
+  return st;
 }
 
 /* LM works on unbounded v; y = clamp(v, 0, 1) keeps it in the unit box
@@ -216,7 +271,17 @@ static void screen(struct run *R, struct start *st, int n_starts, unsigned long 
   free(pool);
 }
 
-/* Global stage: n starts, each a local NLopt run (or one global run). */
+/* Ends the coarse part of the global stage: the starts' sums of squares
+ * on all samples (what the polish and the start statistics compare). */
+static void rescore_full(struct run *R, struct start *st, int n) {
+  if (!R->use_coarse) return;
+  R->use_coarse = 0;
+  for (int s = 0; s < n; s++) st[s].f = ssr_at(st[s].y, R);
+  R->budget -= n;
+}
+
+/* Global stage: n starts, each a local NLopt run (or one global run); the
+ * screening and the NLopt runs on the coarse problem (setup_coarse). */
 static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
                                    struct pf_error *err) {
   const struct pf_fit_options *o = R->opt;
@@ -226,6 +291,7 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   int global = pf_optim_is_global(o->algorithm);
   if (global) n_starts = 1;
   unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
+  R->use_coarse = R->have_coarse;
   screen(R, st, n_starts, &seed);
   if (R->nomem) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   for (int s = 0; s < n_starts; s++) {
@@ -247,6 +313,7 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
     *n_out = s + 1;
     if (R->budget <= 0) break;
   }
+  rescore_full(R, st, *n_out);
   qsort(st, (size_t)*n_out, sizeof *st, cmp_start);
   return PF_OK;
 }
@@ -775,6 +842,7 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
   enum pf_status s = fp_init(&R->fp, p, data, n_data, w_max, err);
   R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
   if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  if (s == PF_OK && first && final) s = setup_coarse(R, p, data, n_data, w_max, err);
   if (s == PF_OK) mark_fresh(R, is_new, first);
   R->final = final;
   int n_starts = 0;
@@ -804,8 +872,10 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
     }
   }
   *ssr = res->status == PF_FIT_FAILED ? INFINITY : f;
-  *evals += R->fp.evals;
+  *evals += R->fp.evals + R->coarse.evals;
   fp_free(&R->fp);
+  fp_free(&R->coarse);
+  free(R->cbuf);
   free(R->r);
   free(R);
   free(st);
