@@ -842,6 +842,8 @@ static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_ne
   enum pf_status s = fp_init(&R->fp, p, data, n_data, w_max, err);
   R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
   if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  /* Coarse samples only in a fit of one stage: in every stage of a staged
+   * three-term fit they made 041s01 worse (docs/fitting.md). */
   if (s == PF_OK && first && final) s = setup_coarse(R, p, data, n_data, w_max, err);
   if (s == PF_OK) mark_fresh(R, is_new, first);
   R->final = final;
