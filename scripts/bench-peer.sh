@@ -3,8 +3,9 @@
 # fit_peer.py: differential evolution, then least_squares) and pulsefit fit
 # the same samples on one core, side by side: the peer's resampled 128 Hz
 # beat is written out and given to pulsefit unchanged. Prints per beat the
-# two RMSEs, the two wall times and the speed ratio peer/pulsefit, measured
-# in the same run. Environment: PEER_SEED (default 1), PULSEFIT_SHARED.
+# two RMSEs, the two wall times (pulsefit's the median of 3 runs of the same
+# seeded fit, the peer's one run of seconds) and the speed ratio
+# peer/pulsefit, measured in the same run. Environment: PEER_SEED (default 1), PULSEFIT_SHARED.
 set -eu
 cd "$(dirname "$0")/.."
 shared=${PULSEFIT_SHARED:-../shared}
@@ -22,12 +23,16 @@ while [ $# -gt 0 ]; do
   name=$(basename "$beat" .csv)
   /usr/bin/python3 scripts/reference/fit_peer.py "$beat" --terms "$terms" --seed "${PEER_SEED:-1}" \
     -o "$out/$name.peer.json" --resampled-out "$out/$name.csv" >/dev/null
-  "$bin" fit "$out/$name.csv" --params "$preset" -o "$out/pf" --no-profile --quiet || [ $? -eq 4 ]
-  /usr/bin/python3 - "$out/$name.peer.json" "$out/pf/$name.json" "$name" "$terms" <<'PY'
+  for r in 1 2 3; do # pulsefit 3 times (the same fit: seeded), its median time
+    "$bin" fit "$out/$name.csv" --params "$preset" -o "$out/pf$r" --no-profile --quiet || [ $? -eq 4 ]
+  done
+  /usr/bin/python3 - "$out/$name.peer.json" "$out/pf" "$name" "$terms" <<'PY'
 import json, sys
-peer, pf = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-site = next(iter(pf["sites"].values()))
+peer = json.load(open(sys.argv[1]))
+runs = [json.load(open("%s%d/%s.json" % (sys.argv[2], r, sys.argv[3]))) for r in (1, 2, 3)]
+pf_s = sorted(d["time_s"] for d in runs)[1]
+site = next(iter(runs[0]["sites"].values()))
 print("%-40s %5s %10.4f %9.2f %10.4f %9.3f %7.0fx" % (sys.argv[3], sys.argv[4], peer["rmse_mmHg"],
-      peer["wall_time_s"], site["rmse_mmHg"], pf["time_s"], peer["wall_time_s"] / pf["time_s"]))
+      peer["wall_time_s"], site["rmse_mmHg"], pf_s, peer["wall_time_s"] / pf_s))
 PY
 done
