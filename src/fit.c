@@ -210,6 +210,24 @@ static int cmp_start(const void *a, const void *b) {
   return (fa > fb) - (fa < fb);
 }
 
+/* Tries coordinate i of y at each unit value u[0..n-1], the rest held,
+ * and keeps the best (y[i] stays when none beats f, the sum of squares at
+ * y). Returns the sum of squares at the new y. */
+static double scan_coord(struct run *R, double *y, int i, const double *u, size_t n,
+                         double f) {
+  double best = y[i];
+  for (size_t k = 0; k < n; k++) {
+    y[i] = u[k];
+    double g = ssr_at(y, R);
+    if (g < f) {
+      f = g;
+      best = y[i];
+    }
+  }
+  y[i] = best;
+  return f;
+}
+
 /* Peak flows tried for each fresh term of a screened point, m/s, with
  * both signs: a log grid over the random range (0.03 .. 3 m/s). */
 static const double SCREEN_PEAKS_M_S[] = {0.03, 0.1, 0.3, 1.0, 3.0};
@@ -224,21 +242,15 @@ static const double SCREEN_PEAKS_M_S[] = {0.03, 0.1, 0.3, 1.0, 3.0};
  * shape is cached). In a first stage, where every term is new, the scan
  * was measured to make starts less diverse and fits worse. */
 static double screen_point(struct run *R, double *y) {
-  double f = ssr_at(y, R);
+  double f = ssr_at(y, R), u[2 * N_SCREEN_PEAKS];
   for (int i = 0; i < R->fp.n_coord && !R->first; i++) {
     const struct fp_coord *c = &R->fp.coord[i];
     if (!R->fresh[i] || c->kind != FP_AMP) continue;
-    double best = y[i];
     for (size_t k = 0; k < 2 * N_SCREEN_PEAKS; k++) {
       double a = (k % 2 ? -1.0 : 1.0) * SCREEN_PEAKS_M_S[k / 2];
-      y[i] = fp_to_unit(&R->fp, i, fmin(fmax(a, c->lo), c->hi));
-      double g = ssr_at(y, R);
-      if (g < f) {
-        f = g;
-        best = y[i];
-      }
+      u[k] = fp_to_unit(&R->fp, i, fmin(fmax(a, c->lo), c->hi));
     }
-    y[i] = best;
+    f = scan_coord(R, y, i, u, 2 * N_SCREEN_PEAKS, f);
   }
   return f;
 }
@@ -688,19 +700,10 @@ static int is_ps_shape(const struct fit_problem *fp, int i) {
  * squares at y (f when no point is better). */
 #define SWEEP_POINTS 24
 static double sweep_ps(struct run *R, double *y, double f) {
-  for (int i = 0; i < R->fp.n_coord; i++) {
-    if (!is_ps_shape(&R->fp, i)) continue;
-    double best = y[i];
-    for (int k = 0; k <= SWEEP_POINTS; k++) {
-      y[i] = (double)k / SWEEP_POINTS;
-      double g = ssr_at(y, R);
-      if (g < f) {
-        f = g;
-        best = y[i];
-      }
-    }
-    y[i] = best;
-  }
+  double u[SWEEP_POINTS + 1];
+  for (int k = 0; k <= SWEEP_POINTS; k++) u[k] = (double)k / SWEEP_POINTS;
+  for (int i = 0; i < R->fp.n_coord; i++)
+    if (is_ps_shape(&R->fp, i)) f = scan_coord(R, y, i, u, SWEEP_POINTS + 1, f);
   return f;
 }
 
