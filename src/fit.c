@@ -143,16 +143,17 @@ static int lm_residuals(const double *v, double *r, void *user) {
   struct run *R = user;
   double y[PF_FIT_MAX_FREE];
   for (int i = 0; i < R->fp.n_coord; i++) y[i] = V2Y(v[i]);
-  return fp_residuals(&R->fp, y, r) == PF_OK ? 0 : -1;
+  return fp_residuals(R->use_coarse ? &R->coarse : &R->fp, y, r) == PF_OK ? 0 : -1;
 }
 
 /* Polishes y with Levenberg-Marquardt; returns the new sum of squares. */
 static double polish(struct run *R, double *y, int maxiter, char *why, size_t why_size,
                      int *ok) {
   int n = R->fp.n_coord, iters = 0;
+  size_t rows = R->use_coarse ? R->coarse.n_rows : R->fp.n_rows;
   double v[PF_FIT_MAX_FREE];
   for (int i = 0; i < n; i++) v[i] = Y2V(y[i]);
-  enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v,
+  enum pf_status st = n > 0 ? pf_lsq_lm(lm_residuals, R, rows, (size_t)n, v,
                                         maxiter, 1e-7, 1e-4, &iters,
                                         why, why_size)
                             : PF_OK;
@@ -165,7 +166,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
   if (st == PF_ERR_NOCONV) {
     /* Out of iterations: converged in value if 20 more barely help. */
     char again[48];
-    st = pf_lsq_lm(lm_residuals, R, R->fp.n_rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
+    st = pf_lsq_lm(lm_residuals, R, rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
                    again, sizeof again);
     if (st == PF_ERR_NOMEM) R->nomem = 1;
     double y2[PF_FIT_MAX_FREE];
@@ -741,6 +742,7 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
   struct cand c[16] = {{0}};
   size_t bytes = sizeof(double) * (size_t)n;
   int short_iter = R->opt->polish_maxiter / 4 > 5 ? R->opt->polish_maxiter / 4 : 5;
+  R->use_coarse = R->have_coarse; /* the short runs on the coarse samples (one-stage fits) */
   for (int k = 0; k < n_starts && m < K; k++) {
     int same = 0; /* next to an optimum already polished: the same basin */
     for (int e = 0; e < m && !same; e++) {
@@ -751,13 +753,21 @@ static void polish_best(struct run *R, struct start *st, int n_starts, double *y
     if (same) continue;
     memcpy(c[m].y, st[k].y, bytes);
     c[m].start = k;
+    double f0 = R->use_coarse ? ssr_at(st[k].y, R) : st[k].f;
     c[m].f = polish(R, c[m].y, short_iter, c[m].why, sizeof c[m].why, &c[m].ok);
-    if (st[k].f < c[m].f) { /* LM made it worse (should not): keep the start */
+    if (f0 < c[m].f) { /* LM made it worse (should not): keep the start */
       memcpy(c[m].y, st[k].y, bytes);
       c[m].f = ssr_at(c[m].y, R);
     }
     sweep_and_repolish(R, &c[m], short_iter);
     m++;
+  }
+  if (R->use_coarse) { /* back to all samples: re-score; the best two get full runs */
+    R->use_coarse = 0;
+    for (int e = 0; e < m; e++) {
+      c[e].f = ssr_at(c[e].y, R);
+      c[e].ok = 0;
+    }
   }
   qsort(c, (size_t)m, sizeof *c, cmp_cand);
   for (int k = 0; k < m && k < 2; k++)
