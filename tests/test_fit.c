@@ -255,6 +255,31 @@ static void test_fit_started_in_the_large_t_s_basin_finds_the_true_one(void **st
   free(p);
 }
 
+#define ABP_BEAT "datasets/mimic_041s01_abp_beat1.csv"
+
+/* The bundled 041s01 ABP beat (125 Hz), read by the input layer. */
+static struct pf_beat *abp_beat(void) {
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_beat_read(ABP_BEAT, NULL, &b, NULL, &err), PF_OK);
+  return b;
+}
+
+/* A default fit of beat b with seed and tries, no profile. */
+static struct pf_fit_result *fit_seeded(const struct pf_params *p, const struct pf_beat *b,
+                                        unsigned long seed, int tries) {
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.seed = seed;
+  o.tries = tries;
+  o.profile_u_c = 0;
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b, NULL};
+  struct pf_error err;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+  return r;
+}
+
 /* Three terms added one stage at a time used to stall: the new term's
  * screened starts were the nearly vanishing ones, and on this bundled ABP
  * beat of MIMIC 041s01 seed 2 ended at 0.63 mmHg (seed 1 at 0.15). The
@@ -263,17 +288,9 @@ static void test_fit_started_in_the_large_t_s_basin_finds_the_true_one(void **st
 static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **state) {
   (void)state;
   struct pf_params *p = load("fits/radial.ini");
-  struct pf_beat *b = NULL;
-  struct pf_error err;
-  assert_int_equal(pf_beat_read("datasets/mimic_041s01_abp_beat1.csv", NULL, &b, NULL, &err), PF_OK);
+  struct pf_beat *b = abp_beat();
   for (unsigned long seed = 1; seed <= 2; seed++) {
-    struct pf_fit_options o;
-    pf_fit_options_init(&o);
-    o.seed = seed;
-    o.profile_u_c = 0;
-    struct pf_fit_result *r = pf_fit_result_alloc();
-    struct pf_fit_data d = {0, b, NULL};
-    assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+    struct pf_fit_result *r = fit_seeded(p, b, seed, 1);
     if (!(r->site[0].rmse_mmhg < 0.1)) fail_msg("seed %lu: RMSE %.3f mmHg", seed, r->site[0].rmse_mmhg);
     /* No term decays faster than the samples can show: 2 t_b >= 1/w_max,
      * w_max = Nyquist/8 = pi 125/8 rad/s (the beat is at 125 Hz). */
@@ -291,26 +308,16 @@ static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **stat
 static void test_tries_keep_the_best_of_the_seeded_fits(void **state) {
   (void)state;
   struct pf_params *p = load("fits/radial.ini");
-  struct pf_beat *b = NULL;
-  struct pf_error err;
-  assert_int_equal(pf_beat_read("datasets/mimic_041s01_abp_beat1.csv", NULL, &b, NULL, &err), PF_OK);
-  struct pf_fit_data d = {0, b, NULL};
-  struct pf_fit_options o;
-  pf_fit_options_init(&o);
-  o.profile_u_c = 0;
-  struct pf_fit_result *one[2], *best = pf_fit_result_alloc();
+  struct pf_beat *b = abp_beat();
+  struct pf_fit_result *one[2];
   long evals = 0;
   for (int k = 0; k < 2; k++) {
-    one[k] = pf_fit_result_alloc();
-    o.seed = 1 + (unsigned long)k;
-    assert_int_equal(pf_fit_run(p, &d, 1, &o, one[k], &err), PF_OK);
+    one[k] = fit_seeded(p, b, 1 + (unsigned long)k, 1);
     evals += one[k]->evaluations;
   }
   double r0 = one[0]->site[0].rmse_mmhg, r1 = one[1]->site[0].rmse_mmhg;
   assert_true(fabs(r0 - r1) > 1e-4); /* the precondition: the seeds differ */
-  o.seed = 1;
-  o.tries = 2;
-  assert_int_equal(pf_fit_run(p, &d, 1, &o, best, &err), PF_OK);
+  struct pf_fit_result *best = fit_seeded(p, b, 1, 2);
   assert_int_equal(best->tries, 2);
   assert_close(best->try_rmse_mmhg[0], r0, 1e-9);
   assert_close(best->try_rmse_mmhg[1], r1, 1e-9);
