@@ -21,7 +21,9 @@ CFLAGS  += -std=c11 $(OPT) $(WARN) -MMD -MP -D_XOPEN_SOURCE=700 \
 LDLIBS  += $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lcsv -lm -lpthread
 LDFLAGS += $(EXTRA_LDFLAGS)
 
-LIB_SRC  := $(sort $(wildcard src/*.c))
+# The library: one folder per layer (docs/architecture.md); the CLI on top.
+LAYERS   := base io input model fit report
+LIB_SRC  := $(sort $(foreach l,$(LAYERS),$(wildcard src/$(l)/*.c)))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))
 TEST_SRC := $(sort $(wildcard tests/test_*.c))
 BENCH_SRC := $(sort $(wildcard tests/bench/bench_*.c))
@@ -39,6 +41,7 @@ all: $(BIN)
 
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(@D)
+	rm -f $@
 	$(AR) rcs $@ $^
 
 $(BIN): $(CLI_OBJ) $(LIB)
@@ -141,10 +144,10 @@ fuzz-cov:
 	  EXTRA_CFLAGS="-fsanitize=fuzzer-no-link -fprofile-instr-generate -fcoverage-mapping" \
 	  $(FUZZ_COV)/libpulsefit.a
 	@for t in $(FUZZ_TARGETS); do \
-	  case $$t in params) f="src/params_ini.c src/params.c";; \
-	    csv) f="src/wave_csv.c src/csv_io.c src/waveform.c src/beat.c";; \
-	    sphygmocor) f="src/wave_sphygmocor.c src/csv_io.c src/waveform.c";; \
-	    wfdb) f="src/wave_wfdb.c src/waveform.c";; esac; \
+	  case $$t in params) f="src/model/params_ini.c src/model/params.c";; \
+	    csv) f="src/input/wave_csv.c src/io/csv_io.c src/input/recording.c src/input/beat.c";; \
+	    sphygmocor) f="src/input/wave_sphygmocor.c src/io/csv_io.c src/input/recording.c";; \
+	    wfdb) f="src/input/wave_wfdb.c src/input/recording.c";; esac; \
 	  clang -std=c11 -O0 -g -D_XOPEN_SOURCE=700 -Iinclude -Isrc -fsanitize=fuzzer \
 	    -fprofile-instr-generate -fcoverage-mapping -o $(FUZZ_COV)/cov_$$t \
 	    tests/fuzz/fuzz_$$t.c $(FUZZ_COV)/libpulsefit.a $(LDLIBS) || exit 1; \
@@ -242,9 +245,10 @@ demo: deps
 	@echo "demo outputs (report, fitted parameters, residuals, plot) are in $(BUILD)/demo/"
 
 format:
-	clang-format -i $(LIB_SRC) $(CLI_SRC) $(TEST_SRC) include/pulsefit/*.h src/*.h
+	clang-format -i $(LIB_SRC) $(CLI_SRC) $(TEST_SRC) include/pulsefit/*.h src/*/*.h
 
-lint:
+lint: $(LIB)
+	scripts/check-layers.sh $(BUILD)
 	cppcheck --quiet --enable=warning,performance,portability --error-exitcode=1 \
 	  -Iinclude -Isrc src include
 	clang-tidy $(LIB_SRC) $(CLI_SRC) -- $(CFLAGS)

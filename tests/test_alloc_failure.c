@@ -18,7 +18,7 @@
 
 #include "helpers.h"
 #include "pulsefit/fit.h"
-#include "pulsefit/fit_output.h"
+#include "report/fit_output.h"
 #include "pulsefit/params.h"
 #include "pulsefit/synth.h"
 #include "pulsefit/waveform.h"

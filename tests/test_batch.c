@@ -19,7 +19,7 @@
 #include <unistd.h>
 
 #include "helpers.h"
-#include "pulsefit/csvio.h"
+#include "io/csvio.h"
 
 #define AORTA "fits/aorta.ini"
 #define PAIR "fits/pair.ini"

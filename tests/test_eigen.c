@@ -9,7 +9,7 @@
 
 #include <gsl/gsl_errno.h>
 
-#include "bessel.h"
+#include "model/bessel.h"
 #include "helpers.h"
 #include "pulsefit/model.h"
 
@@ -19,7 +19,7 @@ struct pt {
 };
 
 /* Points on both sides of the series/GSL switch at s = sqrt(tau^2-eta^2) = 1
- * (src/eigen.c, SERIES_MAX_S), with integer, non-integer and q < 1 orders,
+ * (src/model/eigen.c, SERIES_MAX_S), with integer, non-integer and q < 1 orders,
  * and parameters of the paper presets (eps_b, k of model-notes §1). */
 static const struct pt POINTS[] = {
     {4.0, 180.57, 0.087, 0.9, 0.5},        /* s = 0.75, series */

@@ -13,8 +13,8 @@
 #include <string.h>
 
 #include "helpers.h"
-#include "pulsefit/csvio.h"
-#include "pulsefit/jsonread.h"
+#include "io/csvio.h"
+#include "io/jsonread.h"
 
 static const char HEADER[] =
     "id,files,status,message,rmse_mmHg,dense_max_dev_mmHg,r2,aorta.u_c_m_s,aorta.u_c_stderr_m_s,"

@@ -7,8 +7,8 @@
 #include <unistd.h>
 
 #include "helpers.h"
-#include "pulsefit/hash.h"
-#include "pulsefit/output.h"
+#include "io/hash.h"
+#include "io/output.h"
 
 static void test_output_appears_only_at_commit(void **state) {
   (void)state;

@@ -12,7 +12,7 @@
 #include <unistd.h>
 
 #include "helpers.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 
 #define N 160
 

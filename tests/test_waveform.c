@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "helpers.h"
-#include "pulsefit/csvio.h"
+#include "io/csvio.h"
 #include "pulsefit/indices.h"
 #include "pulsefit/waveform.h"
 

@@ -8,7 +8,7 @@
 #include <stddef.h>
 
 #include "pulsefit/fit.h"
-#include "pulsefit/fit_job.h"
+#include "report/fit_job.h"
 #include "pulsefit/status.h"
 
 #define BATCH_ROW_FILE "row.csv"

@@ -13,8 +13,8 @@
 #include <sys/stat.h>
 
 #include "batch_inputs.h"
-#include "pulsefit/csvio.h"
-#include "pulsefit/hash.h"
+#include "io/csvio.h"
+#include "io/hash.h"
 #include "pulsefit/waveform.h"
 
 void batch_list_free(struct batch_list *l) {

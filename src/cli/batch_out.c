@@ -9,10 +9,10 @@
 
 #include "batch.h"
 #include "batch_summary.h"
-#include "pulsefit/csvio.h"
-#include "pulsefit/fit_job.h"
+#include "io/csvio.h"
+#include "report/fit_job.h"
 #include "pulsefit/indices.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 
 void batch_row_clear(struct batch_row *r) {
   for (size_t i = 0; i < r->n; i++) {

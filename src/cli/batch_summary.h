@@ -9,7 +9,7 @@
 #include <stddef.h>
 
 #include "batch_inputs.h"
-#include "pulsefit/hash.h"
+#include "io/hash.h"
 #include "pulsefit/status.h"
 #include "pulsefit/waveform.h"
 

@@ -19,9 +19,9 @@
 #include "batch_summary.h"
 #include "cli.h"
 #include "fit_opts.h"
-#include "pulsefit/fit_job.h"
-#include "pulsefit/hash.h"
-#include "pulsefit/output.h"
+#include "report/fit_job.h"
+#include "io/hash.h"
+#include "io/output.h"
 
 static const struct cli_opt batch_opts[] = {
     {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},

@@ -7,7 +7,7 @@
 
 #include "cli.h"
 #include "pulsefit/model.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 #include "pulsefit/params.h"
 
 static const struct cli_opt derive_opts[] = {

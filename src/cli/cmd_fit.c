@@ -9,8 +9,8 @@
 #include "cli.h"
 #include "fit_opts.h"
 #include "pulsefit/fit.h"
-#include "pulsefit/fit_job.h"
-#include "pulsefit/fit_output.h"
+#include "report/fit_job.h"
+#include "report/fit_output.h"
 #include "pulsefit/waveform.h"
 
 static const struct cli_opt fit_opts[] = {

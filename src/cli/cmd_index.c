@@ -14,8 +14,8 @@
 #include "cli.h"
 #include "index.h"
 #include "pulsefit/clinical.h"
-#include "pulsefit/jsonread.h"
-#include "pulsefit/output.h"
+#include "io/jsonread.h"
+#include "io/output.h"
 
 static const struct cli_opt index_opts[] = {
     {"output", 'o', "FILE", "the table ('-' = stdout; default OUTDIR/index.csv or index.json)"},

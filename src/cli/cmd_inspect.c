@@ -9,7 +9,7 @@
 
 #include "cli.h"
 #include "pulsefit/indices.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 #include "pulsefit/waveform.h"
 
 static const struct cli_opt inspect_opts[] = {

@@ -14,9 +14,9 @@
 
 #include "batch.h"
 #include "cli.h"
-#include "pulsefit/fit_job.h"
-#include "pulsefit/jsonread.h"
-#include "pulsefit/output.h"
+#include "report/fit_job.h"
+#include "io/jsonread.h"
+#include "io/output.h"
 
 static const struct cli_opt merge_opts[] = {
     {"output", 'o', "DIR", "the merged output directory (created, with its parents, if missing); required"},

@@ -8,9 +8,9 @@
 #include "cli.h"
 #include "model_curves.h"
 #include "pulsefit/model.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 #include "pulsefit/params.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 #include "vary.h"
 
 static const struct cli_opt model_opts[] = {

@@ -8,9 +8,9 @@
 
 #include "cli.h"
 #include "pulsefit/model.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 #include "pulsefit/params.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 #include "vary.h"
 
 #define PSI_FIG3 2e-3 /* Psi at the systolic peak in the caption of Fig. 3 */

@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "cli.h"
-#include "pulsefit/output.h"
+#include "io/output.h"
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 

@@ -6,7 +6,7 @@
 
 #include "cli.h"
 #include "pulsefit/fit.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 #include "pulsefit/waveform.h"
 
 /* Entries of struct cli_opt, for the middle of a command's table. */

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 
 #include "index.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 
 int index_counts(enum pf_uc_flag f, int include_poor) {
   return f == PF_UC_OK || (include_poor && f == PF_UC_POOR);

@@ -4,7 +4,7 @@
 #include <stdlib.h>
 
 #include "model_curves.h"
-#include "pulsefit/plot.h"
+#include "report/plot.h"
 
 const char *const model_quantity_names[Q_COUNT] = {"P", "u", "tau_s", "R"};
 

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# check-layers.sh [BUILD]: the layer rule of docs/architecture.md, checked.
+#
+# The library's layers, lowest first, are the folders of src/:
+#   base io input model fit report batch   (and the CLI, src/cli, on top)
+# 1. Includes: a file in src/L/ includes only headers of L or of a layer
+#    below it ("io/csvio.h", or a public "pulsefit/x.h", whose layer is
+#    listed in PUBLIC below).
+# 2. Calls: with BUILD given (the build directory, default build), every
+#    pf_ symbol an object of layer L uses is defined in L or below, and the
+#    calls between the files of one layer run one way (no cycle).
+# Prints each violation as "FILE: ..." and exits 1 if there was any.
+set -u
+cd "${LAYER_ROOT:-$(dirname "$0")/..}"
+build=${1:-build}
+layers="base io input model fit report batch cli"
+rank() { local i=0 l; for l in $layers; do [ "$l" = "$1" ] && { echo $i; return; }; i=$((i + 1)); done; echo -1; }
+# The layer each public header belongs to.
+declare -A PUBLIC=([status]=base [units]=base [version]=base [waveform]=input
+  [indices]=input [params]=model [model]=model [synth]=model [fit]=fit
+  [recover]=fit [clinical]=report [batch]=batch [pulsefit]=batch)
+bad=0
+fail() { echo "$1"; bad=1; }
+
+# 1. Includes.
+for f in $(ls src/*/*.[ch] include/pulsefit/*.h 2>/dev/null); do
+  case $f in
+    include/*) b=$(basename "$f" .h); own=${PUBLIC[$b]:-}
+               [ -n "$own" ] || { fail "$f: public header with no layer in scripts/check-layers.sh"; continue; } ;;
+    *) own=$(basename "$(dirname "$f")") ;;
+  esac
+  r=$(rank "$own")
+  [ "$r" -ge 0 ] || { fail "$f: folder '$own' is not a layer"; continue; }
+  while IFS=: read -r line inc; do
+    dir=${inc%%/*} name=$(basename "$inc" .h)
+    if [ "$dir" = pulsefit ]; then hl=${PUBLIC[$name]:-}
+      [ -n "$hl" ] || { fail "$f:$line: includes unknown public header $inc"; continue; }
+    elif [ "$dir" = "$inc" ]; then continue   # same-folder include
+    else hl=$dir; fi
+    hr=$(rank "$hl")
+    if [ "$hr" -lt 0 ]; then fail "$f:$line: includes $inc outside the layers"
+    elif [ "$hr" -gt "$r" ]; then fail "$f:$line: layer $own includes $inc of the higher layer $hl"; fi
+  done < <(grep -n '^#include "' "$f" | sed -E 's/^([0-9]+):#include "([^"]+)".*/\1:\2/')
+done
+
+# 2. Calls between objects.
+if [ -d "$build/src" ]; then
+  defs=$(mktemp) uses=$(mktemp) edges=$(mktemp)
+  for o in "$build"/src/*/*.o; do
+    l=$(basename "$(dirname "$o")") u=${o#"$build"/}
+    nm --defined-only "$o" | awk -v u="$u" '$2 ~ /^[TDBR]$/ {print $3, u}' >>"$defs"
+    nm -u "$o" | awk -v u="$u" '{print $2, u}' >>"$uses"
+  done
+  sort -k1,1 "$defs" -o "$defs"; sort -k1,1 "$uses" -o "$uses"
+  join "$uses" "$defs" | awk '$2 != $3 {print $2, $3, $1}' | sort -u >"$edges"
+  while read -r from to sym; do
+    lf=$(basename "$(dirname "$from")") lt=$(basename "$(dirname "$to")")
+    if [ "$(rank "$lt")" -gt "$(rank "$lf")" ]; then
+      fail "src/${from#src/}: calls $sym of the higher layer ${to%.o}.c"
+    fi
+  done <"$edges"
+  # One way within a library layer: tsort reports a cycle among the files.
+  # (The CLI is the program's root: main.c's command table and man.c,
+  # which prints it, refer to each other.)
+  cyc=$(awk '$1 !~ /^src\/cli\// {print $1, $2}' "$edges" | sort -u | tsort 2>&1 >/dev/null | grep -v '^tsort: .*input contains a loop' | sed 's/^tsort: //')
+  [ -z "$cyc" ] || fail "call cycle between: $(echo $cyc | sed "s|$build/||g")"
+  rm -f "$defs" "$uses" "$edges"
+fi
+if [ $bad = 0 ]; then echo "check-layers: the layer rule holds"; fi
+exit $bad

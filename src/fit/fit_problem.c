@@ -1,0 +1,581 @@
+/* fit_problem.c: the least-squares problem of a fit (fit_problem.h).
+ *
+ * Per structured term the optimiser moves the shape coordinates of
+ * model-notes §2: amplitude A, q, t_b, front arrival T = z/u_b and
+ * oscillation rate w = eps_b/(2 t_b). With tau_b = w t and eta_b = w T
+ * (Eq. 24) the flow of the term is (Eqs. 29, 30, 38, 60)
+ *   u_i(t) = A e^(-t/(2 t_b)) [ (B_{q-1} - B_{q+1})/2 - B_q/(2 w t_b) ],
+ * B_nu = r^(nu/2) J_nu(w sqrt(t^2 - T^2)), A = c u_A e^(k eta_b/eps_b).
+ * B depends on (q, T, w) only and is cached. Pressure (Eq. 21) is then
+ * linear in b1, b2, b3, P_ref and u_c, which variable projection solves. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit/fit_problem.h"
+#include "fit/lsq.h"
+#include "pulsefit/units.h"
+
+#define MMHG PF_PA_PER_MMHG
+#define W_MIN 0.5    /* smallest oscillation rate searched, rad/s */
+#define A_PEAK_MAX 5.0 /* largest peak flow of a term searched, m/s */
+
+/* 1 when a term can use shape coordinates: c, gamma and kappa free, z > 0,
+ * and nothing else free but q and t_b. */
+static int term_structurable(const struct pf_term *t) {
+  if (!t->p[PF_TERM_C].is_free || !t->p[PF_TERM_GAMMA].is_free ||
+      !t->p[PF_TERM_KAPPA].is_free || !(t->p[PF_TERM_Z].value > 0))
+    return 0;
+  for (int k = 0; k < PF_TERM_NKEYS; k++)
+    if (t->p[k].is_free && k != PF_TERM_C && k != PF_TERM_GAMMA &&
+        k != PF_TERM_KAPPA && k != PF_TERM_Q && k != PF_TERM_T_B)
+      return 0;
+  return 1;
+}
+
+/* The data set of a site, or -1. */
+static int data_of_site(const struct fit_problem *fp, int site) {
+  for (int d = 0; d < fp->n_data; d++)
+    if (fp->data[d].site == site) return d;
+  return -1;
+}
+
+/* Oscillation rate w of Eq. (24) for a kappa, at shape (u_b, t_b, k). */
+static double omega_of_kappa(double kappa, double u_b, double t_b, double k,
+                             double R0) {
+  double a = u_b * t_b * kappa / R0;
+  double e2 = 4 * a * a + k * k - 1;
+  return e2 > 0 ? sqrt(e2) / (2 * t_b) : W_MIN;
+}
+
+/* Adds a nonlinear coordinate. */
+static enum pf_status add_coord(struct fit_problem *fp, enum fp_kind kind, int term,
+                                struct pf_param *param, double lo, double hi,
+                                int log_scale, struct pf_error *err) {
+  if (fp->n_coord == PF_FIT_MAX_FREE)
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0, "too many free parameters");
+  if (!(lo < hi)) {
+    if (!(lo <= hi)) return pf_error_set(err, PF_ERR_INVALID, fp->p.file, param->line,
+                                         "empty search range for a free parameter");
+    hi = lo * (1 + 1e-9) + 1e-300;
+  }
+  if (log_scale && !(lo > 0)) log_scale = 0;
+  fp->coord[fp->n_coord++] = (struct fp_coord){kind, term, param, lo, hi, log_scale};
+  return PF_OK;
+}
+
+/* Coordinates of a structured term from its paper bounds at the start. */
+static enum pf_status add_structured(struct fit_problem *fp, int i,
+                                     struct pf_error *err) {
+  struct pf_term *t = &fp->p.term[fp->term_index[i]];
+  struct pf_term_derived d;
+  enum pf_status st = pf_term_derive(&fp->p, fp->term_index[i], &d, err);
+  if (st != PF_OK) return st;
+  const struct pf_site *s = &fp->p.site[t->site];
+  double rho = s->p[PF_SITE_RHO_B].value, P_ref = s->p[PF_SITE_P_REF].value;
+  double h = t->p[PF_TERM_H].value, R0 = t->p[PF_TERM_R0].value;
+  double sig = t->p[PF_TERM_SIGMA0].value, z = t->p[PF_TERM_Z].value;
+  double t_b = t->p[PF_TERM_T_B].value;
+  struct fp_term *ft = &fp->term[i];
+  ft->structured = 1;
+  ft->q = t->p[PF_TERM_Q].value;
+  ft->t_b = t_b;
+  ft->T = d.front_s;
+  ft->w = fmin(d.tau_per_s, fp->w_max);
+  double amp_scale = d.u_A_m_s * exp(d.k * d.eta_b / d.eps_b);
+  ft->A = t->p[PF_TERM_C].value * amp_scale;
+  /* Eq. (58): u_b^2 = h P_ref sigma0 / (12 R0 gamma rho). */
+  const struct pf_param *g = &t->p[PF_TERM_GAMMA];
+  double ub_hi = sqrt(h * P_ref * sig / (12 * R0 * fmax(g->lo, 1e-300) * rho));
+  double ub_lo = sqrt(h * P_ref * sig / (12 * R0 * g->hi * rho));
+  const struct pf_param *c = &t->p[PF_TERM_C], *kap = &t->p[PF_TERM_KAPPA];
+  /* The amplitude is searched as the term's peak flow (m/s), which keeps
+   * it apart from the shape; |peak| <= A_PEAK_MAX. The bounds of c are
+   * checked on the result (outside_bounds). */
+  (void)c;
+  double a_lo = -A_PEAK_MAX, a_hi = A_PEAK_MAX;
+  double w_lo = fmax(omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0), W_MIN);
+  double w_hi = fmin(omega_of_kappa(kap->hi, d.u_b_m_s, t_b, d.k, R0), fp->w_max);
+  if (!(w_lo < fp->w_max))
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, kap->line,
+                        "term %s: the bounds of kappa force an oscillation rate "
+                        "eps_b/(2 t_b) >= %.4g rad/s, above the %.4g rad/s the data "
+                        "can show (model-notes §4)", t->name, w_lo, fp->w_max);
+  st = add_coord(fp, FP_AMP, i, &t->p[PF_TERM_C], a_lo, a_hi, 0, err);
+  if (st == PF_OK && t->p[PF_TERM_Q].is_free)
+    st = add_coord(fp, FP_Q, i, &t->p[PF_TERM_Q], t->p[PF_TERM_Q].lo,
+                   t->p[PF_TERM_Q].hi, 0, err);
+  /* The envelope e^(-t/(2 t_b)) of Eq. (29) may not decay faster than the
+   * oscillation may turn: 2 t_b >= 1/w_max, about 2.5 samples. A term with
+   * t_b below a sample interval is a spike the samples cannot show (found
+   * as a 1.4 mmHg excess on the dense grid with t_b = 5 ms at 125 Hz). */
+  const struct pf_param *tb = &t->p[PF_TERM_T_B];
+  double tb_lo = fmax(fmax(tb->lo, 1e-4), 0.5 / fp->w_max);
+  if (st == PF_OK && tb->is_free && !(tb_lo < tb->hi))
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, tb->line,
+                        "term %s: the bounds of t_b force an envelope decay faster than "
+                        "the data can show (t_b < %.4g s; model-notes §4)", t->name, tb_lo);
+  if (st == PF_OK && tb->is_free)
+    st = add_coord(fp, FP_TB, i, &t->p[PF_TERM_T_B], tb_lo, tb->hi, 1, err);
+  if (st == PF_OK)
+    st = add_coord(fp, FP_FRONT, i, &t->p[PF_TERM_GAMMA], z / ub_hi, z / ub_lo, 1, err);
+  if (st == PF_OK)
+    st = add_coord(fp, FP_OMEGA, i, &t->p[PF_TERM_KAPPA], w_lo, w_hi, 1, err);
+  return st;
+}
+
+/* The linear parameters: b1..b3, P_ref and u_c of every data site. */
+static void add_linear(struct fit_problem *fp) {
+  struct pf_params *p = &fp->p;
+  const enum pf_sol_key bk[3] = {PF_SOL_B1, PF_SOL_B2, PF_SOL_B3};
+  for (int i = 0; i < 3; i++) {
+    struct pf_param *q = &p->sol.p[bk[i]];
+    fp->lin[fp->n_lin++] = (struct fp_linear){(enum fl_kind)(FL_B1 + i), -1, q->is_free,
+                                              q->is_free ? q->lo : -INFINITY,
+                                              q->is_free ? q->hi : INFINITY, q->value, q};
+  }
+  struct pf_param *pr = &p->site[fp->data[0].site].p[PF_SITE_P_REF];
+  int pr_free = pr->is_free && fp->lin_eligible;
+  fp->lin[fp->n_lin++] = (struct fp_linear){FL_PREF, -1, pr_free, pr->lo, pr->hi,
+                                            pr->value, pr};
+  for (int d = 0; d < fp->n_data; d++) {
+    struct pf_param *uc = &p->site[fp->data[d].site].p[PF_SITE_U_C];
+    int f = uc->is_free && fp->lin_eligible;
+    fp->lin[fp->n_lin++] = (struct fp_linear){FL_UC, d, f, uc->lo, uc->hi, uc->value, uc};
+  }
+}
+
+/* Nonlinear coordinates of the site and solitary parameters. */
+static enum pf_status add_site_coords(struct fit_problem *fp, struct pf_error *err) {
+  struct pf_params *p = &fp->p;
+  enum pf_status st = PF_OK;
+  for (int d = 0; d < fp->n_data && st == PF_OK; d++) {
+    struct pf_site *s = &p->site[fp->data[d].site];
+    for (int k = 0; k < PF_SITE_NKEYS && st == PF_OK; k++) {
+      struct pf_param *q = &s->p[k];
+      if (!q->is_free) continue;
+      if ((k == PF_SITE_P_REF || k == PF_SITE_U_C) && fp->lin_eligible) continue;
+      if (k == PF_SITE_P_REF && d > 0) continue; /* shared with data set 0 */
+      st = add_coord(fp, FP_PAPER, -1, q, q->lo, q->hi, k != PF_SITE_U_C, err);
+    }
+  }
+  const enum pf_sol_key nk[2] = {PF_SOL_T_S, PF_SOL_T0};
+  for (int i = 0; i < 2 && st == PF_OK; i++) {
+    struct pf_param *q = &p->sol.p[nk[i]];
+    if (q->is_free) st = add_coord(fp, FP_PAPER, -1, q, fmax(q->lo, 1e-4), q->hi, 1, err);
+  }
+  return st;
+}
+
+/* Nonlinear coordinates of a term that is not structured: its own free
+ * parameters, searched as they are. */
+static enum pf_status add_paper_term(struct fit_problem *fp, int i,
+                                     struct pf_error *err) {
+  struct pf_term *t = &fp->p.term[fp->term_index[i]];
+  int n;
+  const struct pf_key_info *keys = pf_params_keys(PF_SEC_TERM, &n);
+  enum pf_status st = PF_OK;
+  for (int k = 0; k < n && st == PF_OK; k++) {
+    struct pf_param *q = &t->p[k];
+    if (q->is_free)
+      st = add_coord(fp, FP_PAPER, i, q, q->lo, q->hi,
+                     keys[k].has_min && keys[k].min_strict, err);
+  }
+  return st;
+}
+
+/* Allocates the arrays: flow per data set, Bessel cache per term, design. */
+static enum pf_status alloc_arrays(struct fit_problem *fp) {
+  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin + 1);
+  for (int i = 0; i < fp->n_terms; i++) total += 7 * fp->data[fp->term[i].data].n;
+  fp->block = calloc(total, sizeof(double));
+  if (fp->block == NULL) return PF_ERR_NOMEM;
+  double *q = fp->block;
+  for (int d = 0; d < fp->n_data; d++) {
+    fp->data[d].u = q;
+    q += fp->data[d].n;
+    fp->data[d].basis = q;
+    q += 3 * fp->data[d].n;
+    fp->data[d].basis_ts = fp->data[d].basis_t0 = NAN;
+  }
+  fp->target = q;
+  q += fp->n_rows;
+  fp->design = q; /* n_lin columns and a scratch one */
+  q += fp->n_rows * ((size_t)fp->n_lin + 1);
+  for (int i = 0; i < fp->n_terms; i++) {
+    size_t n = fp->data[fp->term[i].data].n;
+    struct fp_term *t = &fp->term[i];
+    for (int k = 0; k < 2; k++)
+      for (int a = 0; a < 3; a++, q += n) t->slot[k][a] = q;
+    t->g = q;
+    q += n;
+  }
+  return PF_OK;
+}
+
+/* Data sets and the terms of their sites. */
+static enum pf_status init_data(struct fit_problem *fp, const struct pf_fit_data *data,
+                                int n_data, struct pf_error *err) {
+  if (n_data < 1 || n_data > PF_FIT_MAX_DATA)
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0, "need 1 to %d data sets",
+                        PF_FIT_MAX_DATA);
+  for (int d = 0; d < n_data; d++) {
+    int s = data[d].site;
+    if (s < 0 || s >= fp->p.n_sites || data_of_site(fp, s) >= 0)
+      return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0,
+                          "data set %d names no site, or a site twice", d + 1);
+    if (data[d].beat == NULL || data[d].beat->n < 8)
+      return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0,
+                          "site %s: fewer than 8 samples to fit", fp->p.site[s].name);
+    struct fp_data *fd = &fp->data[fp->n_data++];
+    fd->site = s;
+    fd->n = data[d].beat->n;
+    fd->row = fp->n_rows;
+    fd->t_s = data[d].beat->t_s;
+    fd->p_mmhg = data[d].beat->p_mmhg;
+    fd->rho = fp->p.site[s].p[PF_SITE_RHO_B].value;
+    double dt = (fd->t_s[fd->n - 1] - fd->t_s[0]) / (double)(fd->n - 1);
+    fd->uniform = dt > 0;
+    for (size_t j = 0; j < fd->n && fd->uniform; j++)
+      fd->uniform = fabs(fd->t_s[j] - (fd->t_s[0] + (double)j * dt)) <= 1e-9 * dt;
+    fp->n_rows += fd->n;
+  }
+  for (int t = 0; t < fp->p.n_terms; t++) {
+    int d = data_of_site(fp, fp->p.term[t].site);
+    if (d < 0) continue;
+    fp->term_index[fp->n_terms] = t;
+    fp->term[fp->n_terms++].data = d;
+  }
+  for (int d = 0; d < fp->n_data; d++) {
+    int has = 0;
+    for (int i = 0; i < fp->n_terms; i++) has |= fp->term[i].data == d;
+    if (!has)
+      return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0, "site %s has no [term]",
+                          fp->p.site[fp->data[d].site].name);
+  }
+  return PF_OK;
+}
+
+enum pf_status fp_init(struct fit_problem *fp, const struct pf_params *start,
+                       const struct pf_fit_data *data, int n_data, double w_max,
+                       struct pf_error *err) {
+  memset(fp, 0, sizeof *fp);
+  fp->p = *start;
+  fp->w_max = w_max;
+  enum pf_status st = init_data(fp, data, n_data, err);
+  if (st != PF_OK) return st;
+  fp->lin_eligible = 1;
+  for (int i = 0; i < fp->n_terms; i++)
+    fp->lin_eligible &= term_structurable(&fp->p.term[fp->term_index[i]]);
+  for (int d = 0; d < fp->n_data; d++)
+    fp->lin_eligible &= !fp->p.site[fp->data[d].site].p[PF_SITE_RHO_B].is_free;
+  if (fp->lin_eligible)
+    for (int i = 0; i < fp->n_terms && st == PF_OK; i++) st = add_structured(fp, i, err);
+  else
+    for (int i = 0; i < fp->n_terms && st == PF_OK; i++) st = add_paper_term(fp, i, err);
+  if (st == PF_OK) st = add_site_coords(fp, err);
+  if (st != PF_OK) return st;
+  add_linear(fp);
+  int n_free = fp->n_coord;
+  for (int k = 0; k < fp->n_lin; k++) n_free += fp->lin[k].free;
+  if (n_free == 0)
+    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0,
+                        "no free parameter: mark some with 'fit LO HI'");
+  if ((st = alloc_arrays(fp)) != PF_OK)
+    return pf_error_set(err, st, fp->p.file, 0, "out of memory");
+  return PF_OK;
+}
+
+void fp_free(struct fit_problem *fp) {
+  free(fp->block);
+  fp->block = NULL;
+}
+
+double fp_to_unit(const struct fit_problem *fp, int i, double x) {
+  const struct fp_coord *c = &fp->coord[i];
+  double y = c->log ? (log(x) - log(c->lo)) / (log(c->hi) - log(c->lo))
+                    : (x - c->lo) / (c->hi - c->lo);
+  return fmin(fmax(y, 0.0), 1.0);
+}
+
+double fp_from_unit(const struct fit_problem *fp, int i, double y) {
+  const struct fp_coord *c = &fp->coord[i];
+  y = fmin(fmax(y, 0.0), 1.0);
+  return c->log ? exp(log(c->lo) + y * (log(c->hi) - log(c->lo)))
+                : c->lo + y * (c->hi - c->lo);
+}
+
+/* Largest |g| of term i (after term_shape). */
+static double shape_peak(const struct fit_problem *fp, int i) {
+  const struct fp_term *t = &fp->term[i];
+  double m = 0;
+  for (size_t j = 0; j < fp->data[t->data].n; j++) m = fmax(m, fabs(t->g[j]));
+  return m;
+}
+
+static enum pf_status term_shape(struct fit_problem *fp, int i);
+
+void fp_start_unit(struct fit_problem *fp, double *y) {
+  for (int i = 0; i < fp->n_terms; i++)
+    if (fp->term[i].structured)
+      fp->term[i].a_peak = term_shape(fp, i) == PF_OK ? fp->term[i].A * shape_peak(fp, i) : 0;
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    const struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
+    double x = c->param->value;
+    switch (c->kind) {
+      case FP_AMP: x = t->a_peak; break;
+      case FP_FRONT: x = t->T; break;
+      case FP_OMEGA: x = t->w; break;
+      default: break;
+    }
+    y[i] = fp_to_unit(fp, i, x);
+  }
+}
+
+/* Sets the coordinates into the shapes and the working parameters. */
+static void apply_coords(struct fit_problem *fp, const double *y) {
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    double x = fp_from_unit(fp, i, y[i]);
+    struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
+    switch (c->kind) {
+      case FP_AMP: t->a_peak = x; break;
+      case FP_Q: t->q = x; c->param->value = x; break;
+      case FP_TB: t->t_b = x; c->param->value = x; break;
+      case FP_FRONT: t->T = x; break;
+      case FP_OMEGA: t->w = x; break;
+      case FP_PAPER: c->param->value = x; break;
+    }
+  }
+  /* A joint fit shares P_ref (Eq. 21's P_ref with the solitary pulse). */
+  for (int d = 1; d < fp->n_data; d++)
+    fp->p.site[fp->data[d].site].p[PF_SITE_P_REF].value =
+        fp->p.site[fp->data[0].site].p[PF_SITE_P_REF].value;
+}
+
+/* Shape of a term that is not structured, from its paper parameters. */
+static enum pf_status derive_shape(struct fit_problem *fp, int i) {
+  struct pf_term_derived d;
+  enum pf_status st = pf_term_derive(&fp->p, fp->term_index[i], &d, NULL);
+  if (st != PF_OK) return PF_ERR_DOMAIN;
+  struct fp_term *t = &fp->term[i];
+  const struct pf_term *pt = &fp->p.term[fp->term_index[i]];
+  t->q = pt->p[PF_TERM_Q].value;
+  t->t_b = pt->p[PF_TERM_T_B].value;
+  t->T = d.front_s;
+  t->w = d.tau_per_s;
+  t->A = pt->p[PF_TERM_C].value * d.u_A_m_s * exp(d.k * d.eta_b / d.eps_b);
+  if (t->w > fp->w_max || !isfinite(t->A)) return PF_ERR_DOMAIN;
+  return PF_OK;
+}
+
+/* Fills the Bessel cache of term i if (q, T, w) changed, then its shape. */
+static enum pf_status term_shape(struct fit_problem *fp, int i) {
+  struct fp_term *t = &fp->term[i];
+  const struct fp_data *d = &fp->data[t->data];
+  /* Two slots: a finite-difference Jacobian moves one coordinate at a
+   * time, so the base point stays cached while q, T or w is perturbed. */
+  int k = -1;
+  for (int s = 0; s < 2 && k < 0; s++)
+    if (t->valid[s] && t->key[s][0] == t->q && t->key[s][1] == t->T && t->key[s][2] == t->w)
+      k = s;
+  if (k < 0) {
+    k = 1 - t->last;
+    t->valid[k] = 0;
+    /* Eq. (24): tau_b = w t, eta_b = w T, along the (increasing) times. */
+    if (pf_eigen_bessel3_grid(t->q, t->w, t->T, d->t_s, d->n, t->slot[k][0],
+                              t->slot[k][1], t->slot[k][2]) != PF_OK)
+      return PF_ERR_DOMAIN;
+    t->key[k][0] = t->q;
+    t->key[k][1] = t->T;
+    t->key[k][2] = t->w;
+    t->valid[k] = 1;
+  }
+  t->last = k;
+  t->B0 = t->slot[k][0];
+  t->B1 = t->slot[k][1];
+  t->B2 = t->slot[k][2];
+  /* Eq. (30) with the exponential of Eq. (29): eps_b = 2 w t_b. On a
+   * uniform grid the envelope e^(-t/(2 t_b)) is a running product. */
+  double inv_eps = 1.0 / (2.0 * t->w * t->t_b);
+  double env = exp(-d->t_s[0] / (2.0 * t->t_b));
+  double step = d->uniform ? exp(-(d->t_s[1] - d->t_s[0]) / (2.0 * t->t_b)) : 0.0;
+  for (size_t j = 0; j < d->n; j++) {
+    if (!d->uniform) env = exp(-d->t_s[j] / (2.0 * t->t_b));
+    t->g[j] = env * (0.5 * (t->B0[j] - t->B2[j]) - inv_eps * t->B1[j]);
+    env *= step;
+  }
+  return PF_OK;
+}
+
+/* Design column of linear parameter k at row (data set d, sample j), mmHg
+ * per SI unit of the parameter: Eq. (59) for b1..b3, Eq. (21) for P_ref
+ * and u_c. */
+
+/* column() for every sample of data set d at once, into out (n values). */
+static void fill_column(const struct fit_problem *fp, const struct fp_linear *l, int d,
+                        double *out) {
+  const struct fp_data *fd = &fp->data[d];
+  const double *src = NULL;
+  double scale = 1.0 / MMHG;
+  switch (l->kind) {
+    case FL_B1: src = fd->basis; break;
+    case FL_B2: src = fd->basis + fd->n; break;
+    case FL_B3: src = fd->basis + 2 * fd->n; break;
+    case FL_PREF: break;
+    case FL_UC:
+      src = l->data == d ? fd->u : NULL;
+      scale = l->data == d ? fd->rho / MMHG : 0.0;
+      break;
+  }
+  for (size_t j = 0; j < fd->n; j++) out[j] = src ? scale * src[j] : scale;
+}
+
+/* Eq. (59)'s basis functions at the data times, recomputed when t_s or
+ * t0 moved. */
+static void update_basis(struct fit_problem *fp) {
+  double ts = fp->p.sol.p[PF_SOL_T_S].value, t0 = fp->p.sol.p[PF_SOL_T0].value;
+  for (int d = 0; d < fp->n_data; d++) {
+    struct fp_data *fd = &fp->data[d];
+    if (fd->basis_ts == ts && fd->basis_t0 == t0) continue;
+    for (size_t j = 0; j < fd->n; j++) {
+      double t = fd->t_s[j], e = exp(-t / ts);
+      fd->basis[j] = t / (t * t + t0 * t0);
+      fd->basis[fd->n + j] = t * e;
+      fd->basis[2 * fd->n + j] = t * t * e;
+    }
+    fd->basis_ts = ts;
+    fd->basis_t0 = t0;
+  }
+}
+
+/* Upper bound on u_c of data set d for which kappa stays real: Eq. (24)
+ * needs eps_b^2 + 1 - k^2 > 0 for a real kappa, k = u_c/u_b. */
+static double u_c_cap(const struct fit_problem *fp, int d) {
+  double cap = INFINITY;
+  for (int i = 0; i < fp->n_terms; i++) {
+    const struct fp_term *t = &fp->term[i];
+    if (t->data != d || !t->structured) continue;
+    double z = fp->p.term[fp->term_index[i]].p[PF_TERM_Z].value;
+    double eps = 2.0 * t->w * t->t_b;
+    cap = fmin(cap, 0.999 * (z / t->T) * sqrt(1.0 + eps * eps));
+  }
+  return cap;
+}
+
+/* Variable projection: solves the free linear parameters. */
+static enum pf_status solve_linear(struct fit_problem *fp) {
+  double lo[16], hi[16], z[16];
+  int m = 0, map[16];
+  for (int k = 0; k < fp->n_lin; k++) {
+    struct fp_linear *l = &fp->lin[k];
+    if (!l->free) l->value = l->param->value;
+    if (!l->free) continue;
+    map[m] = k;
+    lo[m] = l->lo;
+    hi[m] = l->kind == FL_UC ? fmin(l->hi, u_c_cap(fp, l->data)) : l->hi;
+    if (hi[m] < lo[m]) hi[m] = lo[m];
+    z[m] = l->value;
+    m++;
+  }
+  for (int d = 0; d < fp->n_data; d++) {
+    const struct fp_data *fd = &fp->data[d];
+    double *y = fp->target + fd->row;
+    for (size_t j = 0; j < fd->n; j++) y[j] = fd->p_mmhg[j] + 0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
+    for (int a = 0; a < m; a++)
+      fill_column(fp, &fp->lin[map[a]], d, fp->design + (size_t)a * fp->n_rows + fd->row);
+    for (int k = 0; k < fp->n_lin; k++) {
+      if (fp->lin[k].free || fp->lin[k].value == 0.0) continue;
+      double *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row; /* scratch */
+      fill_column(fp, &fp->lin[k], d, col);
+      for (size_t j = 0; j < fd->n; j++) y[j] -= fp->lin[k].value * col[j];
+    }
+  }
+  if (m > 0 && pf_lsq_bounded(fp->design, fp->target, fp->n_rows, m, lo, hi, z) != PF_OK)
+    return PF_ERR_DOMAIN;
+  for (int a = 0; a < m; a++) fp->lin[map[a]].value = z[a];
+  return PF_OK;
+}
+
+enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r) {
+  fp->evals++;
+  apply_coords(fp, y);
+  for (int i = 0; i < fp->n_terms; i++) {
+    if (!fp->term[i].structured && derive_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
+    if (term_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
+    if (fp->term[i].structured) {
+      double gm = shape_peak(fp, i);
+      fp->term[i].A = gm > 0 ? fp->term[i].a_peak / gm : 0.0;
+    }
+  }
+  for (int d = 0; d < fp->n_data; d++) {
+    struct fp_data *fd = &fp->data[d];
+    for (size_t j = 0; j < fd->n; j++) {
+      double u = 0;
+      for (int i = 0; i < fp->n_terms; i++)
+        if (fp->term[i].data == d) u += fp->term[i].A * fp->term[i].g[j];
+      fd->u[j] = u;
+    }
+  }
+  update_basis(fp);
+  if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
+  for (int d = 0; d < fp->n_data; d++) {
+    const struct fp_data *fd = &fp->data[d];
+    double *rr = r + fd->row, *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row;
+    for (size_t j = 0; j < fd->n; j++) rr[j] = -0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
+    for (int k = 0; k < fp->n_lin; k++) {
+      if (fp->lin[k].value == 0.0) continue;
+      fill_column(fp, &fp->lin[k], d, col);
+      for (size_t j = 0; j < fd->n; j++) rr[j] += fp->lin[k].value * col[j];
+    }
+    for (size_t j = 0; j < fd->n; j++) {
+      rr[j] -= fd->p_mmhg[j];
+      if (!isfinite(rr[j])) return PF_ERR_DOMAIN;
+    }
+  }
+  return PF_OK;
+}
+
+/* Paper parameters c, gamma, kappa of structured term i (Eqs. 24, 38, 58). */
+static enum pf_status map_term(const struct fit_problem *fp, int i,
+                               struct pf_params *out) {
+  const struct fp_term *t = &fp->term[i];
+  struct pf_term *pt = &out->term[fp->term_index[i]];
+  const struct pf_site *s = &out->site[pt->site];
+  double rho = s->p[PF_SITE_RHO_B].value, P_ref = s->p[PF_SITE_P_REF].value;
+  double u_c = s->p[PF_SITE_U_C].value, z = pt->p[PF_TERM_Z].value;
+  double R0 = pt->p[PF_TERM_R0].value, h = pt->p[PF_TERM_H].value;
+  double u_b = z / t->T, eps = 2.0 * t->w * t->t_b, k = u_c / u_b;
+  double kk = eps * eps + 1.0 - k * k;
+  if (!(kk > 0)) return PF_ERR_DOMAIN;
+  pt->p[PF_TERM_Q].value = t->q;
+  pt->p[PF_TERM_T_B].value = t->t_b;
+  pt->p[PF_TERM_GAMMA].value =
+      h * P_ref * pt->p[PF_TERM_SIGMA0].value / (12.0 * R0 * rho * u_b * u_b);
+  pt->p[PF_TERM_KAPPA].value = R0 / (2.0 * u_b * t->t_b) * sqrt(kk);
+  pt->p[PF_TERM_C].value = 1.0;
+  struct pf_term_derived d;
+  if (pf_term_derive(out, fp->term_index[i], &d, NULL) != PF_OK) return PF_ERR_DOMAIN;
+  pt->p[PF_TERM_C].value = t->A / (d.u_A_m_s * exp(d.k * d.eta_b / d.eps_b));
+  return isfinite(pt->p[PF_TERM_C].value) ? PF_OK : PF_ERR_DOMAIN;
+}
+
+enum pf_status fp_write_params(struct fit_problem *fp, struct pf_params *out) {
+  *out = fp->p;
+  for (int k = 0; k < fp->n_lin; k++) {
+    const struct fp_linear *l = &fp->lin[k];
+    if (!l->free) continue;
+    if (l->kind == FL_PREF) {
+      for (int d = 0; d < fp->n_data; d++)
+        out->site[fp->data[d].site].p[PF_SITE_P_REF].value = l->value;
+    } else if (l->kind == FL_UC) {
+      out->site[fp->data[l->data].site].p[PF_SITE_U_C].value = l->value;
+    } else {
+      out->sol.p[PF_SOL_B1 + (l->kind - FL_B1)].value = l->value;
+    }
+  }
+  for (int i = 0; i < fp->n_terms; i++)
+    if (fp->term[i].structured && map_term(fp, i, out) != PF_OK) return PF_ERR_DOMAIN;
+  return PF_OK;
+}

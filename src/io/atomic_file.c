@@ -1,0 +1,81 @@
+/* atomic_file.c: output files written to a temporary file in the target
+ * directory and renamed into place, so readers see all or nothing. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "io/output.h"
+
+enum pf_status pf_out_open(struct pf_out *o, const char *path,
+                           struct pf_error *err) {
+  memset(o, 0, sizeof *o);
+  if (strlen(path) + 16 >= sizeof o->tmp)
+    return pf_error_set(err, PF_ERR_IO, path, 0, "output path is too long");
+  snprintf(o->path, sizeof o->path, "%s", path);
+  struct stat st;
+  if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+    return pf_error_set(err, PF_ERR_IO, path, 0, "output path is a directory");
+  if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+    /* Never rename over a device or a pipe: write to it directly. */
+    o->direct = 1;
+    o->f = fopen(path, "w");
+    if (o->f == NULL)
+      return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open output: %s", strerror(errno));
+    return PF_OK;
+  }
+  snprintf(o->tmp, sizeof o->tmp, "%s.tmpXXXXXX", path);
+  int fd = mkstemp(o->tmp);
+  if (fd < 0) {
+    o->tmp[0] = '\0';
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot create output: %s",
+                        strerror(errno));
+  }
+  fchmod(fd, 0644);
+  o->f = fdopen(fd, "w");
+  if (o->f == NULL) {
+    close(fd);
+    unlink(o->tmp);
+    o->tmp[0] = '\0';
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open output");
+  }
+  return PF_OK;
+}
+
+enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err) {
+  if (o->f == NULL) return pf_error_set(err, PF_ERR_IO, o->path, 0, "not open");
+  if (o->direct) {
+    int bad = fflush(o->f) != 0 || ferror(o->f);
+    bad |= fclose(o->f) != 0;
+    o->f = NULL;
+    return bad ? pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output") : PF_OK;
+  }
+  int bad = fflush(o->f) != 0 || ferror(o->f) || fsync(fileno(o->f)) != 0;
+  bad |= fclose(o->f) != 0;
+  o->f = NULL;
+  if (!bad && rename(o->tmp, o->path) == 0) {
+    o->tmp[0] = '\0';
+    return PF_OK;
+  }
+  int e = errno;
+  unlink(o->tmp);
+  o->tmp[0] = '\0';
+  return pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output: %s",
+                      strerror(e));
+}
+
+void pf_out_abort(struct pf_out *o) {
+  if (o->f != NULL) fclose(o->f);
+  o->f = NULL;
+  if (o->tmp[0] != '\0') unlink(o->tmp);
+  o->tmp[0] = '\0';
+}
+
+int pf_same_file(const char *a, const char *b) {
+  struct stat sa, sb;
+  if (stat(a, &sa) != 0 || stat(b, &sb) != 0) return 0;
+  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}

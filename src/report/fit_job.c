@@ -1,0 +1,120 @@
+/* fit_job.c: one fit end to end (read, resample, hash, fit, write), shared
+ * by `pulsefit fit` and `pulsefit batch`. See fit_job.h. */
+#include "report/fit_job.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "io/hash.h"
+
+double pf_fit_job_target_rate(double resample_hz, double rate_hz) {
+  double target = resample_hz < 0 ? (rate_hz > 192 ? 128 : 0) : resample_hz;
+  if (target > 0 && fabs(target - rate_hz) > 1e-9 * target) return target;
+  return 0;
+}
+
+enum pf_status pf_fit_job_load(struct pf_job_input *in, const struct pf_read_opts *ro,
+                               double resample_hz, struct pf_error *err) {
+  in->beat = NULL;
+  enum pf_status st = pf_beat_read(in->path, ro, &in->beat, &in->rep, err);
+  if (st != PF_OK) return st;
+  double target = pf_fit_job_target_rate(resample_hz, in->beat->rate_hz);
+  if (target > 0) {
+    struct pf_beat *r = NULL;
+    if ((st = pf_beat_resample(in->beat, target, &r)) != PF_OK) {
+      pf_beat_free(in->beat);
+      in->beat = NULL;
+      return pf_error_set(err, st, in->path, 0, "cannot resample to %g Hz", target);
+    }
+    pf_beat_free(in->beat);
+    in->beat = r;
+  }
+  return PF_OK;
+}
+
+void pf_fit_job_make_stem(const struct pf_job_input *in, int n, char *stem, size_t size) {
+  stem[0] = '\0';
+  for (int i = 0; i < n; i++) {
+    const char *b = strrchr(in[i].path, '/');
+    b = b ? b + 1 : in[i].path;
+    char part[256];
+    snprintf(part, sizeof part, "%s", b);
+    char *dot = strrchr(part, '.');
+    if (dot && dot != part) *dot = '\0';
+    size_t len = strlen(stem);
+    snprintf(stem + len, size - len, "%s%s", i ? "+" : "", part);
+  }
+}
+
+enum pf_status pf_fit_job_ensure_dir(const char *dir, struct pf_error *err) {
+  struct stat st;
+  if (stat(dir, &st) == 0) {
+    if (S_ISDIR(st.st_mode)) return PF_OK;
+    return pf_error_set(err, PF_ERR_IO, dir, 0, "output path exists and is not a directory");
+  }
+  if (mkdir(dir, 0755) != 0 && !(errno == EEXIST && stat(dir, &st) == 0 && S_ISDIR(st.st_mode)))
+    return pf_error_set(err, PF_ERR_IO, dir, 0, "cannot create output directory: %s",
+                        strerror(errno));
+  return PF_OK;
+}
+
+/* Fills job->info (tool, params and input hashes) and runs the fit. */
+static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result *res,
+                                   struct pf_error *err) {
+  struct pf_fit_run_info *info = &job->info;
+  struct pf_fit_data data[PF_FIT_MAX_DATA];
+  memset(info, 0, sizeof *info);
+  info->tool_version = job->tool_version;
+  info->params_path = job->params_path;
+  info->opt = job->fo;
+  info->n_inputs = job->n_inputs;
+  enum pf_status st = pf_sha256_file(job->params_path, info->params_sha256, err);
+  for (int i = 0; i < job->n_inputs && st == PF_OK; i++) {
+    struct pf_job_input *in = &job->input[i];
+    data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep};
+    info->input[i] = (struct pf_fit_input){in->path, "", in->site, in->beat, &in->rep};
+    st = pf_sha256_file(in->path, info->input[i].sha256, err);
+  }
+  if (st == PF_OK) st = pf_fit_run(job->params, data, job->n_inputs, job->fo, res, err);
+  return st;
+}
+
+enum pf_status pf_fit_job_fit_write(struct pf_fit_job *job, struct pf_fit_result *res,
+                                    enum pf_job_stage *stage, struct pf_error *err) {
+  enum pf_job_stage where = PF_JOB_FIT;
+  enum pf_status st = hash_and_fit(job, res, err);
+  pf_fit_job_make_stem(job->input, job->n_inputs, job->stem, sizeof job->stem);
+  if (st == PF_OK) {
+    where = PF_JOB_OUTDIR;
+    st = pf_fit_job_ensure_dir(job->outdir, err);
+  }
+  if (st == PF_OK) {
+    where = PF_JOB_WRITE;
+    st = pf_fit_write_all(job->outdir, job->stem, job->plot_fmt, res, &job->info, err);
+  }
+  if (stage) *stage = st == PF_OK ? PF_JOB_DONE : where;
+  return st;
+}
+
+enum pf_status pf_fit_file_job(struct pf_fit_job *job, struct pf_fit_result *res,
+                               enum pf_job_stage *stage, struct pf_error *err) {
+  for (int i = 0; i < job->n_inputs; i++) {
+    enum pf_status st = pf_fit_job_load(&job->input[i], job->ro, job->resample_hz, err);
+    if (st != PF_OK) {
+      pf_fit_job_make_stem(job->input, job->n_inputs, job->stem, sizeof job->stem);
+      if (stage) *stage = PF_JOB_READ;
+      return st;
+    }
+  }
+  return pf_fit_job_fit_write(job, res, stage, err);
+}
+
+void pf_fit_file_job_release(struct pf_fit_job *job) {
+  for (int i = 0; i < job->n_inputs; i++) {
+    pf_beat_free(job->input[i].beat);
+    job->input[i].beat = NULL;
+  }
+}

@@ -1,0 +1,409 @@
+/* fit_output.c: writing the outputs of a fit (fit_output.h): the JSON
+ * report, the fitted INI file, the residuals CSV and the plot. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "report/fit_output.h"
+#include "pulsefit/model.h"
+#include "io/output.h"
+
+const char *pf_fit_status_name(enum pf_fit_status s) {
+  switch (s) {
+    case PF_FIT_OK: return "ok";
+    case PF_FIT_NOT_CONVERGED: return "not_converged";
+    case PF_FIT_FAILED: return "failed";
+  }
+  return "failed";
+}
+
+/* The free-parameter entry of the result for qname, or NULL. */
+static const struct pf_fit_param *free_entry(const struct pf_fit_result *res,
+                                             const char *qname) {
+  for (int i = 0; i < res->n_free; i++)
+    if (strcmp(res->param[i].qname, qname) == 0) return &res->param[i];
+  return NULL;
+}
+
+/* Adds a two-element array [a, b] under key. */
+static enum pf_status add_pair(struct pf_json *o, const char *key, double a, double b) {
+  struct pf_json *arr = pf_json_array();
+  if (arr == NULL) return PF_ERR_NOMEM;
+  enum pf_status st = pf_json_add_number(arr, NULL, a);
+  if (st == PF_OK) st = pf_json_add_number(arr, NULL, b);
+  if (st == PF_OK) return pf_json_add(o, key, arr);
+  pf_json_free(arr);
+  return st;
+}
+
+/* One parameter object. */
+static enum pf_status add_param(struct pf_json *params, const char *qname,
+                                const struct pf_key_info *key, const struct pf_param *p,
+                                const struct pf_fit_result *res) {
+  struct pf_json *o = pf_json_object();
+  if (o == NULL) return PF_ERR_NOMEM;
+  const struct pf_fit_param *f = free_entry(res, qname);
+  enum pf_status st = pf_json_add_number(o, "value", f ? f->value : p->value);
+  if (st == PF_OK) st = pf_json_add_string(o, "unit", key->si_unit);
+  if (st == PF_OK) st = pf_json_add_bool(o, "free", f != NULL);
+  if (st == PF_OK && f) {
+    st = pf_json_add_number_or_reason(o, "stderr", f->stderr_,
+                                      "not estimable (flat direction or too few samples)");
+    if (st == PF_OK) st = add_pair(o, "ci95", f->ci95_lo, f->ci95_hi);
+    if (st == PF_OK) st = add_pair(o, "bounds", f->lo, f->hi);
+    if (st == PF_OK) st = pf_json_add_bool(o, "at_bound", f->at_bound);
+    if (st == PF_OK && f->outside_bounds) st = pf_json_add_bool(o, "outside_bounds", 1);
+  }
+  if (st == PF_OK) return pf_json_add(params, qname, o);
+  pf_json_free(o);
+  return st;
+}
+
+/* Every parameter of the fitted sites, keyed SECTION.KEY. */
+static enum pf_status add_params(struct pf_json *root, const struct pf_fit_result *res) {
+  struct pf_json *params = pf_json_object();
+  if (params == NULL) return PF_ERR_NOMEM;
+  const struct pf_params *p = &res->fitted;
+  char q[PF_NAME_MAX + 16];
+  int nk;
+  enum pf_status st = PF_OK;
+  const struct pf_key_info *sk = pf_params_keys(PF_SEC_SITE, &nk);
+  for (int s = 0; s < p->n_sites && st == PF_OK; s++)
+    for (int k = 0; k < nk && st == PF_OK; k++) {
+      snprintf(q, sizeof q, "%s.%s", p->site[s].name, sk[k].name);
+      st = add_param(params, q, &sk[k], &p->site[s].p[k], res);
+    }
+  const struct pf_key_info *ok = pf_params_keys(PF_SEC_SOLITARY, &nk);
+  for (int k = 0; k < nk && st == PF_OK; k++) {
+    snprintf(q, sizeof q, "solitary.%s", ok[k].name);
+    st = add_param(params, q, &ok[k], &p->sol.p[k], res);
+  }
+  const struct pf_key_info *tk = pf_params_keys(PF_SEC_TERM, &nk);
+  for (int t = 0; t < p->n_terms && st == PF_OK; t++)
+    for (int k = 0; k < nk && st == PF_OK; k++) {
+      snprintf(q, sizeof q, "%s.%s", p->term[t].name, tk[k].name);
+      st = add_param(params, q, &tk[k], &p->term[t].p[k], res);
+    }
+  if (st == PF_OK) return pf_json_add(root, "parameters", params);
+  pf_json_free(params);
+  return st;
+}
+
+/* Per-site fit quality. */
+static enum pf_status add_sites(struct pf_json *root, const struct pf_fit_result *res) {
+  struct pf_json *sites = pf_json_object();
+  if (sites == NULL) return PF_ERR_NOMEM;
+  enum pf_status st = PF_OK;
+  for (int d = 0; d < res->n_sites && st == PF_OK; d++) {
+    const struct pf_fit_site *s = &res->site[d];
+    struct pf_json *o = pf_json_object();
+    if (o == NULL) { st = PF_ERR_NOMEM; break; }
+    st = pf_json_add_number(o, "samples", (double)s->n);
+    if (st == PF_OK) st = pf_json_add_number(o, "rmse_mmHg", s->rmse_mmhg);
+    if (st == PF_OK) st = pf_json_add_number(o, "max_abs_residual_mmHg", s->max_abs_residual_mmhg);
+    if (st == PF_OK) st = pf_json_add_number(o, "dense_max_dev_mmHg", s->dense_max_dev_mmhg);
+    if (st == PF_OK) st = pf_json_add_number_or_reason(o, "r2", s->r2, "measured pressure is constant");
+    if (st == PF_OK) st = pf_json_add_number(o, "sbp_error_mmHg", s->sbp_err_mmhg);
+    if (st == PF_OK) st = pf_json_add_number(o, "dbp_error_mmHg", s->dbp_err_mmhg);
+    if (st == PF_OK) st = pf_json_add_number(o, "pp_error_mmHg", s->pp_err_mmhg);
+    if (st == PF_OK) st = add_pair(o, "u_c_profile_ci95_m_s", s->u_c_profile_lo, s->u_c_profile_hi);
+    if (st == PF_OK && isnan(s->u_c_profile_lo))
+      st = pf_json_add_string(o, "u_c_profile_ci95_reason",
+                              "not computed (u_c fixed, profile off, or interval not bracketed)");
+    if (st == PF_OK) st = pf_json_add(sites, res->fitted.site[s->site].name, o);
+    else pf_json_free(o);
+  }
+  if (st == PF_OK) return pf_json_add(root, "sites", sites);
+  pf_json_free(sites);
+  return st;
+}
+
+/* Correlation matrix with its parameter names. */
+static enum pf_status add_corr(struct pf_json *root, const struct pf_fit_result *res) {
+  struct pf_json *o = pf_json_object(), *names = pf_json_array(), *m = pf_json_array();
+  enum pf_status st = o && names && m ? PF_OK : PF_ERR_NOMEM;
+  for (int i = 0; i < res->n_free && st == PF_OK; i++) {
+    st = pf_json_add_string(names, NULL, res->param[i].qname);
+    struct pf_json *row = st == PF_OK ? pf_json_array() : NULL;
+    if (row == NULL) { st = PF_ERR_NOMEM; break; }
+    for (int j = 0; j < res->n_free && st == PF_OK; j++)
+      st = pf_json_add_number(row, NULL, res->corr[i * res->n_free + j]);
+    if (st == PF_OK) st = pf_json_add(m, NULL, row);
+    else pf_json_free(row);
+  }
+  if (st == PF_OK) { st = pf_json_add(o, "names", names); names = NULL; }
+  if (st == PF_OK) { st = pf_json_add(o, "matrix", m); m = NULL; }
+  if (st == PF_OK) { st = pf_json_add(root, "correlation", o); o = NULL; }
+  pf_json_free(names);
+  pf_json_free(m);
+  pf_json_free(o);
+  return st;
+}
+
+/* The inputs with their hashes and what the input layer found. */
+static enum pf_status add_inputs(struct pf_json *root, const struct pf_fit_run_info *info,
+                                 const struct pf_params *p) {
+  struct pf_json *arr = pf_json_array();
+  if (arr == NULL) return PF_ERR_NOMEM;
+  enum pf_status st = PF_OK;
+  for (int i = 0; i < info->n_inputs && st == PF_OK; i++) {
+    const struct pf_fit_input *in = &info->input[i];
+    struct pf_json *o = pf_json_object(), *w = pf_json_array();
+    if (o == NULL || w == NULL) { pf_json_free(o); pf_json_free(w); st = PF_ERR_NOMEM; break; }
+    st = pf_json_add_string(o, "site", p->site[in->site].name);
+    if (st == PF_OK) st = pf_json_add_string(o, "path", in->path);
+    if (st == PF_OK) st = pf_json_add_string(o, "sha256", in->sha256);
+    if (st == PF_OK) st = pf_json_add_number(o, "fitted_rate_hz", in->beat->rate_hz);
+    if (st == PF_OK) st = pf_json_add_number(o, "fitted_samples", (double)in->beat->n);
+    if (st == PF_OK && in->rep) {
+      st = pf_json_add_number(o, "recording_rate_hz", in->rep->rate_hz);
+      if (st == PF_OK) st = pf_json_add_number(o, "beats_found", in->rep->beats_found);
+      if (st == PF_OK) st = pf_json_add_number(o, "beats_used", in->rep->beats_used);
+      for (int k = 0; k < in->rep->n_warnings && st == PF_OK; k++)
+        st = pf_json_add_string(w, NULL, in->rep->warning[k]);
+    }
+    if (st == PF_OK) { st = pf_json_add(o, "warnings", w); w = NULL; }
+    pf_json_free(w);
+    if (st == PF_OK) st = pf_json_add(arr, NULL, o);
+    else pf_json_free(o);
+  }
+  if (st == PF_OK) return pf_json_add(root, "inputs", arr);
+  pf_json_free(arr);
+  return st;
+}
+
+/* Run settings, timing and start statistics. */
+static enum pf_status add_run(struct pf_json *root, const struct pf_fit_result *res,
+                              const struct pf_fit_run_info *info) {
+  const struct pf_fit_options *o = info->opt;
+  struct pf_json *pf = pf_json_object(), *ss = pf_json_object();
+  enum pf_status st = pf && ss ? PF_OK : PF_ERR_NOMEM;
+  if (st == PF_OK) st = pf_json_add_string(pf, "path", info->params_path);
+  if (st == PF_OK) st = pf_json_add_string(pf, "sha256", info->params_sha256);
+  if (st == PF_OK) { st = pf_json_add(root, "parameter_file", pf); pf = NULL; }
+  if (st == PF_OK) st = pf_json_add_number(root, "seed", (double)o->seed);
+  if (st == PF_OK) st = pf_json_add_number(root, "tries", res->tries > 1 ? res->tries : 1);
+  if (st == PF_OK && res->tries > 1) { /* the RMSE of each seeded fit, seed first */
+    struct pf_json *tr = pf_json_array();
+    st = tr ? PF_OK : PF_ERR_NOMEM;
+    for (int k = 0; k < res->tries && st == PF_OK; k++)
+      st = pf_json_add_number(tr, NULL, res->try_rmse_mmhg[k]);
+    if (st == PF_OK) st = pf_json_add(root, "try_rmse_mmHg", tr);
+    else pf_json_free(tr);
+  }
+  if (st == PF_OK) st = pf_json_add_string(root, "algorithm", o->algorithm);
+  if (st == PF_OK) st = pf_json_add_number(root, "evaluations", (double)res->evaluations);
+  if (st == PF_OK) st = pf_json_add_number(root, "time_s", res->time_s);
+  if (st == PF_OK) st = pf_json_add_number(ss, "starts", res->starts);
+  if (st == PF_OK) st = pf_json_add_number(ss, "at_best", res->starts_at_best);
+  if (st == PF_OK) st = pf_json_add_number(ss, "rmse_min_mmHg", res->start_rmse_min);
+  if (st == PF_OK) st = pf_json_add_number(ss, "rmse_median_mmHg", res->start_rmse_median);
+  if (st == PF_OK) st = pf_json_add_number(ss, "rmse_max_mmHg", res->start_rmse_max);
+  if (st == PF_OK) st = pf_json_add_string(ss, "best_local_result", res->local_result);
+  if (st == PF_OK) st = pf_json_add_string(ss, "polish_result", res->polish_result);
+  if (st == PF_OK) { st = pf_json_add(root, "start_statistics", ss); ss = NULL; }
+  if (st == PF_OK) st = pf_json_add_string(root, "degeneracy", res->degeneracy);
+  if (st == PF_OK) st = pf_json_add_number_or_reason(root, "jacobian_condition", res->rank_cond,
+                                                     "singular Jacobian");
+  pf_json_free(pf);
+  pf_json_free(ss);
+  return st;
+}
+
+enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
+                                   const struct pf_fit_run_info *info) {
+  struct pf_json *root = pf_json_object();
+  if (root == NULL) return PF_ERR_NOMEM;
+  enum pf_status st = pf_json_add_number(root, "schema_version", PF_REPORT_SCHEMA_VERSION);
+  if (st == PF_OK) st = pf_json_add_string(root, "tool", "pulsefit");
+  if (st == PF_OK) st = pf_json_add_string(root, "tool_version", info->tool_version);
+  if (st == PF_OK) st = pf_json_add_string(root, "status", pf_fit_status_name(res->status));
+  if (st == PF_OK) st = pf_json_add_string(root, "message", res->message);
+  if (st == PF_OK) st = add_inputs(root, info, &res->fitted);
+  if (st == PF_OK) st = add_run(root, res, info);
+  if (st == PF_OK && res->status != PF_FIT_FAILED) st = add_sites(root, res);
+  if (st == PF_OK) st = add_params(root, res);
+  if (st == PF_OK && res->status != PF_FIT_FAILED) st = add_corr(root, res);
+  if (st == PF_OK) st = pf_json_write(root, f);
+  pf_json_free(root);
+  return st;
+}
+
+enum pf_status pf_fit_write_residuals(FILE *f, const struct pf_fit_result *res,
+                                      const struct pf_fit_run_info *info) {
+  const char *head[] = {"t_s", "site", "measured_mmHg", "fitted_mmHg", "residual_mmHg"};
+  for (int i = 0; i < 5; i++) pf_csv_put_text(f, head[i], i == 0);
+  pf_csv_end_row(f);
+  for (int i = 0; i < info->n_inputs; i++) {
+    const struct pf_beat *b = info->input[i].beat;
+    struct pf_model m;
+    double *P = malloc(sizeof(double) * b->n);
+    if (P == NULL) return PF_ERR_NOMEM;
+    struct pf_model_out out = {.P_mmHg = P};
+    enum pf_status st = pf_model_init(&m, &res->fitted, info->input[i].site, NULL);
+    if (st == PF_OK) st = pf_model_eval(&m, b->t_s, b->n, &out);
+    for (size_t j = 0; j < b->n && st == PF_OK; j++) {
+      pf_csv_put_number(f, b->t_s[j], 1);
+      pf_csv_put_text(f, res->fitted.site[info->input[i].site].name, 0);
+      pf_csv_put_number(f, b->p_mmhg[j], 0);
+      pf_csv_put_number(f, P[j], 0);
+      pf_csv_put_number(f, P[j] - b->p_mmhg[j], 0);
+      pf_csv_end_row(f);
+    }
+    free(P);
+    if (st != PF_OK) return st;
+  }
+  return ferror(f) ? PF_ERR_IO : PF_OK;
+}
+
+/* Arrays of one site's picture. */
+struct site_curves {
+  size_t nd;                          /* dense points */
+  double *block;                      /* one allocation */
+  double *td, *P, *base, *mPb, *Pc, *u, *res; /* dense curves; res at samples */
+  double *uterm[PF_MAX_TERMS];        /* dense flow of each term */
+  char label[PF_MAX_TERMS][PF_NAME_MAX + 8]; /* legend of each term */
+  char title[3][96];                  /* legends with the site name */
+};
+
+/* Evaluates the fitted model of input i densely for the picture. */
+static enum pf_status site_curves(const struct pf_fit_result *res, const struct pf_fit_input *in,
+                                  struct site_curves *c, struct pf_model *m) {
+  const struct pf_beat *b = in->beat;
+  enum pf_status st = pf_model_init(m, &res->fitted, in->site, NULL);
+  if (st != PF_OK) return st;
+  c->nd = (b->n - 1) * PF_FIT_DENSE_MIN + 1;
+  c->block = malloc(sizeof(double) * (c->nd * (6 + (size_t)m->n_terms) + b->n));
+  if (c->block == NULL) return PF_ERR_NOMEM;
+  double *q = c->block;
+  double **arr[] = {&c->td, &c->P, &c->base, &c->mPb, &c->Pc, &c->u};
+  for (int i = 0; i < 6; i++, q += c->nd) *arr[i] = q;
+  for (int i = 0; i < m->n_terms; i++, q += c->nd) c->uterm[i] = q;
+  c->res = q;
+  double dt = (b->t_s[b->n - 1] - b->t_s[0]) / (double)(c->nd - 1);
+  for (size_t j = 0; j < c->nd; j++) c->td[j] = b->t_s[0] + (double)j * dt;
+  struct pf_model_out out = {c->P, c->base, c->mPb, c->Pc, c->u, c->uterm, NULL, NULL};
+  if ((st = pf_model_eval(m, c->td, c->nd, &out)) != PF_OK) return st;
+  for (size_t j = 0; j < c->nd; j++) {
+    c->base[j] += m->P_ref_Pa / PF_PA_PER_MMHG;
+    c->mPb[j] = -c->mPb[j];
+  }
+  double Ps[1] = {0}, P1[1] = {0};
+  struct pf_model_out o1 = {.P_mmHg = P1, .Ps_mmHg = Ps};
+  for (size_t j = 0; j < b->n && st == PF_OK; j++) {
+    st = pf_model_eval(m, &b->t_s[j], 1, &o1);
+    c->res[j] = P1[0] - b->p_mmhg[j];
+  }
+  return st;
+}
+
+/* The four panels of one site. */
+static void site_panels(const struct pf_fit_result *res, const struct pf_fit_input *in,
+                        struct site_curves *c, const struct pf_model *m,
+                        struct pf_plot_series *s, struct pf_plot_panel *pan) {
+  const char *site = res->fitted.site[in->site].name;
+  const struct pf_beat *b = in->beat;
+  snprintf(c->title[0], sizeof c->title[0], "%s measured", site);
+  snprintf(c->title[1], sizeof c->title[1], "fitted P (Eq. 21)");
+  snprintf(c->title[2], sizeof c->title[2], "P_s + P_ref (Eq. 59)");
+  s[0] = (struct pf_plot_series){c->title[0], b->t_s, b->p_mmhg, b->n, PF_PLOT_POINTS, -1};
+  s[1] = (struct pf_plot_series){c->title[1], c->td, c->P, c->nd, PF_PLOT_LINE, 1};
+  s[2] = (struct pf_plot_series){c->title[2], c->td, c->base, c->nd, PF_PLOT_DASHED, 2};
+  s[3] = (struct pf_plot_series){"-P_b (Bernoulli)", c->td, c->mPb, c->nd, PF_PLOT_LINE, 3};
+  s[4] = (struct pf_plot_series){"P_c (convective)", c->td, c->Pc, c->nd, PF_PLOT_LINE, 4};
+  s[5] = (struct pf_plot_series){"<u> total (Eq. 60)", c->td, c->u, c->nd, PF_PLOT_LINE, -1};
+  int ns = 6;
+  for (int i = 0; i < m->n_terms && ns < PF_PLOT_MAX_SERIES - 1; i++) {
+    snprintf(c->label[i], sizeof c->label[i], "term %s", res->fitted.term[m->term[i]].name);
+    s[ns++] = (struct pf_plot_series){c->label[i], c->td, c->uterm[i], c->nd, PF_PLOT_DASHED, 5 + i};
+  }
+  s[ns] = (struct pf_plot_series){"residual", b->t_s, c->res, b->n, PF_PLOT_POINTS, 1};
+  pan[0] = (struct pf_plot_panel){NULL, "pressure (mmHg)", s, 3, 3.0, 0};
+  pan[1] = (struct pf_plot_panel){NULL, "parts (mmHg)", s + 3, 2, 1.4, 0};
+  pan[2] = (struct pf_plot_panel){NULL, "flow (m/s)", s + 5, ns - 5, 1.4, 0};
+  pan[3] = (struct pf_plot_panel){"time (s)", "residual (mmHg)", s + ns, 1, 1.0, 0};
+}
+
+enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
+                                 const struct pf_fit_result *res,
+                                 const struct pf_fit_run_info *info, struct pf_error *err) {
+  struct site_curves c[2] = {0};
+  struct pf_model m[2];
+  struct pf_plot_series s[2][PF_PLOT_MAX_SERIES];
+  struct pf_plot_panel pan[8];
+  int n = info->n_inputs < 2 ? info->n_inputs : 2;
+  enum pf_status st = PF_OK;
+  for (int i = 0; i < n && st == PF_OK; i++) {
+    st = site_curves(res, &info->input[i], &c[i], &m[i]);
+    if (st == PF_OK) site_panels(res, &info->input[i], &c[i], &m[i], s[i], pan + 4 * i);
+  }
+  char title[160];
+  snprintf(title, sizeof title, "pulsefit fit: %s, RMSE %.3g mmHg", pf_fit_status_name(res->status),
+           res->n_sites > 0 ? res->site[0].rmse_mmhg : NAN);
+  if (st == PF_OK) st = pf_plot_write(path, fmt, title, pan, 4 * n, err);
+  else pf_error_set(err, st, path, 0, "cannot evaluate the fitted model for the plot");
+  for (int i = 0; i < 2; i++) free(c[i].block);
+  return st;
+}
+
+/* Widens the fit bounds of a free parameter whose fitted value left them
+ * (a mapped c, gamma or kappa can: fitting.md), so the file stays a valid
+ * input that regenerates the fitted curve; the report flags the value. */
+static void widen(struct pf_param *q) {
+  if (!q->is_free) return;
+  if (q->value < q->lo) q->lo = q->value;
+  if (q->value > q->hi) q->hi = q->value;
+}
+
+/* STEM.ini: the fitted parameters as a parameter file. */
+static enum pf_status write_fitted_ini(FILE *f, const struct pf_fit_result *res) {
+  struct pf_params *p = malloc(sizeof *p);
+  if (p == NULL) return PF_ERR_NOMEM;
+  *p = res->fitted;
+  for (int s = 0; s < p->n_sites; s++)
+    for (int k = 0; k < PF_SITE_NKEYS; k++) widen(&p->site[s].p[k]);
+  for (int k = 0; k < PF_SOL_NKEYS; k++) widen(&p->sol.p[k]);
+  for (int t = 0; t < p->n_terms; t++)
+    for (int k = 0; k < PF_TERM_NKEYS; k++) widen(&p->term[t].p[k]);
+  enum pf_status st = pf_params_write(p, f);
+  free(p);
+  return st;
+}
+
+/* Writes one output through a temporary file. */
+static enum pf_status write_one(const char *path, const struct pf_fit_result *res,
+                                const struct pf_fit_run_info *info, int kind,
+                                struct pf_error *err) {
+  struct pf_out o;
+  enum pf_status st = pf_out_open(&o, path, err);
+  if (st != PF_OK) return st;
+  if (kind == 0) st = pf_fit_write_report(o.f, res, info);
+  else if (kind == 1) st = write_fitted_ini(o.f, res);
+  else st = pf_fit_write_residuals(o.f, res, info);
+  if (st != PF_OK) {
+    pf_out_abort(&o);
+    return pf_error_set(err, st, path, 0, "cannot write %s", pf_status_string(st));
+  }
+  return pf_out_commit(&o, err);
+}
+
+enum pf_status pf_fit_write_all(const char *outdir, const char *stem, enum pf_plot_format fmt,
+                                const struct pf_fit_result *res,
+                                const struct pf_fit_run_info *info, struct pf_error *err) {
+  const char *ext[4] = {".json", ".ini", ".residuals.csv",
+                        fmt == PF_PLOT_SVG ? ".svg" : ".png"};
+  char path[4][4096];
+  for (int k = 0; k < 4; k++) {
+    snprintf(path[k], sizeof path[k], "%s/%s%s", outdir, stem, ext[k]);
+    int clash = pf_same_file(path[k], info->params_path);
+    for (int i = 0; i < info->n_inputs; i++) clash |= pf_same_file(path[k], info->input[i].path);
+    if (clash)
+      return pf_error_set(err, PF_ERR_INVALID, path[k], 0,
+                          "refusing to overwrite an input file with an output");
+  }
+  enum pf_status st = PF_OK;
+  for (int k = 0; k < 3 && st == PF_OK; k++) st = write_one(path[k], res, info, k, err);
+  if (st == PF_OK && res->status != PF_FIT_FAILED)
+    st = pf_fit_write_plot(path[3], fmt, res, info, err);
+  return st;
+}

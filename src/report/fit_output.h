@@ -1,0 +1,64 @@
+/* fit_output.h: the files a fit writes into its output directory:
+ * STEM.json (the report), STEM.ini (the fitted parameter file, a valid
+ * input of `pulsefit model` and `pulsefit fit`), STEM.residuals.csv and
+ * STEM.png/.svg (data, fitted curve on the dense grid, decomposition and
+ * residuals). Every file is written atomically. docs/formats.md. */
+#ifndef PULSEFIT_FIT_OUTPUT_H
+#define PULSEFIT_FIT_OUTPUT_H
+
+#include <stdio.h>
+
+#include "pulsefit/fit.h"
+#include "io/hash.h"
+#include "report/plot.h"
+#include "pulsefit/waveform.h"
+
+#define PF_REPORT_SCHEMA_VERSION 1
+
+/* One input of a fit, as the report describes it. */
+struct pf_fit_input {
+  const char *path;                  /* the recording */
+  char sha256[PF_SHA256_HEX];        /* its hash */
+  int site;                          /* site index in the params */
+  const struct pf_beat *beat;        /* the beat that was fitted */
+  const struct pf_input_report *rep; /* what the input layer found (may be NULL) */
+};
+
+/* What the report says about the run besides the result. */
+struct pf_fit_run_info {
+  const char *tool_version;          /* e.g. "0.1.0" */
+  const char *params_path;           /* --params */
+  char params_sha256[PF_SHA256_HEX]; /* its hash */
+  const struct pf_fit_options *opt;  /* options used */
+  int n_inputs;                      /* inputs */
+  struct pf_fit_input input[PF_FIT_MAX_DATA]; /* one per site */
+};
+
+/* The JSON report (schema_version PF_REPORT_SCHEMA_VERSION). NaN and Inf
+ * are written as null with a "..._reason". */
+enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
+                                   const struct pf_fit_run_info *info);
+
+/* t_s,site,measured_mmHg,fitted_mmHg,residual_mmHg for every sample. */
+enum pf_status pf_fit_write_residuals(FILE *f, const struct pf_fit_result *res,
+                                      const struct pf_fit_run_info *info);
+
+/* The picture of the fit. */
+enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
+                                 const struct pf_fit_result *res,
+                                 const struct pf_fit_run_info *info,
+                                 struct pf_error *err);
+
+/* Writes all four files as OUTDIR/STEM.{json,ini,residuals.csv,png|svg}
+ * (the plot is skipped for a failed fit). Refuses (PF_ERR_INVALID) to
+ * write over an input or the parameter file. */
+enum pf_status pf_fit_write_all(const char *outdir, const char *stem,
+                                enum pf_plot_format fmt,
+                                const struct pf_fit_result *res,
+                                const struct pf_fit_run_info *info,
+                                struct pf_error *err);
+
+/* "ok", "not_converged" or "failed". */
+const char *pf_fit_status_name(enum pf_fit_status s);
+
+#endif
