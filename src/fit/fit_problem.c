@@ -256,7 +256,7 @@ static enum pf_status init_data(struct fit_problem *fp, const struct pf_fit_data
   return PF_OK;
 }
 
-enum pf_status fp_init(struct fit_problem *fp, const struct pf_params *start,
+enum pf_status pf_fp_init(struct fit_problem *fp, const struct pf_params *start,
                        const struct pf_fit_data *data, int n_data, double w_max,
                        struct pf_error *err) {
   memset(fp, 0, sizeof *fp);
@@ -286,19 +286,19 @@ enum pf_status fp_init(struct fit_problem *fp, const struct pf_params *start,
   return PF_OK;
 }
 
-void fp_free(struct fit_problem *fp) {
+void pf_fp_free(struct fit_problem *fp) {
   free(fp->block);
   fp->block = NULL;
 }
 
-double fp_to_unit(const struct fit_problem *fp, int i, double x) {
+double pf_fp_to_unit(const struct fit_problem *fp, int i, double x) {
   const struct fp_coord *c = &fp->coord[i];
   double y = c->log ? (log(x) - log(c->lo)) / (log(c->hi) - log(c->lo))
                     : (x - c->lo) / (c->hi - c->lo);
   return fmin(fmax(y, 0.0), 1.0);
 }
 
-double fp_from_unit(const struct fit_problem *fp, int i, double y) {
+double pf_fp_from_unit(const struct fit_problem *fp, int i, double y) {
   const struct fp_coord *c = &fp->coord[i];
   y = fmin(fmax(y, 0.0), 1.0);
   return c->log ? exp(log(c->lo) + y * (log(c->hi) - log(c->lo)))
@@ -315,7 +315,7 @@ static double shape_peak(const struct fit_problem *fp, int i) {
 
 static enum pf_status term_shape(struct fit_problem *fp, int i);
 
-void fp_start_unit(struct fit_problem *fp, double *y) {
+void pf_fp_start_unit(struct fit_problem *fp, double *y) {
   for (int i = 0; i < fp->n_terms; i++)
     if (fp->term[i].structured)
       fp->term[i].a_peak = term_shape(fp, i) == PF_OK ? fp->term[i].A * shape_peak(fp, i) : 0;
@@ -329,7 +329,7 @@ void fp_start_unit(struct fit_problem *fp, double *y) {
       case FP_OMEGA: x = t->w; break;
       default: break;
     }
-    y[i] = fp_to_unit(fp, i, x);
+    y[i] = pf_fp_to_unit(fp, i, x);
   }
 }
 
@@ -337,7 +337,7 @@ void fp_start_unit(struct fit_problem *fp, double *y) {
 static void apply_coords(struct fit_problem *fp, const double *y) {
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
-    double x = fp_from_unit(fp, i, y[i]);
+    double x = pf_fp_from_unit(fp, i, y[i]);
     struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
     switch (c->kind) {
       case FP_AMP: t->a_peak = x; break;
@@ -498,7 +498,7 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
   return PF_OK;
 }
 
-enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r) {
+enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r) {
   fp->evals++;
   apply_coords(fp, y);
   for (int i = 0; i < fp->n_terms; i++) {
@@ -561,7 +561,7 @@ static enum pf_status map_term(const struct fit_problem *fp, int i,
   return isfinite(pt->p[PF_TERM_C].value) ? PF_OK : PF_ERR_DOMAIN;
 }
 
-enum pf_status fp_write_params(struct fit_problem *fp, struct pf_params *out) {
+enum pf_status pf_fp_write_params(struct fit_problem *fp, struct pf_params *out) {
   *out = fp->p;
   for (int k = 0; k < fp->n_lin; k++) {
     const struct fp_linear *l = &fp->lin[k];

@@ -92,26 +92,26 @@ struct fit_problem {
   long evals;                               /* residual evaluations */
 };
 
-/* Builds the problem. Allocates its arrays (fp_free releases them). */
-enum pf_status fp_init(struct fit_problem *fp, const struct pf_params *start,
+/* Builds the problem. Allocates its arrays (pf_fp_free releases them). */
+enum pf_status pf_fp_init(struct fit_problem *fp, const struct pf_params *start,
                        const struct pf_fit_data *data, int n_data,
                        double w_max, struct pf_error *err);
-void fp_free(struct fit_problem *fp);
+void pf_fp_free(struct fit_problem *fp);
 
 /* Internal value x of coordinate i <-> optimiser unit y in [0, 1]. */
-double fp_to_unit(const struct fit_problem *fp, int i, double x);
-double fp_from_unit(const struct fit_problem *fp, int i, double y);
+double pf_fp_to_unit(const struct fit_problem *fp, int i, double x);
+double pf_fp_from_unit(const struct fit_problem *fp, int i, double y);
 
 /* The start point (the parameter file's values) in unit coordinates. */
-void fp_start_unit(struct fit_problem *fp, double *y);
+void pf_fp_start_unit(struct fit_problem *fp, double *y);
 
 /* Residuals (model - data, mmHg) at unit point y into r (n_rows).
  * Returns PF_ERR_DOMAIN at an infeasible point (r is then undefined). */
-enum pf_status fp_residuals(struct fit_problem *fp, const double *y, double *r);
+enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r);
 
-/* Writes the current point (after fp_residuals at y) into p's paper
+/* Writes the current point (after pf_fp_residuals at y) into p's paper
  * parameters: c, gamma, kappa of structured terms, P_ref, u_c, b1..b3.
  * Returns PF_ERR_DOMAIN when a mapped value is not real. */
-enum pf_status fp_write_params(struct fit_problem *fp, struct pf_params *out);
+enum pf_status pf_fp_write_params(struct fit_problem *fp, struct pf_params *out);
 
 #endif

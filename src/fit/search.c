@@ -1,0 +1,262 @@
+/* search.c: the global stage of a fit and its stages (run.h). Seeded
+ * random start points in the unit box of fit_problem.c's coordinates,
+ * screened by their sum of squares, local NLopt runs from the best; a
+ * fit of several terms per site is run term by term (stages), each stage
+ * starting from the last one's fit. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit/optim.h"
+#include "fit/run.h"
+
+/* A small seeded generator (splitmix64): the fit's own, no global state. */
+static double rng_unit(unsigned long long *s) {
+  unsigned long long z = (*s += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* A random start: log-uniform magnitudes for amplitudes, uniform else. */
+static void random_start(struct fit_problem *fp, const int *fresh, unsigned long long *s,
+                         double *y) {
+  pf_fp_start_unit(fp, y);
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (!fresh[i]) continue;
+    if (c->kind == FP_AMP) { /* peak flow: log-uniform in 0.03 .. 3 m/s */
+      double mag = 3.0 * pow(10.0, -2.0 * rng_unit(s));
+      double a = rng_unit(s) < 0.5 ? -mag : mag;
+      y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
+    } else {
+      y[i] = rng_unit(s);
+    }
+  }
+}
+
+static int cmp_start(const void *a, const void *b) {
+  double fa = ((const struct start *)a)->f, fb = ((const struct start *)b)->f;
+  return (fa > fb) - (fa < fb);
+}
+
+/* Peak flows tried for each fresh term of a screened point, m/s, with
+ * both signs: a log grid over the random range (0.03 .. 3 m/s). */
+static const double SCREEN_PEAKS_M_S[] = {0.03, 0.1, 0.3, 1.0, 3.0};
+#define N_SCREEN_PEAKS (sizeof SCREEN_PEAKS_M_S / sizeof SCREEN_PEAKS_M_S[0])
+
+/* The sum of squares of a random point y; in a later stage, with each
+ * fresh term's peak flow set to the best of its random value and
+ * SCREEN_PEAKS_M_S (y keeps the best). There a shape judged at a random
+ * amplitude is mostly judged by the amplitude, and the best-looking new
+ * terms would be the ones that nearly vanish and leave the last stage's
+ * fit as it was. A peak-flow change costs no Bessel evaluation (the
+ * shape is cached). In a first stage, where every term is new, the scan
+ * was measured to make starts less diverse and fits worse. */
+static double screen_point(struct run *R, double *y) {
+  double f = pf_run_ssr(y, R), u[2 * N_SCREEN_PEAKS];
+  for (int i = 0; i < R->fp.n_coord && !R->first; i++) {
+    const struct fp_coord *c = &R->fp.coord[i];
+    if (!R->fresh[i] || c->kind != FP_AMP) continue;
+    for (size_t k = 0; k < 2 * N_SCREEN_PEAKS; k++) {
+      double a = (k % 2 ? -1.0 : 1.0) * SCREEN_PEAKS_M_S[k / 2];
+      u[k] = pf_fp_to_unit(&R->fp, i, fmin(fmax(a, c->lo), c->hi));
+    }
+    f = pf_run_scan_coord(R, y, i, u, 2 * N_SCREEN_PEAKS, f);
+  }
+  return f;
+}
+
+/* The start points: the parameter file's values, then the best of
+ * SCREEN_PER_START random points per remaining start (SCREEN_PER_LATER in
+ * a later stage, where each point also scans its new term's peak flow;
+ * screen_point), screened by their sum of squares: cheap, and far better
+ * than blind starts in a landscape as multi-modal as the oscillation
+ * phase and front time make it. */
+#define SCREEN_PER_START 64
+#define SCREEN_PER_LATER 32 /* later stages: each point scans its new term's peak flow */
+static void screen(struct run *R, struct start *st, int n_starts, unsigned long long *seed) {
+  pf_fp_start_unit(&R->fp, st[0].y);
+  int m = n_starts - 1, n = R->fp.n_coord;
+  if (m <= 0) return;
+  int total = m * (R->first ? SCREEN_PER_START : SCREEN_PER_LATER);
+  struct start *pool = malloc(sizeof *pool * (size_t)total);
+  if (pool == NULL) { /* the fit ends PF_ERR_NOMEM (no silent fallback) */
+    R->nomem = 1;
+    return;
+  }
+  for (int i = 0; i < total; i++) {
+    random_start(&R->fp, R->fresh, seed, pool[i].y);
+    pool[i].f = screen_point(R, pool[i].y);
+  }
+  R->budget -= total;
+  qsort(pool, (size_t)total, sizeof *pool, cmp_start);
+  for (int s = 1; s < n_starts; s++) memcpy(st[s].y, pool[s - 1].y, sizeof(double) * (size_t)n);
+  free(pool);
+}
+
+/* Ends the coarse part of the global stage: the starts' sums of squares
+ * on all samples (what the polish and the start statistics compare). */
+static void rescore_full(struct run *R, struct start *st, int n) {
+  if (!R->use_coarse) return;
+  R->use_coarse = 0;
+  for (int s = 0; s < n; s++) st[s].f = pf_run_ssr(st[s].y, R);
+  R->budget -= n;
+}
+
+/* Global stage: n starts, each a local NLopt run (or one global run); the
+ * screening and the NLopt runs on the coarse problem (pf_run_setup_coarse). */
+static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
+                                   struct pf_error *err) {
+  const struct pf_fit_options *o = R->opt;
+  int n = R->fp.n_coord, n_starts = o->n_starts > 0 ? o->n_starts : R->first ? 8 + 8 * R->n_new_terms : 4 + 4 * R->n_new_terms;
+  if (n_starts > MAX_STARTS) n_starts = MAX_STARTS;
+  int local = o->local_maxeval > 0 ? o->local_maxeval : 25 * (n + 1);
+  int global = pf_optim_is_global(o->algorithm);
+  if (global) n_starts = 1;
+  unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
+  R->use_coarse = R->have_coarse;
+  screen(R, st, n_starts, &seed);
+  if (R->nomem) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  for (int s = 0; s < n_starts; s++) {
+    enum pf_status ost = PF_OK;
+    struct pf_optim_result res = {0};
+    int budget = global ? (int)fmin(R->budget, 400.0 * (n + 1)) : local;
+    if (n == 0) {
+      st[s].f = pf_run_ssr(st[s].y, R);
+      snprintf(st[s].result, sizeof st[s].result, "linear only");
+    } else if ((ost = pf_optim_minimize(o->algorithm, n, st[s].y, pf_run_ssr, R, budget, o->ftol_rel,
+                                        o->xtol_rel, o->seed + (unsigned long)s, &res)) != PF_OK) {
+      if (ost == PF_ERR_NOMEM) return pf_error_set(err, ost, NULL, 0, "out of memory (NLopt)");
+      return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "NLopt failed: %s", res.result);
+    } else {
+      st[s].f = res.f;
+      snprintf(st[s].result, sizeof st[s].result, "%s", res.result);
+    }
+    R->budget -= res.evals;
+    *n_out = s + 1;
+    if (R->budget <= 0) break;
+  }
+  rescore_full(R, st, *n_out);
+  qsort(st, (size_t)*n_out, sizeof *st, cmp_start);
+  return PF_OK;
+}
+
+/* Start statistics of the local stage. */
+static void start_stats(struct pf_fit_result *res, const struct start *st, int n, size_t rows) {
+  double rm[MAX_STARTS];
+  int k = 0;
+  for (int s = 0; s < n; s++)
+    if (st[s].f < 1e29) rm[k++] = sqrt(st[s].f / (double)rows);
+  res->starts = n;
+  if (k == 0) return;
+  /* st is sorted: rm is ascending. */
+  res->start_rmse_min = rm[0];
+  res->start_rmse_median = rm[k / 2];
+  res->start_rmse_max = rm[k - 1];
+  for (int s = 0; s < k; s++) res->starts_at_best += rm[s] <= 1.01 * rm[0];
+}
+
+/* Which coordinates a stage randomises: those of the terms it adds (all of
+ * them in the first stage or an unstaged fit), site and solitary ones only
+ * in the first stage. */
+static void mark_fresh(struct run *R, const unsigned *is_new, int first) {
+  R->n_new_terms = 0;
+  R->first = first;
+  for (int i = 0; i < R->fp.n_terms; i++) R->n_new_terms += (int)is_new[R->fp.term_index[i]];
+  for (int i = 0; i < R->fp.n_coord; i++) {
+    int t = R->fp.coord[i].term;
+    R->fresh[i] = t >= 0 ? (int)is_new[R->fp.term_index[t]] : first;
+  }
+}
+
+/* One fit of params p (a stage, or the whole fit when final): global
+ * stage, polish, and for the final stage the whole report. */
+enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, int first,
+                            int final, const struct pf_fit_data *data, int n_data,
+                            const struct pf_fit_options *opt, struct pf_fit_result *res,
+                            long *evals, double *ssr, struct pf_error *err) {
+  struct run *R = calloc(1, sizeof *R);
+  struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
+  if (st == NULL) {
+    free(R);
+    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  }
+  R->opt = opt;
+  R->budget = opt->maxeval - *evals;
+  double rate = data[0].beat->rate_hz;
+  double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
+  enum pf_status s = pf_fp_init(&R->fp, p, data, n_data, w_max, err);
+  R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
+  if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  /* Coarse samples only in a fit of one stage: in every stage of a staged
+   * three-term fit they made 041s01 worse (docs/fitting.md). */
+  if (s == PF_OK && first && final) s = pf_run_setup_coarse(R, p, data, n_data, w_max, err);
+  if (s == PF_OK) mark_fresh(R, is_new, first);
+  R->final = final;
+  int n_starts = 0;
+  if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
+  double y[PF_FIT_MAX_FREE], f = INFINITY;
+  if (s == PF_OK) pf_run_polish_best(R, st, n_starts, y, &f, res);
+  if (s == PF_OK && R->nomem) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  if (s == PF_OK) {
+    start_stats(res, st, n_starts, R->fp.n_rows);
+    if (f < 1e29) f = pf_run_ssr(y, R); /* the problem's state is the best point */
+    if (!(f < 1e29) || pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "no feasible point was found");
+    }
+  }
+  if (final && s == PF_OK && res->status != PF_FIT_FAILED) {
+    s = pf_run_all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
+    if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, f);
+    if (s == PF_OK && opt->profile_u_c) pf_run_profile_linear(R, res, y, f);
+    if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
+    if (s == PF_ERR_NOMEM) {
+      pf_error_set(err, s, NULL, 0, "out of memory");
+    } else if (s != PF_OK) {
+      res->status = PF_FIT_FAILED;
+      snprintf(res->message, sizeof res->message, "the fitted parameters cannot be evaluated");
+      s = PF_OK;
+    }
+  }
+  *ssr = res->status == PF_FIT_FAILED ? INFINITY : f;
+  *evals += R->fp.evals + R->coarse.evals;
+  pf_fp_free(&R->fp);
+  pf_fp_free(&R->coarse);
+  free(R->cbuf);
+  free(R->r);
+  free(R);
+  free(st);
+  return s;
+}
+
+/* The parameters of stage k: every site keeps its first k terms. The
+ * values of terms, sites and P_s come from prev (the last stage's fit)
+ * where prev has them. is_new[t] marks the terms (indices of full) that
+ * the stage adds. Returns the largest term count of a site. */
+int pf_run_stage_params(const struct pf_params *full, const struct pf_params *prev, int k,
+                        struct pf_params *out, unsigned *is_new) {
+  *out = *full;
+  out->n_terms = 0;
+  int per_site[PF_MAX_SITES] = {0}, most = 0;
+  for (int t = 0; t < full->n_terms; t++) {
+    int s = full->term[t].site;
+    per_site[s]++;
+    most = per_site[s] > most ? per_site[s] : most;
+    is_new[t] = per_site[s] == k;
+    if (per_site[s] > k) continue;
+    out->term[out->n_terms] = full->term[t];
+    if (prev != NULL && per_site[s] < k)
+      for (int u = 0; u < prev->n_terms; u++)
+        if (strcmp(prev->term[u].name, full->term[t].name) == 0)
+          memcpy(out->term[out->n_terms].p, prev->term[u].p, sizeof prev->term[u].p);
+    out->n_terms++;
+  }
+  if (prev != NULL) {
+    out->sol = prev->sol;
+    for (int s = 0; s < full->n_sites; s++) out->site[s] = prev->site[s];
+  }
+  return most;
+}

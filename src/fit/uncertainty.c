@@ -1,0 +1,205 @@
+/* uncertainty.c: the report of a fitted point (run.h): fit quality per
+ * site checked independently with the forward model (pf_model_eval) at
+ * the samples and on a dense grid; standard errors, Wald intervals and
+ * correlations from the Jacobian in the paper's parameters; flat
+ * directions. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fit/lsq.h"
+#include "fit/run.h"
+#include "pulsefit/model.h"
+
+/* Fit quality of data set d at params p, with the forward model itself. */
+static enum pf_status site_quality(const struct pf_params *p, const struct pf_fit_data *d,
+                                   int dense_factor, struct pf_fit_site *q) {
+  const struct pf_beat *b = d->beat;
+  struct pf_model m;
+  if (pf_model_init(&m, p, d->site, NULL) != PF_OK) return PF_ERR_DOMAIN;
+  size_t nd = (b->n - 1) * (size_t)dense_factor + 1;
+  double *P = malloc(sizeof(double) * (b->n + 3 * nd));
+  if (P == NULL) return PF_ERR_NOMEM;
+  double *td = P + b->n, *Pd = td + nd, *Id = Pd + nd;
+  struct pf_model_out out = {.P_mmHg = P};
+  enum pf_status st = pf_model_eval(&m, b->t_s, b->n, &out);
+  for (size_t j = 0; j < nd; j++) td[j] = b->t_s[0] + (double)j * (b->t_s[1] - b->t_s[0]) / dense_factor;
+  out.P_mmHg = Pd;
+  if (st == PF_OK) st = pf_model_eval(&m, td, nd, &out);
+  if (st == PF_OK) {
+    pf_beat_eval(b, td, nd, Id);
+    double ss = 0, mean = 0, st2 = 0, maxr = 0, dense = 0;
+    double smax = -INFINITY, smin = INFINITY, fmax_ = -INFINITY, fmin_ = INFINITY;
+    for (size_t j = 0; j < b->n; j++) mean += b->p_mmhg[j] / (double)b->n;
+    for (size_t j = 0; j < b->n; j++) {
+      double r = P[j] - b->p_mmhg[j];
+      ss += r * r;
+      st2 += (b->p_mmhg[j] - mean) * (b->p_mmhg[j] - mean);
+      maxr = fmax(maxr, fabs(r));
+      smax = fmax(smax, b->p_mmhg[j]);
+      smin = fmin(smin, b->p_mmhg[j]);
+      fmax_ = fmax(fmax_, P[j]);
+      fmin_ = fmin(fmin_, P[j]);
+    }
+    for (size_t j = 0; j < nd; j++) dense = fmax(dense, fabs(Pd[j] - Id[j]));
+    q->site = d->site;
+    q->n = b->n;
+    q->rmse_mmhg = sqrt(ss / (double)b->n);
+    q->max_abs_residual_mmhg = maxr;
+    q->dense_max_dev_mmhg = dense;
+    q->r2 = st2 > 0 ? 1 - ss / st2 : NAN;
+    q->sbp_err_mmhg = fmax_ - smax;
+    q->dbp_err_mmhg = fmin_ - smin;
+    q->pp_err_mmhg = (fmax_ - fmin_) - (smax - smin);
+  }
+  free(P);
+  return st;
+}
+
+/* The free parameters reported: file order, P_ref of a joint fit once. */
+static int list_free(struct pf_params *p, const struct fit_problem *fp,
+                     struct pf_param **lst, const struct pf_key_info **info,
+                     char (*names)[PF_NAME_MAX + 16]) {
+  int n = 0, nk;
+  for (int d = 0; d < fp->n_data; d++) {
+    struct pf_site *s = &p->site[fp->data[d].site];
+    const struct pf_key_info *keys = pf_params_keys(PF_SEC_SITE, &nk);
+    for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+      if (!s->p[k].is_free || (k == PF_SITE_P_REF && d > 0)) continue;
+      snprintf(names[n], PF_NAME_MAX + 16, "%s.%s", s->name, keys[k].name);
+      info[n] = &keys[k];
+      lst[n++] = &s->p[k];
+    }
+  }
+  const struct pf_key_info *sk = pf_params_keys(PF_SEC_SOLITARY, &nk);
+  for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+    if (!p->sol.p[k].is_free) continue;
+    snprintf(names[n], PF_NAME_MAX + 16, "solitary.%s", sk[k].name);
+    info[n] = &sk[k];
+    lst[n++] = &p->sol.p[k];
+  }
+  for (int i = 0; i < fp->n_terms; i++) {
+    struct pf_term *t = &p->term[fp->term_index[i]];
+    const struct pf_key_info *keys = pf_params_keys(PF_SEC_TERM, &nk);
+    for (int k = 0; k < nk && n < PF_FIT_MAX_FREE; k++) {
+      if (!t->p[k].is_free) continue;
+      snprintf(names[n], PF_NAME_MAX + 16, "%s.%s", t->name, keys[k].name);
+      info[n] = &keys[k];
+      lst[n++] = &t->p[k];
+    }
+  }
+  return n;
+}
+
+/* Residuals of the forward model at the params p (all data sets). */
+static enum pf_status model_residuals(const struct pf_params *p, const struct pf_fit_data *data,
+                                      int n_data, double *r) {
+  size_t row = 0;
+  for (int d = 0; d < n_data; d++) {
+    struct pf_model m;
+    if (pf_model_init(&m, p, data[d].site, NULL) != PF_OK) return PF_ERR_DOMAIN;
+    struct pf_model_out out = {.P_mmHg = r + row};
+    if (pf_model_eval(&m, data[d].beat->t_s, data[d].beat->n, &out) != PF_OK)
+      return PF_ERR_DOMAIN;
+    for (size_t j = 0; j < data[d].beat->n; j++) r[row + j] -= data[d].beat->p_mmhg[j];
+    row += data[d].beat->n;
+  }
+  return PF_OK;
+}
+
+/* Sets a parameter and, for P_ref, every site's (a joint fit shares it). */
+static void set_param(struct pf_params *p, struct pf_param *q, const struct pf_key_info *info,
+                      double v) {
+  q->value = v;
+  if (strcmp(info->name, "P_ref") == 0)
+    for (int s = 0; s < p->n_sites; s++) p->site[s].p[PF_SITE_P_REF].value = v;
+}
+
+/* Standard errors, CIs, correlations and flat directions from the
+ * central-difference Jacobian of the forward model in the paper's
+ * parameters. */
+enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_problem *fp,
+                                  const struct pf_fit_data *data, int n_data, double ssr) {
+  struct pf_params *work = malloc(sizeof *work);
+  struct pf_param *lst[PF_FIT_MAX_FREE];
+  const struct pf_key_info *info[PF_FIT_MAX_FREE];
+  char names[PF_FIT_MAX_FREE][PF_NAME_MAX + 16];
+  size_t n = fp->n_rows;
+  int p = list_free(&res->fitted, fp, lst, info, names);
+  double *J = malloc(sizeof(double) * (n * (size_t)p + 2 * n + (size_t)p * (size_t)p));
+  int degen[PF_FIT_MAX_FREE] = {0};
+  enum pf_status st = work && J ? PF_OK : PF_ERR_NOMEM;
+  double *rp = J + n * (size_t)p, *rm = rp + n, *cov = rm + n;
+  res->n_free = p;
+  res->n_data_total = (int)n;
+  res->dof = (int)n - p;
+  double *r0 = malloc(sizeof(double) * n);
+  if (r0 == NULL || (st == PF_OK && model_residuals(&res->fitted, data, n_data, r0) != PF_OK))
+    st = r0 ? PF_ERR_DOMAIN : PF_ERR_NOMEM;
+  for (int k = 0; k < p && st == PF_OK; k++) {
+    /* Central differences; one-sided at a bound or where one side leaves
+     * the model's domain; a column that cannot be formed is flat. */
+    double v = lst[k]->value, span = lst[k]->hi - lst[k]->lo;
+    double h = 1e-6 * fmax(fabs(v), 1e-3 * span);
+    struct pf_param *q = (struct pf_param *)((char *)work + ((char *)lst[k] - (char *)&res->fitted));
+    *work = res->fitted;
+    set_param(work, q, info[k], v + h);
+    int up = v + h <= lst[k]->hi && model_residuals(work, data, n_data, rp) == PF_OK;
+    set_param(work, q, info[k], v - h);
+    int down = v - h >= lst[k]->lo && model_residuals(work, data, n_data, rm) == PF_OK;
+    double den = up && down ? 2 * h : h;
+    if (!up) memcpy(rp, r0, sizeof(double) * n);
+    if (!down) memcpy(rm, r0, sizeof(double) * n);
+    if (!up && !down) degen[k] = 1;
+    for (size_t i = 0; i < n; i++) J[i * (size_t)p + (size_t)k] = (rp[i] - rm[i]) / den;
+  }
+  free(r0);
+  double s2 = res->dof > 0 ? ssr / res->dof : NAN;
+  int flat[PF_FIT_MAX_FREE] = {0};
+  if (st == PF_OK && res->dof > 0)
+    st = pf_lsq_covariance(J, n, (size_t)p, s2, 1e-9, cov, flat, &res->rank_cond);
+  for (int k = 0; k < p; k++) degen[k] |= flat[k];
+  double tq = pf_lsq_t_quantile(0.975, res->dof);
+  res->degeneracy[0] = '\0';
+  for (int k = 0; k < p; k++) {
+    struct pf_fit_param *fpp = &res->param[k];
+    snprintf(fpp->qname, sizeof fpp->qname, "%s", names[k]);
+    fpp->value = lst[k]->value;
+    fpp->lo = lst[k]->lo;
+    fpp->hi = lst[k]->hi;
+    fpp->info = info[k];
+    fpp->profile_lo = fpp->profile_hi = NAN;
+    double tol = 1e-6 * (fpp->hi - fpp->lo);
+    fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
+    fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
+    double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
+    fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
+    /* The Wald interval, clipped to the bounds (the parameter space). */
+    fpp->ci95_lo = fmax(fpp->value - tq * fpp->stderr_, fpp->lo);
+    fpp->ci95_hi = fmin(fpp->value + tq * fpp->stderr_, fpp->hi);
+    if (degen[k]) {
+      size_t len = strlen(res->degeneracy);
+      snprintf(res->degeneracy + len, sizeof res->degeneracy - len, "%s%s",
+               len ? ", " : "flat direction among: ", names[k]);
+    }
+    for (int j = 0; j < p; j++) {
+      double c = st == PF_OK ? cov[k * p + j] / sqrt(cov[k * p + k] * cov[j * p + j]) : NAN;
+      res->corr[k * p + j] = degen[k] || degen[j] ? NAN : c;
+    }
+  }
+  free(work);
+  free(J);
+  return st == PF_ERR_INVALID ? PF_OK : st;
+}
+
+/* Quality of every site at the fitted parameters. */
+enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit_data *data,
+                                  int n_data, int dense) {
+  res->n_sites = n_data;
+  for (int d = 0; d < n_data; d++) {
+    res->site[d].u_c_profile_lo = res->site[d].u_c_profile_hi = NAN;
+    enum pf_status st = site_quality(&res->fitted, &data[d], dense, &res->site[d]);
+    if (st != PF_OK) return st;
+  }
+  return PF_OK;
+}
