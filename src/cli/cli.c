@@ -73,19 +73,90 @@ void cli_print_help(const struct cli_command *cmd, FILE *f) {
     fprintf(f, "  %-28s %s\n", left, o->help);
   }
   fprintf(f, "  %-28s %s\n", "-h, --help", "show this help and exit");
+  fprintf(f, "  %-28s %s\n", "    --version", "show the version and exit");
 }
 
 #define MAX_OPTS 48
+#define ID_HELP 'h'
+#define ID_VERSION 1 /* getopt value of --version (no short letter) */
 
-int cli_parse(const struct cli_command *cmd, int argc, char **argv,
-              int (*handle)(void *user, const char *name, const char *arg),
-              void *user, int *first_arg) {
-  struct option lo[MAX_OPTS + 2];
+/* Problems of cmd's table, printed on f; returns how many. */
+static int check_table(const struct cli_command *cmd, FILE *f) {
+  int bad = 0, n = 0;
+  for (const struct cli_opt *o = cmd->opts; o->name != NULL; o++, n++) {
+    if (o->id <= 0) bad++, fprintf(f, "%s: --%s has id %d (must be > 0)\n", cmd->name, o->name, o->id);
+    if (o->short_name == 'h' || strcmp(o->name, "help") == 0 || strcmp(o->name, "version") == 0)
+      bad++, fprintf(f, "%s: --%s takes a built-in name or letter\n", cmd->name, o->name);
+    for (const struct cli_opt *p = cmd->opts; p != o; p++) {
+      if (p->id == o->id) bad++, fprintf(f, "%s: --%s and --%s share id %d\n", cmd->name, p->name, o->name, o->id);
+      if (strcmp(p->name, o->name) == 0) bad++, fprintf(f, "%s: --%s is listed twice\n", cmd->name, o->name);
+      if (o->short_name && p->short_name == o->short_name)
+        bad++, fprintf(f, "%s: -%c is listed twice\n", cmd->name, o->short_name);
+    }
+  }
+  if (n > MAX_OPTS) bad++, fprintf(f, "%s: %d options, at most %d\n", cmd->name, n, MAX_OPTS);
+  if (cmd->handle == NULL) bad++, fprintf(f, "%s: no option handler\n", cmd->name);
+  return bad;
+}
+
+int cli_check_commands(FILE *f) {
+  int bad = 0;
+  void *user = calloc(1, 1 << 20); /* zeroed room for any command's options */
+  if (user == NULL) return 1;
+  for (int i = 0; cli_commands[i] != NULL; i++) {
+    const struct cli_command *c = cli_commands[i];
+    bad += check_table(c, f);
+    /* An id no option has: the handler must refuse it, never give it
+     * another option's meaning. */
+    if (c->handle != NULL && c->handle(user, 0x7fff0000, "1") != CLI_OPT_UNHANDLED)
+      bad++, fprintf(f, "%s: the handler accepts an id of no option\n", c->name);
+  }
+  free(user);
+  return bad;
+}
+
+/* The element of argv that holds the short option letter c: the one getopt
+ * is in (argv[optind]) or has just left (argv[optind - 1]). */
+static const char *short_origin(int argc, char **argv, int c) {
+  for (int k = optind; k >= optind - 1 && k >= 1; k--)
+    if (k < argc && argv[k][0] == '-' && argv[k][1] != '-' && strchr(argv[k] + 1, c))
+      return argv[k];
+  return NULL;
+}
+
+/* The usage error of a bad option: names the option itself (-b of
+ * -beat.csv, --nope of --nope=1) and hints at './' for a file name that
+ * starts with '-'. */
+static int bad_option(const struct cli_command *cmd, int argc, char **argv, int missing) {
+  if (optopt > 0 && optopt < 256 && optopt != ID_VERSION) {
+    const char *in = short_origin(argc, argv, optopt);
+    if (missing) return cli_usage_error(cmd, "option '-%c' needs an argument", optopt);
+    if (in != NULL && strlen(in) > 2)
+      return cli_usage_error(cmd, "unknown option '-%c' in '%s' (a file name that starts "
+                             "with '-' is written ./%s, or after --)", optopt, in, in);
+    return cli_usage_error(cmd, "unknown option '-%c'", optopt);
+  }
+  const char *arg = optind >= 1 && optind <= argc ? argv[optind - 1] : "?";
+  char name[128];
+  size_t len = strcspn(arg, "=");
+  snprintf(name, sizeof name, "%.*s", (int)(len < 100 ? len : 100), arg);
+  if (missing) return cli_usage_error(cmd, "option '%s' needs an argument", name);
+  if (optopt >= 256 || optopt == ID_VERSION)
+    return cli_usage_error(cmd, "option '%s' takes no argument", name);
+  return cli_usage_error(cmd, "unknown option '%s'", name);
+}
+
+int cli_parse(const struct cli_command *cmd, int argc, char **argv, void *user,
+              int *first_arg) {
+  struct option lo[MAX_OPTS + 3];
   char shorts[3 * MAX_OPTS + 4] = ":h";
+  if (check_table(cmd, stderr) != 0) {
+    cli_error("internal error: the option table of '%s' is malformed", cmd->name);
+    return CLI_EXIT_RUNTIME;
+  }
   int n = 0;
-  for (const struct cli_opt *o = cmd->opts; o->name != NULL && n < MAX_OPTS; o++, n++) {
-    lo[n] = (struct option){o->name, o->arg ? required_argument : no_argument,
-                            NULL, 256 + n};
+  for (const struct cli_opt *o = cmd->opts; o->name != NULL; o++, n++) {
+    lo[n] = (struct option){o->name, o->arg ? required_argument : no_argument, NULL, 256 + n};
     if (o->short_name) {
       size_t len = strlen(shorts);
       shorts[len] = (char)o->short_name;
@@ -93,20 +164,22 @@ int cli_parse(const struct cli_command *cmd, int argc, char **argv,
       shorts[len + 2] = '\0';
     }
   }
-  lo[n++] = (struct option){"help", no_argument, NULL, 'h'};
+  lo[n++] = (struct option){"help", no_argument, NULL, ID_HELP};
+  lo[n++] = (struct option){"version", no_argument, NULL, ID_VERSION};
   lo[n] = (struct option){NULL, 0, NULL, 0};
   optind = 1;
   opterr = 0;
-  int c;
+  int c, version = 0;
   while ((c = getopt_long(argc, argv, shorts, lo, NULL)) != -1) {
-    if (c == 'h') {
+    if (c == ID_HELP) {
       cli_print_help(cmd, stdout);
       return CLI_EXIT_OK;
     }
-    if (c == '?')
-      return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
-    if (c == ':')
-      return cli_usage_error(cmd, "option '%s' needs an argument", argv[optind - 1]);
+    if (c == ID_VERSION) {
+      version = 1;
+      continue;
+    }
+    if (c == '?' || c == ':') return bad_option(cmd, argc, argv, c == ':');
     const struct cli_opt *o = NULL;
     if (c >= 256) {
       o = &cmd->opts[c - 256];
@@ -114,9 +187,19 @@ int cli_parse(const struct cli_command *cmd, int argc, char **argv,
       for (const struct cli_opt *p = cmd->opts; p->name != NULL; p++)
         if (p->short_name == c) o = p;
     }
-    if (o == NULL) return cli_usage_error(cmd, "unknown option");
-    int r = handle(user, o->name, optarg);
+    if (o == NULL) return bad_option(cmd, argc, argv, 0);
+    int r = cmd->handle(user, o->id, optarg);
+    if (r == CLI_OPT_UNHANDLED) {
+      cli_error("internal error: option --%s of '%s' has no handler", o->name, cmd->name);
+      return CLI_EXIT_RUNTIME;
+    }
     if (r != 0) return r;
+  }
+  if (version) {
+    if (optind < argc)
+      return cli_usage_error(cmd, "--version takes no other argument, got '%s'", argv[optind]);
+    printf("pulsefit %s\n", PF_VERSION);
+    return CLI_EXIT_OK;
   }
   *first_arg = optind;
   return -1;

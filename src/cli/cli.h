@@ -22,13 +22,31 @@ enum cli_exit {
   CLI_EXIT_INTERRUPTED = 130 /* stopped by SIGINT or SIGTERM */
 };
 
-/* One option of a command. */
+/* One option of a command. id is the command's own enum value (> 0, unique
+ * in the table); the handler switches on it. */
 struct cli_opt {
+  int id;             /* what the handler switches on; 0 ends the table */
   const char *name;   /* long name without dashes */
   int short_name;     /* single letter, or 0 */
   const char *arg;    /* argument placeholder, NULL for a flag */
   const char *help;   /* one line */
 };
+
+/* The end of an option table. */
+#define CLI_OPT_END {0, NULL, 0, NULL, NULL}
+
+/* What a handler returns for an id it has no case for. cli_parse turns it
+ * into a loud internal error (exit 1), so an option can never fall through
+ * into another one's meaning. */
+#define CLI_OPT_UNHANDLED (-1)
+
+/* A command's option handler: sets the option `id` (of the command's table)
+ * from arg (NULL for a flag). Returns 0 to accept, an exit code after a
+ * usage error, or CLI_OPT_UNHANDLED. Write it as
+ *   switch ((enum my_opt)id) { case ...: ...; return 0; }
+ *   return CLI_OPT_UNHANDLED;
+ * with no default, so -Wswitch (an error here) names a forgotten case. */
+typedef int (*cli_handler)(void *user, int id, const char *arg);
 
 /* One subcommand. */
 struct cli_command {
@@ -36,7 +54,8 @@ struct cli_command {
   const char *summary;              /* one line for `pulsefit --help` */
   const char *usage;                /* the synopsis after "pulsefit NAME" */
   const char *description;          /* a paragraph for --help and the man page */
-  const struct cli_opt *opts;       /* terminated by {NULL} */
+  const struct cli_opt *opts;       /* terminated by CLI_OPT_END */
+  cli_handler handle;               /* sets one option of opts */
   int (*run)(int argc, char **argv);/* argv[0] is the command name */
 };
 
@@ -59,13 +78,19 @@ int cli_fail(enum pf_status st, const struct pf_error *err);
 /* Prints the --help text of cmd to f. */
 void cli_print_help(const struct cli_command *cmd, FILE *f);
 
-/* Parses argv with cmd's option table. Calls handle(user, long name, optarg)
- * for each option (returns 0 to accept, or an exit code); handles --help.
+/* Parses argv with cmd's option table. Calls cmd->handle(user, id, optarg)
+ * for each option; handles --help and --version (which takes no other
+ * argument). A handler that returns CLI_OPT_UNHANDLED, or a malformed table
+ * (id 0 or repeated, a name or letter twice), is an internal error (exit 1).
  * On return *first_arg is the index of the first positional argument.
  * Returns -1 to go on, or an exit code to return (0 after --help). */
-int cli_parse(const struct cli_command *cmd, int argc, char **argv,
-              int (*handle)(void *user, const char *name, const char *arg),
-              void *user, int *first_arg);
+int cli_parse(const struct cli_command *cmd, int argc, char **argv, void *user,
+              int *first_arg);
+
+/* Checks every command's table and that its handler refuses an id of no
+ * option (the hidden `pulsefit --check-options`, run by the tests). Prints
+ * each problem; returns the number found. */
+int cli_check_commands(FILE *f);
 
 /* Parses "NUMBER[UNIT]" (e.g. "1", "500ms", "2 s") of dimension dim; a
  * bare number is in default_unit. Returns 0 on success. */

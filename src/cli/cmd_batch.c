@@ -23,23 +23,26 @@
 #include "io/hash.h"
 #include "io/output.h"
 
+enum batch_opt { BO_PARAMS = 1, BO_OUTPUT, BO_PATTERN, BO_RECURSIVE, BO_MANIFEST, BO_SUMMARY, BO_NO_SUMMARY, BO_PAIR_PARAMS, BO_JOBS, BO_RESUME, BO_SHARD, BO_QUIET };
+
 static const struct cli_opt batch_opts[] = {
-    {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
-    {"output", 'o', "DIR", "output directory (created, with its parents, if missing); required"},
-    {"pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
-    {"recursive", 'r', NULL, "descend into subdirectories"},
-    {"manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
-    {"summary", 0, "FILE", "SphygmoCor summary export: patient ids, brachial SBP/DBP (repeatable)"},
-    {"no-summary", 0, NULL, "do not read the summary exports found in DIR (--summary still is)"},
-    {"pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
-    {"jobs", 'j', "N", "worker threads (default: the number of cores)"},
-    {"resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
-    {"shard", 0, "K/N", "fit only the K-th of N deterministic shards (pulsefit merge joins them)"},
+    {BO_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
+    {BO_OUTPUT, "output", 'o', "DIR", "output directory (created, with its parents, if missing); required"},
+    {BO_PATTERN, "pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
+    {BO_RECURSIVE, "recursive", 'r', NULL, "descend into subdirectories"},
+    {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
+    {BO_SUMMARY, "summary", 0, "FILE", "SphygmoCor summary export: patient ids, brachial SBP/DBP (repeatable)"},
+    {BO_NO_SUMMARY, "no-summary", 0, NULL, "do not read the summary exports found in DIR (--summary still is)"},
+    {BO_PAIR_PARAMS, "pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
+    {BO_JOBS, "jobs", 'j', "N", "worker threads (default: the number of cores)"},
+    {BO_RESUME, "resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
+    {BO_SHARD, "shard", 0, "K/N", "fit only the K-th of N deterministic shards (pulsefit merge joins them)"},
     CLI_FIT_OPTS,
-    {"quiet", 'q', NULL, "print nothing but errors (no progress)"},
-    {NULL, 0, NULL, NULL}};
+    {BO_QUIET, "quiet", 'q', NULL, "print nothing but errors (no progress)"},
+    CLI_OPT_END};
 
 static int run_batch(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_batch = {
     "batch", "fit every recording of a directory or manifest, in parallel",
@@ -54,7 +57,7 @@ const struct cli_command cmd_batch = {
     "Exit status 0 when every input was fitted, 4 when some failed (their rows\n"
     "say why) or a summary export could not be read, 130 when interrupted (the\n"
     "summary holds what was done).",
-    batch_opts, run_batch};
+    batch_opts, handle, run_batch};
 
 #define BATCH_MAX_SUMMARY 16 /* --summary files */
 #define BATCH_BAD_KEPT 8     /* unreadable summary exports named in summary.json */
@@ -104,30 +107,28 @@ static int parse_shard(struct batch_args *a, const char *arg) {
   return 0;
 }
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct batch_args *a = user;
-  if (strcmp(name, "params") == 0) a->params = arg;
-  else if (strcmp(name, "pair-params") == 0) a->pair_params = arg;
-  else if (strcmp(name, "output") == 0) a->outdir = arg;
-  else if (strcmp(name, "pattern") == 0) a->pattern = arg;
-  else if (strcmp(name, "manifest") == 0) a->manifest = arg;
-  else if (strcmp(name, "no-summary") == 0) a->no_summary = 1;
-  else if (strcmp(name, "summary") == 0) {
-    if (a->n_summary == BATCH_MAX_SUMMARY)
-      return cli_usage_error(&cmd_batch, "at most %d --summary files", BATCH_MAX_SUMMARY);
-    a->summary[a->n_summary++] = arg;
+  switch ((enum batch_opt)id) {
+    case BO_PARAMS: a->params = arg; return 0;
+    case BO_PAIR_PARAMS: a->pair_params = arg; return 0;
+    case BO_OUTPUT: a->outdir = arg; return 0;
+    case BO_PATTERN: a->pattern = arg; return 0;
+    case BO_MANIFEST: a->manifest = arg; return 0;
+    case BO_NO_SUMMARY: a->no_summary = 1; return 0;
+    case BO_SUMMARY:
+      if (a->n_summary == BATCH_MAX_SUMMARY)
+        return cli_usage_error(&cmd_batch, "at most %d --summary files", BATCH_MAX_SUMMARY);
+      a->summary[a->n_summary++] = arg;
+      return 0;
+    case BO_RECURSIVE: a->recursive = 1; return 0;
+    case BO_RESUME: a->resume = 1; return 0;
+    case BO_QUIET: a->quiet = 1; return 0;
+    case BO_JOBS: return parse_count_opt("jobs", arg, 1, &a->jobs);
+    case BO_SHARD: return parse_shard(a, arg);
   }
-  else if (strcmp(name, "recursive") == 0) a->recursive = 1;
-  else if (strcmp(name, "resume") == 0) a->resume = 1;
-  else if (strcmp(name, "quiet") == 0) a->quiet = 1;
-  else if (strcmp(name, "jobs") == 0) return parse_count_opt(name, arg, 1, &a->jobs);
-  else if (strcmp(name, "shard") == 0) return parse_shard(a, arg);
-  else {
-    const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
-    int r = cli_fit_opt(&cmd_batch, &t, name, arg);
-    return r < 0 ? cli_usage_error(&cmd_batch, "unknown option --%s", name) : r;
-  }
-  return 0;
+  const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
+  return cli_fit_opt(&cmd_batch, &t, id, arg);
 }
 
 /* Everything the workers share. */
@@ -644,7 +645,7 @@ static int run_batch(int argc, char **argv) {
   pf_read_opts_init(&a.ro);
   a.resample_hz = -1;
   a.plot_fmt = PF_PLOT_PNG;
-  int first, r = cli_parse(&cmd_batch, argc, argv, handle, &a, &first);
+  int first, r = cli_parse(&cmd_batch, argc, argv, &a, &first);
   if (r >= 0) return r;
   if ((r = check_args(&a, argc - first)) >= 0) return r;
   struct batch_ctx c = {.a = &a};

@@ -10,12 +10,16 @@
 #include "io/output.h"
 #include "pulsefit/params.h"
 
+enum derive_opt { DO_FORMAT = 1, DO_OUTPUT, DO_QUIET };
+
 static const struct cli_opt derive_opts[] = {
-    {"format", 0, "table|json", "output format (default table)"},
-    {"output", 'o', "FILE", "write to FILE (default: stdout)"},
-    {NULL, 0, NULL, NULL}};
+    {DO_FORMAT, "format", 0, "table|json", "output format (default table)"},
+    {DO_OUTPUT, "output", 'o', "FILE", "write to FILE (default: stdout)"},
+{DO_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
+    CLI_OPT_END};
 
 static int run_derive(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_derive = {
     "derive", "print the derived quantities of every term (Table 2)",
@@ -23,7 +27,7 @@ const struct cli_command cmd_derive = {
     "Prints mu_b, C_1, E, u_a, u_b, u_ref, u_0, P_0, De_b, U_b, U_c, k, beta,\n"
     "zeta, eps_b, the front arrival time z/u_b and the oscillation rate\n"
     "eps_b/(2 t_b) of each term. For fits/paper-*.ini these are Table 2.",
-    derive_opts, run_derive};
+    derive_opts, handle, run_derive};
 
 /* One row of the table. */
 struct quantity {
@@ -71,20 +75,24 @@ static double get(const struct pf_term_derived *d, const struct quantity *q) {
 struct derive_args {
   int json;            /* --format json */
   const char *output;  /* -o */
+  int quiet;           /* -q */
 };
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct derive_args *a = user;
-  if (strcmp(name, "output") == 0) a->output = arg;
-  if (strcmp(name, "format") == 0) {
-    if (strcmp(arg, "json") == 0)
-      a->json = 1;
-    else if (strcmp(arg, "table") == 0)
-      a->json = 0;
-    else
-      return cli_usage_error(&cmd_derive, "--format is table or json, not '%s'", arg);
+  switch ((enum derive_opt)id) {
+    case DO_OUTPUT: a->output = arg; return 0;
+    case DO_QUIET: a->quiet = 1; return 0;
+    case DO_FORMAT:
+      if (strcmp(arg, "json") == 0)
+        a->json = 1;
+      else if (strcmp(arg, "table") == 0)
+        a->json = 0;
+      else
+        return cli_usage_error(&cmd_derive, "--format is table or json, not '%s'", arg);
+      return 0;
   }
-  return 0;
+  return CLI_OPT_UNHANDLED;
 }
 
 static void write_table(FILE *f, const struct pf_params *p,
@@ -153,8 +161,8 @@ static int write_all(const struct derive_args *a, const struct pf_params *p,
 }
 
 static int run_derive(int argc, char **argv) {
-  struct derive_args a = {0, NULL};
-  int first, r = cli_parse(&cmd_derive, argc, argv, handle, &a, &first);
+  struct derive_args a = {0, NULL, 0};
+  int first, r = cli_parse(&cmd_derive, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
     return cli_usage_error(&cmd_derive, "expected one parameter file, got %d",

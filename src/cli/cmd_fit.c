@@ -13,14 +13,17 @@
 #include "report/fit_output.h"
 #include "pulsefit/waveform.h"
 
+enum fit_opt { FIT_PARAMS = 1, FIT_OUTPUT, FIT_QUIET };
+
 static const struct cli_opt fit_opts[] = {
-    {"params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
-    {"output", 'o', "DIR", "output directory (created if missing); required"},
+    {FIT_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
+    {FIT_OUTPUT, "output", 'o', "DIR", "output directory (created if missing); required"},
     CLI_FIT_OPTS,
-    {"quiet", 'q', NULL, "print nothing but errors"},
-    {NULL, 0, NULL, NULL}};
+    {FIT_QUIET, "quiet", 'q', NULL, "print nothing but errors"},
+    CLI_OPT_END};
 
 static int run_fit(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_fit = {
     "fit", "fit the model to a recording or an aortic-radial pair",
@@ -32,7 +35,7 @@ const struct cli_command cmd_fit = {
     "OUTDIR/STEM.json, STEM.ini, STEM.residuals.csv and STEM.png.\n"
     "Exit status 0 ok, 3 invalid input, 4 not converged or not fittable\n"
     "(the report is still written).",
-    fit_opts, run_fit};
+    fit_opts, handle, run_fit};
 
 /* Options of one run. */
 struct fit_args {
@@ -44,17 +47,15 @@ struct fit_args {
   int quiet;                     /* --quiet */
 };
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct fit_args *a = user;
-  if (strcmp(name, "params") == 0) a->params = arg;
-  else if (strcmp(name, "output") == 0) a->outdir = arg;
-  else if (strcmp(name, "quiet") == 0) a->quiet = 1;
-  else {
-    const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
-    int r = cli_fit_opt(&cmd_fit, &t, name, arg);
-    return r < 0 ? cli_usage_error(&cmd_fit, "unknown option --%s", name) : r;
+  switch ((enum fit_opt)id) {
+    case FIT_PARAMS: a->params = arg; return 0;
+    case FIT_OUTPUT: a->outdir = arg; return 0;
+    case FIT_QUIET: a->quiet = 1; return 0;
   }
-  return 0;
+  const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
+  return cli_fit_opt(&cmd_fit, &t, id, arg);
 }
 
 /* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */
@@ -158,7 +159,7 @@ static int run_fit(int argc, char **argv) {
   pf_read_opts_init(&a.ro);
   a.resample_hz = -1;
   a.plot_fmt = PF_PLOT_PNG;
-  int first, r = cli_parse(&cmd_fit, argc, argv, handle, &a, &first);
+  int first, r = cli_parse(&cmd_fit, argc, argv, &a, &first);
   if (r >= 0) return r;
   int n = argc - first;
   if (a.params == NULL) return cli_usage_error(&cmd_fit, "--params FILE is required");

@@ -17,18 +17,21 @@
 #include "io/jsonread.h"
 #include "io/output.h"
 
+enum index_opt { IX_OUTPUT = 1, IX_FORMAT, IX_PLOT, IX_MAX_RMSE_MMHG, IX_MAX_DENSE_DEV_MMHG, IX_MAX_CI_REL_WIDTH, IX_INCLUDE_POOR, IX_QUIET };
+
 static const struct cli_opt index_opts[] = {
-    {"output", 'o', "FILE", "the table ('-' = stdout; default OUTDIR/index.csv or index.json)"},
-    {"format", 0, "csv|json", "table format (default csv, json when FILE ends in .json)"},
-    {"plot", 0, "FILE.png", "picture: u_c histogram per site and u_c against AIx (.png or .svg)"},
-    {"max-rmse-mmhg", 0, "X", "poor when the site's RMSE exceeds X mmHg (default 1.0)"},
-    {"max-dense-dev-mmhg", 0, "X", "poor when the dense-grid deviation exceeds X mmHg (default 2.0)"},
-    {"max-ci-rel-width", 0, "X", "poor when the 95% CI of u_c is wider than X |u_c| (default 1.0)"},
-    {"include-poor", 0, NULL, "count poor rows in the cohort statistics and the histogram"},
-    {"quiet", 'q', NULL, "no cohort summary"},
-    {NULL, 0, NULL, NULL}};
+    {IX_OUTPUT, "output", 'o', "FILE", "the table ('-' = stdout; default OUTDIR/index.csv or index.json)"},
+    {IX_FORMAT, "format", 0, "csv|json", "table format (default csv, json when FILE ends in .json)"},
+    {IX_PLOT, "plot", 0, "FILE.png", "picture: u_c histogram per site and u_c against AIx (.png or .svg)"},
+    {IX_MAX_RMSE_MMHG, "max-rmse-mmhg", 0, "X", "poor when the site's RMSE exceeds X mmHg (default 1.0)"},
+    {IX_MAX_DENSE_DEV_MMHG, "max-dense-dev-mmhg", 0, "X", "poor when the dense-grid deviation exceeds X mmHg (default 2.0)"},
+    {IX_MAX_CI_REL_WIDTH, "max-ci-rel-width", 0, "X", "poor when the 95% CI of u_c is wider than X |u_c| (default 1.0)"},
+    {IX_INCLUDE_POOR, "include-poor", 0, NULL, "count poor rows in the cohort statistics and the histogram"},
+    {IX_QUIET, "quiet", 'q', NULL, "no cohort summary"},
+    CLI_OPT_END};
 
 static int run_index(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_index = {
     "index", "the clinical u_c table of a batch output, with a cohort summary",
@@ -41,7 +44,7 @@ const struct cli_command cmd_index = {
     "of a SphygmoCor summary export. Prints the cohort summary per site (n,\n"
     "median and IQR of u_c over the ok rows, shares ok/poor/failed).\n"
     "u_c is a research index, not a validated diagnostic.",
-    index_opts, run_index};
+    index_opts, handle, run_index};
 
 /* Options. */
 struct index_args {
@@ -62,21 +65,25 @@ static int parse_limit(const char *name, const char *arg, double *out) {
   return 0;
 }
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct index_args *a = user;
-  if (strcmp(name, "output") == 0) a->output = arg;
-  else if (strcmp(name, "plot") == 0) a->plot = arg;
-  else if (strcmp(name, "include-poor") == 0) a->include_poor = 1;
-  else if (strcmp(name, "quiet") == 0) a->quiet = 1;
-  else if (strcmp(name, "format") == 0) {
-    if (strcmp(arg, "csv") != 0 && strcmp(arg, "json") != 0)
-      return cli_usage_error(&cmd_index, "--format is csv or json, not '%s'", arg);
-    a->json = strcmp(arg, "json") == 0;
-    a->format_given = 1;
-  } else if (strcmp(name, "max-rmse-mmhg") == 0) return parse_limit(name, arg, &a->lim.max_rmse_mmhg);
-  else if (strcmp(name, "max-dense-dev-mmhg") == 0) return parse_limit(name, arg, &a->lim.max_dense_dev_mmhg);
-  else return parse_limit(name, arg, &a->lim.max_ci_rel_width);
-  return 0;
+  switch ((enum index_opt)id) {
+    case IX_OUTPUT: a->output = arg; return 0;
+    case IX_PLOT: a->plot = arg; return 0;
+    case IX_INCLUDE_POOR: a->include_poor = 1; return 0;
+    case IX_QUIET: a->quiet = 1; return 0;
+    case IX_FORMAT:
+      if (strcmp(arg, "csv") != 0 && strcmp(arg, "json") != 0)
+        return cli_usage_error(&cmd_index, "--format is csv or json, not '%s'", arg);
+      a->json = strcmp(arg, "json") == 0;
+      a->format_given = 1;
+      return 0;
+    case IX_MAX_RMSE_MMHG: return parse_limit("max-rmse-mmhg", arg, &a->lim.max_rmse_mmhg);
+    case IX_MAX_DENSE_DEV_MMHG:
+      return parse_limit("max-dense-dev-mmhg", arg, &a->lim.max_dense_dev_mmhg);
+    case IX_MAX_CI_REL_WIDTH: return parse_limit("max-ci-rel-width", arg, &a->lim.max_ci_rel_width);
+  }
+  return CLI_OPT_UNHANDLED;
 }
 
 /* A column of the table: text or number; src is the summary column after
@@ -461,7 +468,7 @@ static int check_args(struct index_args *a, int n_pos) {
 static int run_index(int argc, char **argv) {
   struct index_args a = {0};
   pf_uc_limits_init(&a.lim);
-  int first, rc = cli_parse(&cmd_index, argc, argv, handle, &a, &first);
+  int first, rc = cli_parse(&cmd_index, argc, argv, &a, &first);
   if (rc >= 0) return rc;
   if ((rc = check_args(&a, argc - first)) >= 0) return rc;
   a.outdir = argv[first];

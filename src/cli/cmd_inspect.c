@@ -12,22 +12,26 @@
 #include "io/output.h"
 #include "pulsefit/waveform.h"
 
+enum inspect_opt { IO_FORMAT = 1, IO_INPUT_FORMAT, IO_SIGNAL, IO_RATE, IO_TIME_COL, IO_PRESSURE_COL, IO_FROM, IO_TO, IO_BEAT_OUT, IO_QUIET };
+
 static const struct cli_opt inspect_opts[] = {
-    {"format", 0, "table|json|FMT", "output table (default) or json; an input "
+    {IO_FORMAT, "format", 0, "table|json|FMT", "output table (default) or json; an input "
                                     "format name forces that input format"},
-    {"input-format", 0, "FMT", "force the input format: csv, sphygmocor-pwa, "
+    {IO_INPUT_FORMAT, "input-format", 0, "FMT", "force the input format: csv, sphygmocor-pwa, "
                                "sphygmocor-summary, wfdb (default auto)"},
-    {"signal", 0, "NAME", "WFDB signal (ABP) or SphygmoCor radial|aortic|"
+    {IO_SIGNAL, "signal", 0, "NAME", "WFDB signal (ABP) or SphygmoCor radial|aortic|"
                           "radial-avg|aortic-avg"},
-    {"rate", 0, "HZ", "sampling rate of a file without a time column"},
-    {"time-col", 0, "COL", "CSV time column, by name or 1-based number"},
-    {"pressure-col", 0, "COL", "CSV pressure column, by name or number"},
-    {"from", 0, "S", "start of the window, s from the record start"},
-    {"to", 0, "S", "end of the window, s"},
-    {"beat-out", 0, "FILE.csv", "write the representative beat (time_s,pressure_mmHg)"},
-    {NULL, 0, NULL, NULL}};
+    {IO_RATE, "rate", 0, "HZ", "sampling rate of a file without a time column"},
+    {IO_TIME_COL, "time-col", 0, "COL", "CSV time column, by name or 1-based number"},
+    {IO_PRESSURE_COL, "pressure-col", 0, "COL", "CSV pressure column, by name or number"},
+    {IO_FROM, "from", 0, "S", "start of the window, s from the record start"},
+    {IO_TO, "to", 0, "S", "end of the window, s"},
+    {IO_BEAT_OUT, "beat-out", 0, "FILE.csv", "write the representative beat (time_s,pressure_mmHg)"},
+{IO_QUIET, "quiet", 'q', NULL, "no warnings on stderr (the report still lists them)"},
+    CLI_OPT_END};
 
 static int run_inspect(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_inspect = {
     "inspect", "read a recording: format, beats, pulse indices, warnings",
@@ -37,13 +41,14 @@ const struct cli_command cmd_inspect = {
     "foot), rejects ectopic beats (length outside 0.6-1.5 x median), averages\n"
     "the rest into one beat and prints its indices (SBP, DBP, PP, MAP, HR,\n"
     "notch, ED, P1, P2, AP, AIx, AIx@75). Exit 3 on invalid input.",
-    inspect_opts, run_inspect};
+    inspect_opts, handle, run_inspect};
 
 /* Options of one run. */
 struct inspect_args {
   struct pf_read_opts ro;  /* reader options */
   int json;                /* --format json */
   const char *beat_out;    /* --beat-out */
+  int quiet;               /* -q */
 };
 
 /* Parses a time option ("2", "500ms") into *out seconds. */
@@ -62,23 +67,27 @@ static int format_opt(struct inspect_args *a, const char *arg, int input_only) {
   return 0;
 }
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct inspect_args *a = user;
-  if (strcmp(name, "format") == 0) return format_opt(a, arg, 0);
-  if (strcmp(name, "input-format") == 0) return format_opt(a, arg, 1);
-  if (strcmp(name, "signal") == 0) a->ro.signal = arg;
-  if (strcmp(name, "time-col") == 0) a->ro.time_col = arg;
-  if (strcmp(name, "pressure-col") == 0) a->ro.pressure_col = arg;
-  if (strcmp(name, "beat-out") == 0) a->beat_out = arg;
-  if (strcmp(name, "from") == 0) return time_opt(name, arg, &a->ro.from_s);
-  if (strcmp(name, "to") == 0) return time_opt(name, arg, &a->ro.to_s);
-  if (strcmp(name, "rate") == 0) {
-    char *end = NULL;
-    a->ro.rate_hz = strtod(arg, &end);
-    if (end == arg || *end != '\0' || !(a->ro.rate_hz > 0) || !isfinite(a->ro.rate_hz))
-      return cli_usage_error(&cmd_inspect, "--rate needs a rate in Hz > 0, got '%s'", arg);
+  switch ((enum inspect_opt)id) {
+    case IO_FORMAT: return format_opt(a, arg, 0);
+    case IO_INPUT_FORMAT: return format_opt(a, arg, 1);
+    case IO_SIGNAL: a->ro.signal = arg; return 0;
+    case IO_TIME_COL: a->ro.time_col = arg; return 0;
+    case IO_PRESSURE_COL: a->ro.pressure_col = arg; return 0;
+    case IO_BEAT_OUT: a->beat_out = arg; return 0;
+    case IO_QUIET: a->quiet = 1; return 0;
+    case IO_FROM: return time_opt("from", arg, &a->ro.from_s);
+    case IO_TO: return time_opt("to", arg, &a->ro.to_s);
+    case IO_RATE: {
+      char *end = NULL;
+      a->ro.rate_hz = strtod(arg, &end);
+      if (end == arg || *end != '\0' || !(a->ro.rate_hz > 0) || !isfinite(a->ro.rate_hz))
+        return cli_usage_error(&cmd_inspect, "--rate needs a rate in Hz > 0, got '%s'", arg);
+      return 0;
+    }
   }
-  return 0;
+  return CLI_OPT_UNHANDLED;
 }
 
 /* ---- table ---------------------------------------------------------- */
@@ -276,7 +285,7 @@ static int inspect_wave(const struct inspect_args *a, const char *path) {
     cli_fail(st, &err);
     return CLI_EXIT_RUNTIME;
   }
-  for (int i = 0; i < rep.n_warnings; i++) cli_warn("%s: %s", path, rep.warning[i]);
+  for (int i = 0; i < rep.n_warnings && !a->quiet; i++) cli_warn("%s: %s", path, rep.warning[i]);
   if (a->json) return print_json(path, &rep, &ix);
   table_report(stdout, path, &rep);
   table_indices(stdout, &ix);
@@ -288,7 +297,7 @@ static int run_inspect(int argc, char **argv) {
   struct inspect_args a;
   memset(&a, 0, sizeof a);
   pf_read_opts_init(&a.ro);
-  int first, r = cli_parse(&cmd_inspect, argc, argv, handle, &a, &first);
+  int first, r = cli_parse(&cmd_inspect, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
     return cli_usage_error(&cmd_inspect, "expected one recording, got %d", argc - first);

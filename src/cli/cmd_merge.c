@@ -18,14 +18,17 @@
 #include "io/jsonread.h"
 #include "io/output.h"
 
+enum merge_opt { MG_OUTPUT = 1, MG_MOVE, MG_PARTIAL, MG_QUIET };
+
 static const struct cli_opt merge_opts[] = {
-    {"output", 'o', "DIR", "the merged output directory (created, with its parents, if missing); required"},
-    {"move", 0, NULL, "move the per-id directories instead of copying (consumes the inputs)"},
-    {"partial", 0, NULL, "merge even when some shards of K/N are missing"},
-    {"quiet", 'q', NULL, "print nothing but errors"},
-    {NULL, 0, NULL, NULL}};
+    {MG_OUTPUT, "output", 'o', "DIR", "the merged output directory (created, with its parents, if missing); required"},
+    {MG_MOVE, "move", 0, NULL, "move the per-id directories instead of copying (consumes the inputs)"},
+    {MG_PARTIAL, "partial", 0, NULL, "merge even when some shards of K/N are missing"},
+    {MG_QUIET, "quiet", 'q', NULL, "print nothing but errors"},
+    CLI_OPT_END};
 
 static int run_merge(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_merge = {
     "merge", "join the outputs of sharded batch runs into one",
@@ -39,7 +42,7 @@ const struct cli_command cmd_merge = {
     "other summary exports are refused). Exit status 0 when every input is ok,\n"
     "4 when some failed, a shard was interrupted or a summary export could not\n"
     "be read.",
-    merge_opts, run_merge};
+    merge_opts, handle, run_merge};
 
 /* Options. */
 struct merge_args {
@@ -47,13 +50,15 @@ struct merge_args {
   int move, partial, quiet; /* flags */
 };
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct merge_args *a = user;
-  if (strcmp(name, "output") == 0) a->out = arg;
-  else if (strcmp(name, "move") == 0) a->move = 1;
-  else if (strcmp(name, "partial") == 0) a->partial = 1;
-  else a->quiet = 1;
-  return 0;
+  switch ((enum merge_opt)id) {
+    case MG_OUTPUT: a->out = arg; return 0;
+    case MG_MOVE: a->move = 1; return 0;
+    case MG_PARTIAL: a->partial = 1; return 0;
+    case MG_QUIET: a->quiet = 1; return 0;
+  }
+  return CLI_OPT_UNHANDLED;
 }
 
 /* One input directory, from its summary.json. */
@@ -286,7 +291,7 @@ static int merge(const struct merge_args *a, char **dirs, int m) {
 
 static int run_merge(int argc, char **argv) {
   struct merge_args a = {0};
-  int first, rc = cli_parse(&cmd_merge, argc, argv, handle, &a, &first);
+  int first, rc = cli_parse(&cmd_merge, argc, argv, &a, &first);
   if (rc >= 0) return rc;
   if (a.out == NULL) return cli_usage_error(&cmd_merge, "-o OUT is required");
   if (argc - first < 1) return cli_usage_error(&cmd_merge, "expected one or more batch outputs");

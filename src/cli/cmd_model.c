@@ -13,18 +13,22 @@
 #include "report/plot.h"
 #include "vary.h"
 
+enum model_opt { MO_SITE = 1, MO_T_END, MO_DT, MO_OUTPUT, MO_SUMMARY, MO_VARY, MO_PLOT, MO_QUANTITY, MO_QUIET };
+
 static const struct cli_opt model_opts[] = {
-    {"site", 0, "NAME", "site to evaluate (default: the only site)"},
-    {"t-end", 0, "S", "end time, s unless a unit is given (default 1 s)"},
-    {"dt", 0, "S", "time step, s unless a unit is given (default 1 ms)"},
-    {"output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
-    {"summary", 0, NULL, "print a short summary of the curve on stderr"},
-    {"vary", 0, "NAME=LIST", "one run per value, e.g. radial.u_c=4,5,8m/s or F.q=2,4"},
-    {"plot", 0, "FILE", "draw the curve(s) into FILE.png or FILE.svg"},
-    {"quantity", 0, "Q", "what --plot draws: P (default), u, tau_s or R"},
-    {NULL, 0, NULL, NULL}};
+    {MO_SITE, "site", 0, "NAME", "site to evaluate (default: the only site)"},
+    {MO_T_END, "t-end", 0, "S", "end time, s unless a unit is given (default 1 s)"},
+    {MO_DT, "dt", 0, "S", "time step, s unless a unit is given (default 1 ms)"},
+    {MO_OUTPUT, "output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
+    {MO_SUMMARY, "summary", 0, NULL, "print a short summary of the curve on stderr"},
+    {MO_VARY, "vary", 0, "NAME=LIST", "one run per value, e.g. radial.u_c=4,5,8m/s or F.q=2,4"},
+    {MO_PLOT, "plot", 0, "FILE", "draw the curve(s) into FILE.png or FILE.svg"},
+    {MO_QUANTITY, "quantity", 0, "Q", "what --plot draws: P (default), u, tau_s or R"},
+{MO_QUIET, "quiet", 'q', NULL, "no warnings (the CSV and --summary are unchanged)"},
+    CLI_OPT_END};
 
 static int run_model(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_model = {
     "model", "evaluate the forward model of a parameter file",
@@ -40,7 +44,7 @@ const struct cli_command cmd_model = {
     "--plot draws the chosen --quantity: for P, the pressure with P_s + P_ref,\n"
     "its flow parts (P_c, -P_b) and the flow pulse with each term below; for a\n"
     "sweep, one labelled curve per value (and, for P, P - (P_s + P_ref)).",
-    model_opts, run_model};
+    model_opts, handle, run_model};
 
 /* Options of one run. */
 struct model_args {
@@ -52,41 +56,42 @@ struct model_args {
   const char *vary;    /* --vary spec, NULL = one evaluation */
   const char *plot;    /* --plot FILE, NULL = no plot */
   int quantity;        /* --quantity, enum quantity */
+  int quiet;           /* -q */
 };
 
-static int handle_plot(struct model_args *a, const char *name, const char *arg) {
-  if (strcmp(name, "plot") == 0) {
-    if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
-      return cli_usage_error(&cmd_model, "--plot needs a .png or .svg file, got '%s'", arg);
-    a->plot = arg;
-  }
-  if (strcmp(name, "quantity") == 0) {
-    a->quantity = -1;
-    for (int i = 0; i < Q_COUNT; i++)
-      if (strcmp(arg, model_quantity_names[i]) == 0) a->quantity = i;
-    if (a->quantity < 0)
-      return cli_usage_error(&cmd_model, "--quantity is P, u, tau_s or R, got '%s'", arg);
-  }
-  return 0;
-}
-
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct model_args *a = user;
-  if (strcmp(name, "site") == 0) a->site = arg;
-  if (strcmp(name, "output") == 0) a->output = arg;
-  if (strcmp(name, "summary") == 0) a->summary = 1;
-  if (strcmp(name, "vary") == 0) {
-    if (a->vary != NULL) return cli_usage_error(&cmd_model, "--vary may be given once");
-    a->vary = arg;
+  switch ((enum model_opt)id) {
+    case MO_SITE: a->site = arg; return 0;
+    case MO_OUTPUT: a->output = arg; return 0;
+    case MO_SUMMARY: a->summary = 1; return 0;
+    case MO_QUIET: a->quiet = 1; return 0;
+    case MO_VARY:
+      if (a->vary != NULL) return cli_usage_error(&cmd_model, "--vary may be given once");
+      a->vary = arg;
+      return 0;
+    case MO_T_END:
+      if (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->t_end_s) != 0 || !(a->t_end_s > 0))
+        return cli_usage_error(&cmd_model, "--t-end needs a positive time, got '%s'", arg);
+      return 0;
+    case MO_DT:
+      if (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->dt_s) != 0 || !(a->dt_s > 0))
+        return cli_usage_error(&cmd_model, "--dt needs a positive time, got '%s'", arg);
+      return 0;
+    case MO_PLOT:
+      if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
+        return cli_usage_error(&cmd_model, "--plot needs a .png or .svg file, got '%s'", arg);
+      a->plot = arg;
+      return 0;
+    case MO_QUANTITY:
+      a->quantity = -1;
+      for (int i = 0; i < Q_COUNT; i++)
+        if (strcmp(arg, model_quantity_names[i]) == 0) a->quantity = i;
+      if (a->quantity < 0)
+        return cli_usage_error(&cmd_model, "--quantity is P, u, tau_s or R, got '%s'", arg);
+      return 0;
   }
-  if (strcmp(name, "t-end") == 0 &&
-      (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->t_end_s) != 0 ||
-       !(a->t_end_s > 0)))
-    return cli_usage_error(&cmd_model, "--t-end needs a positive time, got '%s'", arg);
-  if (strcmp(name, "dt") == 0 &&
-      (cli_parse_quantity(arg, PF_DIM_TIME, "s", &a->dt_s) != 0 || !(a->dt_s > 0)))
-    return cli_usage_error(&cmd_model, "--dt needs a positive time, got '%s'", arg);
-  return handle_plot(a, name, arg);
+  return CLI_OPT_UNHANDLED;
 }
 
 static int alloc_columns(struct columns *c, size_t n, int n_terms) {
@@ -285,8 +290,8 @@ static int run_file(const struct model_args *a, const char *path, struct pf_para
 }
 
 static int run_model(int argc, char **argv) {
-  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0, NULL, NULL, Q_P};
-  int first, r = cli_parse(&cmd_model, argc, argv, handle, &a, &first);
+  struct model_args a = {NULL, 1.0, 1e-3, NULL, 0, NULL, NULL, Q_P, 0};
+  int first, r = cli_parse(&cmd_model, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
     return cli_usage_error(&cmd_model, "expected one parameter file, got %d",

@@ -15,16 +15,20 @@
 
 #define PSI_FIG3 2e-3 /* Psi at the systolic peak in the caption of Fig. 3 */
 
+enum profile_opt { PO_TERM = 1, PO_KAPPA, PO_PSI, PO_POINTS, PO_OUTPUT, PO_PLOT, PO_QUIET };
+
 static const struct cli_opt profile_opts[] = {
-    {"term", 0, "NAME", "the flow term (default: the only term)"},
-    {"kappa", 0, "LIST", "kappa values, e.g. 1,3,5 (default: the term's kappa)"},
-    {"psi", 0, "VALUE", "the value of Psi (default 2e-3, Fig. 3's systolic peak)"},
-    {"points", 0, "N", "radial samples from the axis to the wall (default 201)"},
-    {"output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
-    {"plot", 0, "FILE", "draw the profiles into FILE.png or FILE.svg"},
-    {NULL, 0, NULL, NULL}};
+    {PO_TERM, "term", 0, "NAME", "the flow term (default: the only term)"},
+    {PO_KAPPA, "kappa", 0, "LIST", "kappa values, e.g. 1,3,5 (default: the term's kappa)"},
+    {PO_PSI, "psi", 0, "VALUE", "the value of Psi (default 2e-3, Fig. 3's systolic peak)"},
+    {PO_POINTS, "points", 0, "N", "radial samples from the axis to the wall (default 201)"},
+    {PO_OUTPUT, "output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
+    {PO_PLOT, "plot", 0, "FILE", "draw the profiles into FILE.png or FILE.svg"},
+{PO_QUIET, "quiet", 'q', NULL, "no warnings (the CSV is unchanged)"},
+    CLI_OPT_END};
 
 static int run_profile(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_profile = {
     "profile", "axial velocity profile u_z(r) of a term (Eq. 37, Fig. 3)",
@@ -34,7 +38,7 @@ const struct cli_command cmd_profile = {
     "for each --kappa, at a fixed value of Psi. Writes the CSV columns\n"
     "kappa,r_m,r_tilde,alpha_z,u_z_m_s (one block per kappa); --plot draws\n"
     "u_z against r with one labelled curve per kappa.",
-    profile_opts, run_profile};
+    profile_opts, handle, run_profile};
 
 /* Options of one run. */
 struct profile_args {
@@ -44,24 +48,31 @@ struct profile_args {
   long points;            /* --points */
   const char *output;     /* -o, NULL = stdout */
   const char *plot;       /* --plot, NULL = none */
+  int quiet;              /* -q */
 };
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct profile_args *a = user;
-  if (strcmp(name, "term") == 0) a->term = arg;
-  if (strcmp(name, "kappa") == 0) a->kappa = arg;
-  if (strcmp(name, "output") == 0) a->output = arg;
-  if (strcmp(name, "psi") == 0 && cli_parse_quantity(arg, PF_DIM_NONE, "", &a->psi) != 0)
-    return cli_usage_error(&cmd_profile, "--psi needs a number, got '%s'", arg);
-  if (strcmp(name, "points") == 0 &&
-      (cli_parse_count(arg, &a->points) != 0 || a->points < 2 || a->points > 1000000))
-    return cli_usage_error(&cmd_profile, "--points needs 2 .. 1000000, got '%s'", arg);
-  if (strcmp(name, "plot") == 0) {
-    if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
-      return cli_usage_error(&cmd_profile, "--plot needs a .png or .svg file, got '%s'", arg);
-    a->plot = arg;
+  switch ((enum profile_opt)id) {
+    case PO_TERM: a->term = arg; return 0;
+    case PO_KAPPA: a->kappa = arg; return 0;
+    case PO_OUTPUT: a->output = arg; return 0;
+    case PO_QUIET: a->quiet = 1; return 0;
+    case PO_PSI:
+      if (cli_parse_quantity(arg, PF_DIM_NONE, "", &a->psi) != 0)
+        return cli_usage_error(&cmd_profile, "--psi needs a number, got '%s'", arg);
+      return 0;
+    case PO_POINTS:
+      if (cli_parse_count(arg, &a->points) != 0 || a->points < 2 || a->points > 1000000)
+        return cli_usage_error(&cmd_profile, "--points needs 2 .. 1000000, got '%s'", arg);
+      return 0;
+    case PO_PLOT:
+      if (pf_plot_format_from_path(arg) == PF_PLOT_NONE)
+        return cli_usage_error(&cmd_profile, "--plot needs a .png or .svg file, got '%s'", arg);
+      a->plot = arg;
+      return 0;
   }
-  return 0;
+  return CLI_OPT_UNHANDLED;
 }
 
 /* The profiles: one block of columns per kappa. */
@@ -221,8 +232,8 @@ static int run_file(const struct profile_args *a, const char *path, struct pf_pa
 }
 
 static int run_profile(int argc, char **argv) {
-  struct profile_args a = {NULL, NULL, PSI_FIG3, 201, NULL, NULL};
-  int first, r = cli_parse(&cmd_profile, argc, argv, handle, &a, &first);
+  struct profile_args a = {NULL, NULL, PSI_FIG3, 201, NULL, NULL, 0};
+  int first, r = cli_parse(&cmd_profile, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1)
     return cli_usage_error(&cmd_profile, "expected one parameter file, got %d",

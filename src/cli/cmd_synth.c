@@ -10,36 +10,43 @@
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 
+/* The options of synth and recover (one handler serves both). */
+enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
+                 SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET };
+
 static const struct cli_opt synth_opts[] = {
-    {"site", 0, "NAME", "site to synthesise (default: the only site)"},
-    {"rate", 0, "HZ", "sampling rate (default 128)"},
-    {"duration", 0, "S", "beat length in s (default 0.8)"},
-    {"noise-mmhg", 0, "SD", "Gaussian noise SD in mmHg (default 0)"},
-    {"seed", 0, "N", "noise seed (default 1)"},
-    {"output", 'o', "FILE", "write time_s,pressure_mmHg CSV to FILE (default stdout)"},
-    {NULL, 0, NULL, NULL}};
+    {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
+    {SY_RATE, "rate", 0, "HZ", "sampling rate (default 128)"},
+    {SY_DURATION, "duration", 0, "S", "beat length in s (default 0.8)"},
+    {SY_NOISE_MMHG, "noise-mmhg", 0, "SD", "Gaussian noise SD in mmHg (default 0)"},
+    {SY_SEED, "seed", 0, "N", "noise seed (default 1)"},
+    {SY_OUTPUT, "output", 'o', "FILE", "write time_s,pressure_mmHg CSV to FILE (default stdout)"},
+    {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
+    CLI_OPT_END};
 
 static const struct cli_opt recover_opts[] = {
-    {"site", 0, "NAME", "site (default: the only site)"},
-    {"trials", 0, "N", "replicates (default 20)"},
-    {"rate", 0, "HZ", "sampling rate (default 128)"},
-    {"duration", 0, "S", "beat length in s (default 0.8)"},
-    {"noise-mmhg", 0, "SD", "noise SD in mmHg (default 0.5)"},
-    {"seed", 0, "N", "seed (default 1)"},
-    {"perturb", 0, "REL", "log-scale SD of the start perturbation (default 0.2)"},
-    {"starts", 0, "N", "multi-start count of each fit"},
-    {"no-profile", 0, NULL, "skip the u_c profile likelihood in each fit"},
-    {NULL, 0, NULL, NULL}};
+    {SY_SITE, "site", 0, "NAME", "site (default: the only site)"},
+    {SY_TRIALS, "trials", 0, "N", "replicates (default 20)"},
+    {SY_RATE, "rate", 0, "HZ", "sampling rate (default 128)"},
+    {SY_DURATION, "duration", 0, "S", "beat length in s (default 0.8)"},
+    {SY_NOISE_MMHG, "noise-mmhg", 0, "SD", "noise SD in mmHg (default 0.5)"},
+    {SY_SEED, "seed", 0, "N", "seed (default 1)"},
+    {SY_PERTURB, "perturb", 0, "REL", "log-scale SD of the start perturbation (default 0.2)"},
+    {SY_STARTS, "starts", 0, "N", "multi-start count of each fit"},
+    {SY_NO_PROFILE, "no-profile", 0, NULL, "skip the u_c profile likelihood in each fit"},
+    {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
+    CLI_OPT_END};
 
 static int run_synth(int argc, char **argv);
 static int run_recover(int argc, char **argv);
+static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_synth = {
     "synth", "synthetic data from a parameter file, with seeded noise",
     "PARAMS.ini [--rate HZ] [--noise-mmhg SD] [--seed N] [-o FILE.csv]",
     "Samples the pressure P (Eq. 21) of one site from t = 0 and adds Gaussian\n"
     "noise. The CSV (time_s,pressure_mmHg) is a valid input of 'pulsefit fit'.",
-    synth_opts, run_synth};
+    synth_opts, handle, run_synth};
 
 const struct cli_command cmd_recover = {
     "recover", "recovery study: fit N seeded synthetic replicates",
@@ -47,12 +54,13 @@ const struct cli_command cmd_recover = {
     "Generates N noisy replicates from PARAMS.ini, fits each from a perturbed\n"
     "start with the file's free parameters, and reports per parameter the bias,\n"
     "RMSE, 95% CI coverage and the share of estimates within 5% of the truth.",
-    recover_opts, run_recover};
+    recover_opts, handle, run_recover};
 
 /* Options of both commands. */
 struct synth_args {
   const char *site, *output;      /* --site, -o */
   struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
+  int quiet;                      /* -q */
 };
 
 static int number(const char *cmdname, const char *name, const char *arg, double *out) {
@@ -68,23 +76,41 @@ static int number(const char *cmdname, const char *name, const char *arg, double
   return 0;
 }
 
-static int handle(void *user, const char *name, const char *arg) {
+static int handle(void *user, int id, const char *arg) {
   struct synth_args *a = user;
   const char *cmd = a->ro.trials >= 0 ? "recover" : "synth";
   double v = 0;
   int r = 0;
-  if (strcmp(name, "site") == 0) a->site = arg;
-  else if (strcmp(name, "output") == 0) a->output = arg;
-  else if (strcmp(name, "no-profile") == 0) a->ro.fit.profile_u_c = 0;
-  else if ((r = number(cmd, name, arg, &v)) != 0) return r;
-  else if (strcmp(name, "rate") == 0) a->ro.rate_hz = v;
-  else if (strcmp(name, "duration") == 0) a->ro.duration_s = v;
-  else if (strcmp(name, "noise-mmhg") == 0) a->ro.noise_mmhg = v;
-  else if (strcmp(name, "seed") == 0) a->ro.seed = (unsigned long long)v;
-  else if (strcmp(name, "perturb") == 0) a->ro.perturb = v;
-  else if (strcmp(name, "trials") == 0) a->ro.trials = (int)fmin(v, 100000);
-  else if (strcmp(name, "starts") == 0) a->ro.fit.n_starts = (int)fmin(fmax(v, 1), 256);
-  return 0;
+  switch ((enum synth_opt)id) {
+    case SY_SITE: a->site = arg; return 0;
+    case SY_OUTPUT: a->output = arg; return 0;
+    case SY_NO_PROFILE: a->ro.fit.profile_u_c = 0; return 0;
+    case SY_QUIET: a->quiet = 1; return 0;
+    case SY_RATE: if ((r = number(cmd, "rate", arg, &v)) == 0) a->ro.rate_hz = v; return r;
+    case SY_DURATION:
+      if ((r = number(cmd, "duration", arg, &v)) == 0) a->ro.duration_s = v;
+      return r;
+    case SY_NOISE_MMHG:
+      if ((r = number(cmd, "noise-mmhg", arg, &v)) == 0) a->ro.noise_mmhg = v;
+      return r;
+    case SY_SEED:
+      if ((r = number(cmd, "seed", arg, &v)) == 0) a->ro.seed = (unsigned long long)v;
+      return r;
+    case SY_PERTURB: if ((r = number(cmd, "perturb", arg, &v)) == 0) a->ro.perturb = v; return r;
+    case SY_TRIALS:
+      if ((r = number(cmd, "trials", arg, &v)) != 0) return r;
+      if (!(v >= 1)) {
+        cli_error("--trials needs at least 1 replicate, got '%s'", arg);
+        fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmd);
+        return CLI_EXIT_USAGE;
+      }
+      a->ro.trials = (int)fmin(v, 100000);
+      return 0;
+    case SY_STARTS:
+      if ((r = number(cmd, "starts", arg, &v)) == 0) a->ro.fit.n_starts = (int)fmin(fmax(v, 1), 256);
+      return r;
+  }
+  return CLI_OPT_UNHANDLED;
 }
 
 /* Reads the parameter file and picks the site; returns an exit code. */
@@ -114,7 +140,7 @@ static void write_beat(FILE *f, const struct pf_beat *b) {
 static int run_synth(int argc, char **argv) {
   struct synth_args a = {0};
   a.ro = (struct pf_recover_opts){.trials = -1, .rate_hz = 128, .duration_s = 0.8, .seed = 1};
-  int first, r = cli_parse(&cmd_synth, argc, argv, handle, &a, &first);
+  int first, r = cli_parse(&cmd_synth, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1) return cli_usage_error(&cmd_synth, "expected one parameter file");
   if (a.output && pf_same_file(a.output, argv[first]))
@@ -168,7 +194,7 @@ static int run_recover(int argc, char **argv) {
   a.ro = (struct pf_recover_opts){.trials = 20, .rate_hz = 128, .duration_s = 0.8,
                                   .noise_mmhg = 0.5, .seed = 1, .perturb = 0.2};
   pf_fit_options_init(&a.ro.fit);
-  int first, r = cli_parse(&cmd_recover, argc, argv, handle, &a, &first);
+  int first, r = cli_parse(&cmd_recover, argc, argv, &a, &first);
   if (r >= 0) return r;
   if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
   struct pf_params *p = malloc(sizeof *p);

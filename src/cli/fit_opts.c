@@ -27,50 +27,53 @@ static int real(const struct cli_command *cmd, const char *name, const char *arg
   return 0;
 }
 
-int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t,
-                const char *name, const char *arg) {
+int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, int id,
+                const char *arg) {
   struct pf_fit_options *fo = t->fo;
   long v;
   int r;
-  if (strcmp(name, "no-profile") == 0) fo->profile_u_c = 0;
-  else if (strcmp(name, "no-stages") == 0) fo->staged = 0;
-  else if (strcmp(name, "signal") == 0) t->ro->signal = arg;
-  else if (strcmp(name, "format") == 0) {
-    if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg,
-                              &t->ro->format) != 0)
-      return cli_usage_error(cmd, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
-  } else if (strcmp(name, "seed") == 0) {
-    if ((r = count(cmd, name, arg, 0, &v)) != 0) return r;
-    fo->seed = (unsigned long)v;
-  } else if (strcmp(name, "tries") == 0) {
-    if ((r = count(cmd, name, arg, 1, &v)) != 0) return r;
-    if (v > PF_FIT_MAX_TRIES)
-      return cli_usage_error(cmd, "--tries is at most %d, got '%s'", PF_FIT_MAX_TRIES, arg);
-    fo->tries = (int)v;
-  } else if (strcmp(name, "starts") == 0) {
-    if ((r = count(cmd, name, arg, 1, &v)) != 0) return r;
-    fo->n_starts = (int)fmin((double)v, 256);
-  } else if (strcmp(name, "maxeval") == 0) {
-    if ((r = count(cmd, name, arg, 10, &v)) != 0) return r;
-    fo->maxeval = v;
-  } else if (strcmp(name, "algorithm") == 0) {
-    if (!pf_fit_algorithm_known(arg))
-      return cli_usage_error(cmd, "unknown --algorithm '%s' (known: %s)", arg,
-                             pf_fit_algorithm_list());
-    snprintf(fo->algorithm, sizeof fo->algorithm, "%s", arg);
-  } else if (strcmp(name, "plot-format") == 0) {
-    *t->plot_fmt = strcmp(arg, "svg") == 0   ? PF_PLOT_SVG
-                   : strcmp(arg, "png") == 0 ? PF_PLOT_PNG
-                                             : PF_PLOT_NONE;
-    if (*t->plot_fmt == PF_PLOT_NONE) return cli_usage_error(cmd, "--plot-format is png or svg");
-  } else if (strcmp(name, "max-omega") == 0) {
-    return real(cmd, name, arg, 0, &fo->max_omega_rad_s);
-  } else if (strcmp(name, "resample") == 0) {
-    return real(cmd, name, arg, 1, t->resample_hz);
-  } else if (strcmp(name, "rate") == 0) {
-    return real(cmd, name, arg, 0, &t->ro->rate_hz);
-  } else {
-    return -1;
+  switch ((enum cli_fit_opt_id)id) {
+    case CLI_FIT_NO_PROFILE: fo->profile_u_c = 0; return 0;
+    case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
+    case CLI_FIT_SIGNAL: t->ro->signal = arg; return 0;
+    case CLI_FIT_FORMAT:
+      if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg,
+                                &t->ro->format) != 0)
+        return cli_usage_error(cmd, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
+      return 0;
+    case CLI_FIT_SEED:
+      if ((r = count(cmd, "seed", arg, 0, &v)) != 0) return r;
+      fo->seed = (unsigned long)v;
+      return 0;
+    case CLI_FIT_TRIES:
+      if ((r = count(cmd, "tries", arg, 1, &v)) != 0) return r;
+      if (v > PF_FIT_MAX_TRIES)
+        return cli_usage_error(cmd, "--tries is at most %d, got '%s'", PF_FIT_MAX_TRIES, arg);
+      fo->tries = (int)v;
+      return 0;
+    case CLI_FIT_STARTS:
+      if ((r = count(cmd, "starts", arg, 1, &v)) != 0) return r;
+      fo->n_starts = (int)fmin((double)v, 256);
+      return 0;
+    case CLI_FIT_MAXEVAL:
+      if ((r = count(cmd, "maxeval", arg, 10, &v)) != 0) return r;
+      fo->maxeval = v;
+      return 0;
+    case CLI_FIT_ALGORITHM:
+      if (!pf_fit_algorithm_known(arg))
+        return cli_usage_error(cmd, "unknown --algorithm '%s' (known: %s)", arg,
+                               pf_fit_algorithm_list());
+      snprintf(fo->algorithm, sizeof fo->algorithm, "%s", arg);
+      return 0;
+    case CLI_FIT_PLOT_FORMAT:
+      *t->plot_fmt = strcmp(arg, "svg") == 0   ? PF_PLOT_SVG
+                     : strcmp(arg, "png") == 0 ? PF_PLOT_PNG
+                                               : PF_PLOT_NONE;
+      if (*t->plot_fmt == PF_PLOT_NONE) return cli_usage_error(cmd, "--plot-format is png or svg");
+      return 0;
+    case CLI_FIT_MAX_OMEGA: return real(cmd, "max-omega", arg, 0, &fo->max_omega_rad_s);
+    case CLI_FIT_RESAMPLE: return real(cmd, "resample", arg, 1, t->resample_hz);
+    case CLI_FIT_RATE: return real(cmd, "rate", arg, 0, &t->ro->rate_hz);
   }
-  return 0;
+  return CLI_OPT_UNHANDLED;
 }

@@ -44,7 +44,10 @@ int main(int argc, char **argv) {
     cli_print_man(stdout);
     return CLI_EXIT_OK;
   }
+  if (strcmp(name, "--check-options") == 0) /* hidden: the option tables, for the tests */
+    return cli_check_commands(stderr) == 0 ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
   if (strcmp(name, "--version") == 0 || strcmp(name, "-V") == 0) {
+    if (argc > 2) return cli_usage_error(NULL, "%s takes no other argument, got '%s'", name, argv[2]);
     printf("pulsefit %s\n", PF_VERSION);
     return CLI_EXIT_OK;
   }

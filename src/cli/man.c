@@ -52,7 +52,8 @@ static void man_command(FILE *f, const struct cli_command *c) {
   roff_text(f, c->description);
   fputs("\n.PP\nOptions:\n", f);
   for (const struct cli_opt *o = c->opts; o->name != NULL; o++) man_option(f, o);
-  fputs(".TP\n\\fB\\-h\\fR, \\fB\\-\\-help\\fR\nshow this help and exit\n", f);
+  fputs(".TP\n\\fB\\-h\\fR, \\fB\\-\\-help\\fR\nshow this help and exit\n"
+        ".TP\n\\fB\\-\\-version\\fR\nshow the version and exit\n", f);
 }
 
 void cli_print_man(FILE *f) {
