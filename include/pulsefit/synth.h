@@ -6,15 +6,6 @@
 #include "pulsefit/params.h"
 #include "pulsefit/waveform.h"
 
-/* A seeded generator (splitmix64 + Box-Muller); plain state, no globals. */
-struct pf_rng {
-  unsigned long long s;  /* state */
-};
-
-void pf_rng_seed(struct pf_rng *r, unsigned long long seed);
-double pf_rng_uniform(struct pf_rng *r);  /* in [0, 1) */
-double pf_rng_normal(struct pf_rng *r);   /* standard normal */
-
 /* The pressure of site `site` of p (Eq. 21) sampled at rate_hz from t = 0
  * for duration_s, plus N(0, noise_mmhg^2) noise. The caller frees *out. */
 enum pf_status pf_synth_beat(const struct pf_params *p, int site, double rate_hz,

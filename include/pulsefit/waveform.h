@@ -7,6 +7,7 @@
 #define PULSEFIT_WAVEFORM_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include "pulsefit/status.h"
 
@@ -159,10 +160,15 @@ double pf_beat_eval1(const struct pf_beat *beat, double t_s);
 enum pf_status pf_beat_resample(const struct pf_beat *beat, double rate_hz,
                                 struct pf_beat **out);
 
-/* Writes beat to path as CSV `time_s,pressure_mmHg` (atomically).
- * PF_ERR_IO on failure, with err filled. */
+/* Writes beat to path as CSV `time_s,pressure_mmHg` (atomically: a
+ * temporary file renamed into place). PF_ERR_IO on failure, with err
+ * filled. */
 enum pf_status pf_beat_write_csv(const struct pf_beat *beat, const char *path,
                                  struct pf_error *err);
+
+/* The same CSV written to the open stream f (stdout, say); the caller
+ * checks ferror(f). */
+void pf_beat_print_csv(const struct pf_beat *beat, FILE *f);
 
 /* Name of a format: "csv", "sphygmocor-pwa", "sphygmocor-summary", "wfdb",
  * "auto". */

@@ -126,17 +126,6 @@ static int load(const struct cli_command *cmd, const char *path, const char *sit
   return CLI_EXIT_OK;
 }
 
-static void write_beat(FILE *f, const struct pf_beat *b) {
-  pf_csv_put_text(f, "time_s", 1);
-  pf_csv_put_text(f, "pressure_mmHg", 0);
-  pf_csv_end_row(f);
-  for (size_t j = 0; j < b->n; j++) {
-    pf_csv_put_number(f, b->t_s[j], 1);
-    pf_csv_put_number(f, b->p_mmhg[j], 0);
-    pf_csv_end_row(f);
-  }
-}
-
 static int run_synth(int argc, char **argv) {
   struct synth_args a = {0};
   a.ro = (struct pf_recover_opts){.trials = -1, .rate_hz = 128, .duration_s = 0.8, .seed = 1};
@@ -154,14 +143,10 @@ static int run_synth(int argc, char **argv) {
       (st = pf_synth_beat(p, site, a.ro.rate_hz, a.ro.duration_s, a.ro.noise_mmhg, a.ro.seed,
                           &b, &err)) != PF_OK)
     rc = cli_fail(st, &err);
-  if (rc == CLI_EXIT_OK && a.output == NULL) write_beat(stdout, b);
-  if (rc == CLI_EXIT_OK && a.output != NULL) {
-    struct pf_out o;
-    if ((st = pf_out_open(&o, a.output, &err)) == PF_OK) {
-      write_beat(o.f, b);
-      st = pf_out_commit(&o, &err);
-    }
-    if (st != PF_OK) { cli_fail(st, &err); rc = CLI_EXIT_RUNTIME; }
+  if (rc == CLI_EXIT_OK && a.output == NULL) pf_beat_print_csv(b, stdout);
+  if (rc == CLI_EXIT_OK && a.output != NULL && (st = pf_beat_write_csv(b, a.output, &err)) != PF_OK) {
+    cli_fail(st, &err);
+    rc = CLI_EXIT_RUNTIME;
   }
   pf_beat_free(b);
   free(p);

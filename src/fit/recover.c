@@ -2,10 +2,10 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
+#include "base/util.h"
 
 /* Moves every free parameter of p by a random log-normal factor (or a
  * normal step of the bound width for parameters that may be <= 0),
@@ -25,11 +25,6 @@ static void perturb(struct pf_params *p, struct pf_rng *r, double rel) {
                                          : q->value + 0.1 * rel * (q->hi - q->lo) * pf_rng_normal(r);
     q->value = fmin(fmax(v, q->lo), q->hi);
   }
-}
-
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
 }
 
 /* Adds one trial's estimates to the sums. */
@@ -62,15 +57,14 @@ static void accumulate(struct pf_recover_result *res, const struct pf_fit_result
 enum pf_status pf_recover_run(const struct pf_params *p, int site,
                               const struct pf_recover_opts *o,
                               struct pf_recover_result *res, struct pf_error *err) {
-  struct timespec t0, t1;
-  clock_gettime(CLOCK_MONOTONIC, &t0);
+  double t0 = pf_now_s();
   memset(res, 0, sizeof *res);
   struct pf_fit_result *fr = pf_fit_result_alloc();
   struct pf_params *start = malloc(sizeof *start);
   double *rm = malloc(sizeof(double) * (size_t)(o->trials > 0 ? o->trials : 1));
   enum pf_status st = fr && start && rm ? PF_OK : PF_ERR_NOMEM;
   struct pf_rng rng;
-  pf_rng_seed(&rng, o->seed);
+  pf_rng_seed(&rng, o->seed, PF_RNG_STREAM_SYNTH);
   for (int i = 0; i < o->trials && st == PF_OK; i++) {
     struct pf_beat *b = NULL;
     st = pf_synth_beat(p, site, o->rate_hz, o->duration_s, o->noise_mmhg,
@@ -95,12 +89,8 @@ enum pf_status pf_recover_run(const struct pf_params *p, int site,
     res->param[k].rmse = sqrt(res->param[k].rmse / res->ok);
     res->param[k].mean_stderr /= res->ok;
   }
-  if (res->ok > 0) {
-    qsort(rm, (size_t)res->ok, sizeof *rm, cmp_double);
-    res->rmse_mmhg_median = rm[res->ok / 2];
-  }
-  clock_gettime(CLOCK_MONOTONIC, &t1);
-  res->time_s = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+  if (res->ok > 0) res->rmse_mmhg_median = pf_median(rm, (size_t)res->ok);
+  res->time_s = pf_now_s() - t0;
   pf_fit_result_free(fr);
   free(start);
   free(rm);

@@ -10,6 +10,7 @@
 #include "pulsefit/waveform.h"
 #include "input/pchip.h"
 #include "input/series.h"
+#include "base/util.h"
 
 #define REFRACTORY_S 0.25   /* shortest beat considered: HR 240/min */
 #define FOOT_SEARCH_S 0.30  /* the foot is searched this far before the upstroke */
@@ -81,17 +82,11 @@ static void derivative(const double *p, size_t n, double rate, double *d) {
   }
 }
 
-/* qsort comparison of doubles (ascending). */
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-/* The q-quantile (0..1) of v[0..n-1] (sorted copy in tmp). */
+/* The q-quantile (0..1, util.h's type 7) of v[0..n-1] (sorted copy in tmp). */
 static double quantile(const double *v, size_t n, double q, double *tmp) {
   memcpy(tmp, v, n * sizeof *tmp);
-  qsort(tmp, n, sizeof *tmp, cmp_double);
-  return tmp[(size_t)(q * (double)(n - 1))];
+  qsort(tmp, n, sizeof *tmp, pf_cmp_double);
+  return pf_quantile_sorted_type7(tmp, n, q);
 }
 
 /* Upstrokes: in each run of dP/dt above the threshold, the sample of
@@ -165,11 +160,10 @@ static long find_feet(const struct pf_recording *r, double **feet) {
 
 /* ---- ensemble --------------------------------------------------------- */
 
-/* Median of v[0..n-1] (n > 0), using tmp. */
+/* Median of v[0..n-1] (n > 0, util.h's definition), using tmp. */
 static double median(const double *v, size_t n, double *tmp) {
   memcpy(tmp, v, n * sizeof *tmp);
-  qsort(tmp, n, sizeof *tmp, cmp_double);
-  return n % 2 ? tmp[n / 2] : 0.5 * (tmp[n / 2 - 1] + tmp[n / 2]);
+  return pf_median(tmp, n);
 }
 
 /* Averages the used beats (len[j] > 0) sampled from foot[j] on the common

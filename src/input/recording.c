@@ -20,6 +20,7 @@
 #include "input/pchip.h"
 #include "input/readers.h"
 #include "input/series.h"
+#include "base/util.h"
 
 void pf_read_opts_init(struct pf_read_opts *o) { memset(o, 0, sizeof *o); }
 
@@ -145,12 +146,6 @@ static const char *where_word(const struct pf_series *s) {
   return s->by_sample ? "sample" : "line";
 }
 
-/* qsort comparison of doubles (ascending). */
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
 /* Checks time order and duplicates; *med_dt receives the median step. */
 static enum pf_status check_times(const char *path, const struct pf_series *s,
                                   double *med_dt, struct pf_error *err) {
@@ -173,9 +168,7 @@ static enum pf_status check_times(const char *path, const struct pf_series *s,
     }
     dt[i - 1] = d;
   }
-  size_t m = s->n - 1;
-  qsort(dt, m, sizeof *dt, cmp_double);
-  *med_dt = m % 2 ? dt[m / 2] : 0.5 * (dt[m / 2 - 1] + dt[m / 2]);
+  *med_dt = pf_median(dt, s->n - 1);
   free(dt);
   return PF_OK;
 }
@@ -388,18 +381,22 @@ enum pf_status pf_beat_read(const char *path, const struct pf_read_opts *opts,
   return st;
 }
 
+void pf_beat_print_csv(const struct pf_beat *beat, FILE *f) {
+  pf_csv_put_text(f, "time_s", 1);
+  pf_csv_put_text(f, "pressure_mmHg", 0);
+  pf_csv_end_row(f);
+  for (size_t i = 0; i < beat->n; i++) {
+    pf_csv_put_number(f, beat->t_s[i], 1);
+    pf_csv_put_number(f, beat->p_mmhg[i], 0);
+    pf_csv_end_row(f);
+  }
+}
+
 enum pf_status pf_beat_write_csv(const struct pf_beat *beat, const char *path,
                                  struct pf_error *err) {
   struct pf_out o = {0};
   enum pf_status st = pf_out_open(&o, path, err);
   if (st != PF_OK) return st;
-  pf_csv_put_text(o.f, "time_s", 1);
-  pf_csv_put_text(o.f, "pressure_mmHg", 0);
-  pf_csv_end_row(o.f);
-  for (size_t i = 0; i < beat->n; i++) {
-    pf_csv_put_number(o.f, beat->t_s[i], 1);
-    pf_csv_put_number(o.f, beat->p_mmhg[i], 0);
-    pf_csv_end_row(o.f);
-  }
+  pf_beat_print_csv(beat, o.f);
   return pf_out_commit(&o, err);
 }

@@ -10,21 +10,18 @@
 #include <string.h>
 
 #include "input/series.h"
+#include "base/util.h"
 
 enum pf_status pf_series_push(struct pf_series *s, double t_s, double p_mmhg,
                               long line) {
   if (s->n == s->cap) {
-    size_t nc = s->cap ? 2 * s->cap : 1024;
-    double *t = s->t_s ? realloc(s->t_s, nc * sizeof *t) : NULL;
-    if (s->t_s != NULL && t == NULL) return PF_ERR_NOMEM;
-    if (t != NULL) s->t_s = t;
-    double *p = realloc(s->p_mmhg, nc * sizeof *p);
-    if (p == NULL) return PF_ERR_NOMEM;
-    s->p_mmhg = p;
-    long *l = realloc(s->line, nc * sizeof *l);
-    if (l == NULL) return PF_ERR_NOMEM;
-    s->line = l;
-    s->cap = nc;
+    /* The three arrays grow alike: each from the same capacity. */
+    size_t ct = s->cap, cp = s->cap, cl = s->cap;
+    if ((s->t_s != NULL && pf_grow(&s->t_s, &ct, s->n + 1, sizeof *s->t_s) != 0) ||
+        pf_grow(&s->p_mmhg, &cp, s->n + 1, sizeof *s->p_mmhg) != 0 ||
+        pf_grow(&s->line, &cl, s->n + 1, sizeof *s->line) != 0)
+      return PF_ERR_NOMEM;
+    s->cap = cp;
   }
   if (s->t_s != NULL) s->t_s[s->n] = t_s;
   s->p_mmhg[s->n] = p_mmhg;

@@ -15,6 +15,7 @@
 #include "io/csvio.h"
 #include "input/readers.h"
 #include "input/series.h"
+#include "base/util.h"
 
 #define PWA_RATE_HZ 128.0   /* SphygmoCor's fixed sampling rate */
 #define PWA_MISSING 9999.0  /* the export's "no value" */
@@ -128,14 +129,11 @@ static double header_rate(const struct pwa_state *st) {
 /* Appends a value (NaN = missing) of the chosen column. */
 static enum pf_status push_value(struct pwa_state *st, double v, long line) {
   if (st->n == st->cap) {
-    size_t nc = st->cap ? 2 * st->cap : 256;
-    double *nv = realloc(st->v, nc * sizeof *nv);
-    if (nv == NULL) return PF_ERR_NOMEM;
-    st->v = nv;
-    long *nl = realloc(st->line, nc * sizeof *nl);
-    if (nl == NULL) return PF_ERR_NOMEM;
-    st->line = nl;
-    st->cap = nc;
+    size_t cv = st->cap, cl = st->cap;  /* both arrays grow alike */
+    if (pf_grow(&st->v, &cv, st->n + 1, sizeof *st->v) != 0 ||
+        pf_grow(&st->line, &cl, st->n + 1, sizeof *st->line) != 0)
+      return PF_ERR_NOMEM;
+    st->cap = cv;
   }
   st->v[st->n] = v;
   st->line[st->n++] = line;
@@ -303,13 +301,11 @@ static enum pf_status sum_row(void *user, long line, size_t n, const char *const
     return sum_header(st, n, f) == PF_OK ? PF_OK
            : pf_error_set(err, PF_ERR_NOMEM, st->path, line, "out of memory");
   if (s->n_rows == st->cap) {
-    size_t nc = st->cap ? 2 * st->cap : 16;
-    struct pf_summary_row *nr = realloc(s->row, nc * sizeof *nr);
-    if (nr) s->row = nr;
-    char ***ncell = nr ? realloc(s->cell, nc * sizeof *ncell) : NULL;
-    if (ncell == NULL) return pf_error_set(err, PF_ERR_NOMEM, st->path, line, "out of memory");
-    s->cell = ncell;
-    st->cap = nc;
+    size_t cr = st->cap, cc = st->cap;  /* both arrays grow alike */
+    if (pf_grow(&s->row, &cr, s->n_rows + 1, sizeof *s->row) != 0 ||
+        pf_grow(&s->cell, &cc, s->n_rows + 1, sizeof *s->cell) != 0)
+      return pf_error_set(err, PF_ERR_NOMEM, st->path, line, "out of memory");
+    st->cap = cr;
   }
   size_t r = s->n_rows;
   s->cell[r] = NULL;

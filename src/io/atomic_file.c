@@ -1,5 +1,6 @@
 /* atomic_file.c: output files written to a temporary file in the target
  * directory and renamed into place, so readers see all or nothing. */
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -10,10 +11,32 @@
 
 #include "io/output.h"
 
+/* The temporary name of PATH is PATH.tmpXXXXXX (mkstemp's six characters). */
+#define TMP_MARK ".tmp"
+#define TMP_TAIL "XXXXXX"
+#define TMP_LEN (sizeof TMP_MARK - 1 + sizeof TMP_TAIL - 1)
+
+int pf_out_is_temp_name(const char *name) {
+  size_t n = strlen(name);
+  return n > TMP_LEN && memcmp(name + n - TMP_LEN, TMP_MARK, sizeof TMP_MARK - 1) == 0;
+}
+
+void pf_out_remove_stale(const char *dir) {
+  DIR *d = opendir(dir);
+  if (d == NULL) return;
+  for (struct dirent *e; (e = readdir(d)) != NULL;) {
+    if (!pf_out_is_temp_name(e->d_name)) continue;
+    char p[8192];
+    snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
+    unlink(p);
+  }
+  closedir(d);
+}
+
 enum pf_status pf_out_open(struct pf_out *o, const char *path,
                            struct pf_error *err) {
   memset(o, 0, sizeof *o);
-  if (strlen(path) + 16 >= sizeof o->tmp)
+  if (strlen(path) + TMP_LEN + 1 > sizeof o->tmp)
     return pf_error_set(err, PF_ERR_IO, path, 0, "output path is too long");
   snprintf(o->path, sizeof o->path, "%s", path);
   struct stat st;
@@ -27,7 +50,7 @@ enum pf_status pf_out_open(struct pf_out *o, const char *path,
       return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open output: %s", strerror(errno));
     return PF_OK;
   }
-  snprintf(o->tmp, sizeof o->tmp, "%s.tmpXXXXXX", path);
+  snprintf(o->tmp, sizeof o->tmp, "%s" TMP_MARK TMP_TAIL, path);
   int fd = mkstemp(o->tmp);
   if (fd < 0) {
     o->tmp[0] = '\0';

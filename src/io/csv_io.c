@@ -10,6 +10,7 @@
 #include <csv.h>
 
 #include "base/textfile.h"
+#include "base/util.h"
 #include "io/csvio.h"
 #include "io/output.h"
 
@@ -55,30 +56,19 @@ struct reader {
   const char *path;     /* the file, for messages */
 };
 
-static int grow(void **p, size_t *cap, size_t need, size_t elem) {
-  if (need <= *cap) return 0;
-  size_t nc = *cap ? *cap : 16;
-  while (nc < need) nc *= 2;
-  void *np = realloc(*p, nc * elem);
-  if (np == NULL) return -1;
-  *p = np;
-  *cap = nc;
-  return 0;
-}
-
 /* libcsv field callback: appends the field to the row. */
 static void on_field(void *s, size_t len, void *data) {
   struct reader *r = data;
   if (r->nomem || r->stop != PF_OK) return;
   size_t cap_f = r->cap_f;
-  if (grow((void **)&r->buf, &r->cap, r->len + len + 1, 1) != 0 ||
-      grow((void **)&r->off, &cap_f, r->n + 1, sizeof *r->off) != 0) {
+  if (pf_grow(&r->buf, &r->cap, r->len + len + 1, 1) != 0 ||
+      pf_grow(&r->off, &cap_f, r->n + 1, sizeof *r->off) != 0) {
     r->nomem = 1;
     return;
   }
   if (cap_f != r->cap_f) {
     size_t c2 = r->cap_f;
-    if (grow((void **)&r->fields, &c2, cap_f, sizeof *r->fields) != 0) {
+    if (pf_grow(&r->fields, &c2, cap_f, sizeof *r->fields) != 0) {
       r->nomem = 1;
       return;
     }

@@ -31,6 +31,15 @@ enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err);
 /* Closes and removes the temporary file; harmless on a closed pf_out. */
 void pf_out_abort(struct pf_out *o);
 
+/* 1 when name (a file name or a path) has the form of pf_out_open's
+ * temporary files, PATH.tmpXXXXXX: a left-over of a killed run. */
+int pf_out_is_temp_name(const char *name);
+
+/* Removes the left-over temporary files (pf_out_is_temp_name) of dir;
+ * harmless when dir cannot be read. Not safe while another process writes
+ * outputs in dir. */
+void pf_out_remove_stale(const char *dir);
+
 /* 1 when a and b name the same existing file (same device and inode). */
 int pf_same_file(const char *a, const char *b);
 

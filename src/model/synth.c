@@ -3,23 +3,7 @@
 
 #include "pulsefit/model.h"
 #include "pulsefit/synth.h"
-
-void pf_rng_seed(struct pf_rng *r, unsigned long long seed) {
-  r->s = seed * 0x9E3779B97F4A7C15ULL + 0x1234567ULL;
-}
-
-double pf_rng_uniform(struct pf_rng *r) {
-  unsigned long long z = (r->s += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  z ^= z >> 31;
-  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
-
-double pf_rng_normal(struct pf_rng *r) {
-  double u1 = 1.0 - pf_rng_uniform(r), u2 = pf_rng_uniform(r);
-  return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
-}
+#include "base/util.h"
 
 enum pf_status pf_synth_beat(const struct pf_params *p, int site, double rate_hz,
                              double duration_s, double noise_mmhg,
@@ -41,7 +25,7 @@ enum pf_status pf_synth_beat(const struct pf_params *p, int site, double rate_hz
     return pf_error_set(err, st, p->file, 0, "the model is not finite at these parameters");
   }
   struct pf_rng r;
-  pf_rng_seed(&r, seed);
+  pf_rng_seed(&r, seed, PF_RNG_STREAM_SYNTH);
   for (size_t j = 0; j < b->n; j++) b->p_mmhg[j] += noise_mmhg * pf_rng_normal(&r);
   *out = b;
   return PF_OK;

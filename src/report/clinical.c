@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "pulsefit/clinical.h"
+#include "base/util.h"
 
 void pf_uc_limits_init(struct pf_uc_limits *l) {
   l->max_rmse_mmhg = 1.0;
@@ -61,16 +62,7 @@ const char *pf_uc_flag_name(enum pf_uc_flag f) {
 }
 
 double pf_quantile_sorted(const double *x, size_t n, double p) {
-  if (n == 0) return NAN;
-  double h = (double)(n - 1) * fmin(fmax(p, 0.0), 1.0);
-  size_t lo = (size_t)floor(h);
-  if (lo + 1 >= n) return x[n - 1];
-  return x[lo] + (h - (double)lo) * (x[lo + 1] - x[lo]);
-}
-
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
+  return pf_quantile_sorted_type7(x, n, p);
 }
 
 void pf_uc_stats_compute(double *x, size_t n, struct pf_uc_stats *out) {
@@ -81,7 +73,7 @@ void pf_uc_stats_compute(double *x, size_t n, struct pf_uc_stats *out) {
       x[i] = x[k];
       x[k++] = v;
     }
-  if (k > 1) qsort(x, k, sizeof *x, cmp_double);
+  if (k > 1) qsort(x, k, sizeof *x, pf_cmp_double);
   out->n = k;
   out->median_m_s = pf_quantile_sorted(x, k, 0.5);
   out->q1_m_s = pf_quantile_sorted(x, k, 0.25);

@@ -1,0 +1,54 @@
+/* util.c: the shared utilities of util.h (the median and quantiles are in
+ * stats_gsl.c, the GSL adapter). */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "base/util.h"
+
+int pf_cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+double pf_now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void pf_rng_seed(struct pf_rng *r, unsigned long long seed, unsigned long long stream) {
+  r->s = seed * 0x9E3779B97F4A7C15ULL + stream;
+}
+
+double pf_rng_uniform(struct pf_rng *r) {
+  unsigned long long z = (r->s += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+double pf_rng_normal(struct pf_rng *r) {
+  double u1 = 1.0 - pf_rng_uniform(r), u2 = pf_rng_uniform(r);
+  return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
+int pf_grow(void *pp, size_t *cap, size_t need, size_t elem) {
+  if (need <= *cap) return 0;
+  size_t nc = *cap ? *cap : 16;
+  while (nc < need) {
+    if (nc > SIZE_MAX / 2) return -1;
+    nc *= 2;
+  }
+  if (elem != 0 && nc > SIZE_MAX / elem) return -1;
+  void *p;
+  memcpy(&p, pp, sizeof p);
+  void *np = realloc(p, nc * elem);
+  if (np == NULL) return -1;
+  memcpy(pp, &np, sizeof np);
+  *cap = nc;
+  return 0;
+}
