@@ -16,6 +16,28 @@
 #define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
 #define PF_FIT_DENSE_MIN 8      /* dense grid at least 8x the data rate */
 #define PF_FIT_MAX_TRIES 16     /* seeded fits of one --tries run */
+#define PF_FIT_UC_MAX_SETS 8    /* disjoint intervals of u_c's 95% set */
+#define PF_FIT_PROFILE_MAX 64   /* points of u_c's profile curve */
+
+/* How u_c's 95% set is found (pf_fit_options.profile_u_c). */
+enum pf_fit_profile_mode {
+  PF_FIT_PROFILE_OFF = 0,       /* none: the Wald interval only */
+  PF_FIT_PROFILE_LOCAL = 1,     /* the profile inside the fitted basin (two ends) */
+  PF_FIT_PROFILE_GLOBAL = 2     /* across u_c's bounds, re-fitted at every point (docs/fitting.md) */
+};
+
+/* What the data say about u_c (docs/fitting.md, "u_c's verdict"). */
+enum pf_uc_ident {
+  PF_UC_NOT_ASSESSED = 0,       /* no profile (u_c fixed, profile off, fit failed) */
+  PF_UC_IDENTIFIED,             /* one interval inside the bounds, width <= 50% of u_c */
+  PF_UC_BOUNDED_BELOW,          /* one interval reaching the upper bound only: a lower limit */
+  PF_UC_BOUNDED_ABOVE,          /* one interval reaching the lower bound only: an upper limit */
+  PF_UC_MULTIMODAL,             /* two or more disjoint intervals */
+  PF_UC_UNIDENTIFIED            /* touches both bounds, or one interval wider than 50% */
+};
+
+/* "identified", "bounded_below", ... ("not_assessed" for PF_UC_NOT_ASSESSED). */
+const char *pf_uc_ident_name(enum pf_uc_ident v);
 
 /* One measured beat and the site of the parameter file it belongs to. */
 struct pf_fit_data {
@@ -37,7 +59,7 @@ struct pf_fit_options {
   char algorithm[32];           /* NLopt algorithm of the global stage */
   double max_omega_rad_s;       /* cap on eps_b/(2 t_b); 0 = Nyquist/8 */
   int dense_factor;             /* dense check grid factor (>= 8) */
-  int profile_u_c;              /* 1: profile-likelihood interval of u_c */
+  int profile_u_c;              /* u_c's profile likelihood: PF_FIT_PROFILE_OFF, _LOCAL or _GLOBAL */
   int staged;                   /* 1: add each site's terms one stage at a time */
   int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
 };
@@ -82,8 +104,21 @@ struct pf_fit_site {
   double sbp_err_mmhg;          /* fitted - measured systolic pressure */
   double dbp_err_mmhg;          /* fitted - measured diastolic pressure */
   double pp_err_mmhg;           /* fitted - measured pulse pressure */
-  double u_c_profile_lo;        /* profile-likelihood 95% interval of u_c, m/s */
+  double u_c_profile_lo;        /* u_c's 95% set, m/s: its hull (lowest lo, highest hi) */
   double u_c_profile_hi;        /*   (NaN when not computed) */
+  int u_c_profile_mode;         /* enum pf_fit_profile_mode that made the set */
+  int u_c_n_sets;               /* disjoint intervals of the set (0: none computed) */
+  double u_c_set[PF_FIT_UC_MAX_SETS][2]; /* [lo, hi] each, m/s, ascending */
+  int u_c_set_touches_lo;       /* 1: the set reaches u_c's lower bound (or where the model ends) */
+  int u_c_set_touches_hi;       /* 1: the set reaches u_c's upper bound (or where the model ends) */
+  enum pf_uc_ident u_c_ident;   /* the verdict from the set */
+  int u_c_n_profile;            /* points of the global profile curve */
+  double u_c_profile_u[PF_FIT_PROFILE_MAX];   /* u_c, m/s, ascending */
+  double u_c_profile_ssr[PF_FIT_PROFILE_MAX]; /* lowest SSR found there, mmHg^2 (inf: infeasible) */
+  double u_c_profile_threshold; /* SSR threshold of the 95% set, mmHg^2 */
+  double u_c_profile_ssr_min;   /* lowest SSR on the profile, mmHg^2 */
+  long u_c_profile_evals;       /* model evaluations the global profile took */
+  double u_c_profile_time_s;    /* and its wall time */
 };
 
 /* Everything a fit reports. Large: allocate it (pf_fit_result_alloc). */

@@ -95,9 +95,12 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
     fprintf(f, "site %-8s RMSE %.3f mmHg, max |res| %.3f, dense-grid max dev %.3f, R² %.4f\n",
             res->fitted.site[s->site].name, s->rmse_mmhg, s->max_abs_residual_mmhg,
             s->dense_max_dev_mmhg, s->r2);
-    if (!isnan(s->u_c_profile_lo))
-      fprintf(f, "         u_c profile-likelihood 95%% interval [%.4g, %.4g] m/s\n",
-              s->u_c_profile_lo, s->u_c_profile_hi);
+    if (s->u_c_n_sets > 0) {
+      fprintf(f, "         u_c 95%% set (%s profile)", s->u_c_profile_mode == PF_FIT_PROFILE_GLOBAL ? "global" : "local");
+      for (int k = 0; k < s->u_c_n_sets; k++)
+        fprintf(f, "%s[%.4g, %.4g]", k ? " u " : " ", s->u_c_set[k][0], s->u_c_set[k][1]);
+      fprintf(f, " m/s: %s\n", pf_uc_ident_name(s->u_c_ident));
+    }
     if (s->dense_max_dev_mmhg > s->max_abs_residual_mmhg + 1.0)
       fprintf(f, "warning: between the samples the fit leaves the data by %.2f mmHg more than at "
                  "them (a front steeper than the samples show, e.g. q < 2; docs/fitting.md)\n",

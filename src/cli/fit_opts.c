@@ -33,7 +33,13 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
   long v;
   int r;
   switch ((enum cli_fit_opt_id)id) {
-    case CLI_FIT_NO_PROFILE: fo->profile_u_c = 0; return 0;
+    case CLI_FIT_NO_PROFILE: fo->profile_u_c = PF_FIT_PROFILE_OFF; return 0;
+    case CLI_FIT_PROFILE:
+      if (strcmp(arg, "off") == 0) fo->profile_u_c = PF_FIT_PROFILE_OFF;
+      else if (strcmp(arg, "local") == 0) fo->profile_u_c = PF_FIT_PROFILE_LOCAL;
+      else if (strcmp(arg, "global") == 0) fo->profile_u_c = PF_FIT_PROFILE_GLOBAL;
+      else return cli_usage_error(cmd, "--profile is off, local or global, not '%s'", arg);
+      return 0;
     case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
     case CLI_FIT_SIGNAL: t->ro->signal = arg; return 0;
     case CLI_FIT_FORMAT:

@@ -13,7 +13,7 @@
 enum cli_fit_opt_id {
   CLI_FIT_SEED = 1000, CLI_FIT_TRIES, CLI_FIT_ALGORITHM, CLI_FIT_STARTS, CLI_FIT_MAXEVAL,
   CLI_FIT_MAX_OMEGA, CLI_FIT_NO_PROFILE, CLI_FIT_NO_STAGES, CLI_FIT_RESAMPLE, CLI_FIT_FORMAT,
-  CLI_FIT_SIGNAL, CLI_FIT_RATE, CLI_FIT_PLOT_FORMAT
+  CLI_FIT_SIGNAL, CLI_FIT_RATE, CLI_FIT_PLOT_FORMAT, CLI_FIT_PROFILE
 };
 
 /* Entries of struct cli_opt, for the middle of a command's table. */
@@ -24,7 +24,8 @@ enum cli_fit_opt_id {
   {CLI_FIT_STARTS, "starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 later)"},        \
   {CLI_FIT_MAXEVAL, "maxeval", 0, "N", "cap on model evaluations of a fit (default 200000)"},               \
   {CLI_FIT_MAX_OMEGA, "max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},                   \
-  {CLI_FIT_NO_PROFILE, "no-profile", 0, NULL, "skip the profile-likelihood interval of u_c"},                  \
+  {CLI_FIT_PROFILE, "profile", 0, "MODE", "u_c's 95% set: global (profile across its bounds), local (inside the fitted basin) or off"}, \
+  {CLI_FIT_NO_PROFILE, "no-profile", 0, NULL, "the same as --profile off"},                  \
   {CLI_FIT_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once instead of term by term"},                 \
   {CLI_FIT_RESAMPLE, "resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"}, \
   {CLI_FIT_FORMAT, "format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},       \

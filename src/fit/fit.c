@@ -24,7 +24,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   snprintf(o->algorithm, sizeof o->algorithm, "bobyqa");
   o->max_omega_rad_s = 0;
   o->dense_factor = PF_FIT_DENSE_MIN;
-  o->profile_u_c = 1;
+  o->profile_u_c = PF_FIT_PROFILE_GLOBAL;
   o->staged = 1;
   o->tries = 1;
 }

@@ -452,7 +452,7 @@ static void update_basis(struct fit_problem *fp) {
 
 /* Upper bound on u_c of data set d for which kappa stays real: Eq. (24)
  * needs eps_b^2 + 1 - k^2 > 0 for a real kappa, k = u_c/u_b. */
-static double u_c_cap(const struct fit_problem *fp, int d) {
+double pf_fp_u_c_cap(const struct fit_problem *fp, int d) {
   double cap = INFINITY;
   for (int i = 0; i < fp->n_terms; i++) {
     const struct fp_term *t = &fp->term[i];
@@ -474,7 +474,7 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
     if (!l->free) continue;
     map[m] = k;
     lo[m] = l->lo;
-    hi[m] = l->kind == FL_UC ? fmin(l->hi, u_c_cap(fp, l->data)) : l->hi;
+    hi[m] = l->kind == FL_UC ? fmin(l->hi, pf_fp_u_c_cap(fp, l->data)) : l->hi;
     if (hi[m] < lo[m]) hi[m] = lo[m];
     z[m] = l->value;
     m++;

@@ -109,6 +109,11 @@ void pf_fp_start_unit(struct fit_problem *fp, double *y);
  * Returns PF_ERR_DOMAIN at an infeasible point (r is then undefined). */
 enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r);
 
+/* The largest u_c of data set d at which every structured term's kappa
+ * stays real at the current shapes (Eq. 24: eps_b^2 + 1 - (u_c/u_b)^2 > 0,
+ * kept 0.1% inside); +inf without a structured term. */
+double pf_fp_u_c_cap(const struct fit_problem *fp, int d);
+
 /* Writes the current point (after pf_fp_residuals at y) into p's paper
  * parameters: c, gamma, kappa of structured terms, P_ref, u_c, b1..b3.
  * Returns PF_ERR_DOMAIN when a mapped value is not real. */

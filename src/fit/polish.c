@@ -183,3 +183,9 @@ void pf_run_polish_best(struct run *R, struct start *st, int n_starts, double *y
     snprintf(res->message, sizeof res->message,
              "Levenberg-Marquardt polish did not converge (%s)", res->polish_result);
 }
+
+double pf_run_polish_point(struct run *R, double *y, int maxiter) {
+  char why[48];
+  int ok;
+  return polish(R, y, maxiter, why, sizeof why, &ok);
+}

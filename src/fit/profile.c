@@ -6,6 +6,7 @@
 
 #include "fit/lsq.h"
 #include "fit/run.h"
+#include "fit/profile_global.h"
 
 /* Sum of squares with linear parameter l held at v and the nonlinear
  * coordinates re-minimised from y by a short LM run (PROFILE_ITER
@@ -118,4 +119,49 @@ void pf_run_profile_linear(struct run *R, struct pf_fit_result *res, const doubl
     }
   }
   pf_run_ssr(y, R); /* leave the problem at the optimum */
+}
+
+/* The local profile's set: its one interval, and the verdict from it (an
+ * end at a bound touches it; an end that could not be bracketed leaves
+ * the set empty). */
+static void local_set(struct pf_fit_site *site, const struct fp_linear *l) {
+  site->u_c_profile_mode = PF_FIT_PROFILE_LOCAL;
+  if (isnan(site->u_c_profile_lo) || isnan(site->u_c_profile_hi)) return;
+  site->u_c_n_sets = 1;
+  site->u_c_set[0][0] = site->u_c_profile_lo;
+  site->u_c_set[0][1] = site->u_c_profile_hi;
+  double tol = 1e-9 * (l->hi - l->lo);
+  site->u_c_set_touches_lo = site->u_c_profile_lo <= l->lo + tol;
+  site->u_c_set_touches_hi = site->u_c_profile_hi >= l->hi - tol;
+  site->u_c_ident = pg_verdict((const double(*)[2])site->u_c_set, 1, l->value,
+                               site->u_c_set_touches_lo, site->u_c_set_touches_hi);
+}
+
+enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, const double *y,
+                                  double ssr, struct pg_outcome *better) {
+  better->found_lower = 0;
+  if (R->opt->profile_u_c == PF_FIT_PROFILE_LOCAL) {
+    pf_run_profile_linear(R, res, y, ssr);
+    for (int k = 0; k < R->fp.n_lin; k++)
+      if (R->fp.lin[k].kind == FL_UC && R->fp.lin[k].free)
+        local_set(&res->site[R->fp.lin[k].data], &R->fp.lin[k]);
+    return PF_OK;
+  }
+  if (R->opt->profile_u_c != PF_FIT_PROFILE_GLOBAL) return PF_OK;
+  for (int k = 0; k < R->fp.n_lin; k++) {
+    struct fp_linear *l = &R->fp.lin[k];
+    if (l->kind != FL_UC || !l->free) continue;
+    struct pg_outcome out;
+    struct pf_fit_site *site = &res->site[l->data];
+    enum pf_status st = pg_profile_u_c(&R->fp, k, y, ssr, res->dof, R->opt->seed, site, &out);
+    if (st != PF_OK) return st;
+    struct pf_fit_param *e = linear_entry(R, res, l);
+    if (e != NULL) {
+      e->profile_lo = site->u_c_profile_lo;
+      e->profile_hi = site->u_c_profile_hi;
+    }
+    if (out.found_lower && (!better->found_lower || out.ssr_low < better->ssr_low)) *better = out;
+  }
+  pf_run_ssr(y, R); /* leave the problem at the optimum */
+  return PF_OK;
 }

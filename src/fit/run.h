@@ -87,6 +87,18 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
 void pf_run_profile_linear(struct run *R, struct pf_fit_result *res, const double *y,
                            double ssr);
 
+/* profile.c. u_c's 95% set of each free u_c as opt->profile_u_c asks
+ * (local: pf_run_profile_linear; global: profile_global.c), with the
+ * verdict, into res->site; *better tells whether the global profile met a
+ * point that fits better than y (search.c then moves the fit there). */
+struct pg_outcome;
+enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, const double *y,
+                                  double ssr, struct pg_outcome *better);
+
+/* polish.c. One LM polish of y (maxiter iterations, with the fit's
+ * retry); returns the sum of squares at the new y. */
+double pf_run_polish_point(struct run *R, double *y, int maxiter);
+
 /* search.c. The parameters of stage k (every site keeps its first k
  * terms, values from prev where it has them); is_new marks the terms the
  * stage adds. Returns the largest term count of a site. */

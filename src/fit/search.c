@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "fit/optim.h"
+#include "fit/profile_global.h"
 #include "fit/run.h"
 
 /* A small seeded generator (splitmix64): the fit's own, no global state. */
@@ -171,6 +172,74 @@ static void mark_fresh(struct run *R, const unsigned *is_new, int first) {
   }
 }
 
+/* The global profile of u_c met a point that fits better than the search's
+ * optimum y (sum of squares *f): polish it with u_c free, and if it is
+ * still better, move the fit there (parameters, quality, uncertainty; the
+ * profile and its set stay, their threshold already rests on the lower
+ * sum of squares) and say so in the message. */
+static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
+                                   const struct pf_fit_data *data, int n_data, double *y,
+                                   double *f, const struct pg_outcome *b) {
+  int n = R->fp.n_coord;
+  double yb[PF_FIT_MAX_FREE];
+  memcpy(yb, b->y_low, sizeof(double) * (size_t)n);
+  double fb = pf_run_polish_point(R, yb, R->opt->polish_maxiter);
+  if (!(fb < *f)) {
+    pf_run_ssr(y, R);
+    return PF_OK;
+  }
+  struct pf_fit_site *keep = malloc(sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
+  if (keep == NULL) return PF_ERR_NOMEM;
+  memcpy(keep, res->site, sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
+  pf_run_ssr(yb, R);
+  if (pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) { /* not a real model: stay */
+    pf_run_ssr(y, R);
+    pf_fp_write_params(&R->fp, &res->fitted);
+    free(keep);
+    return PF_OK;
+  }
+  double rmse_old = sqrt(*f / (double)R->fp.n_rows), rmse_new = sqrt(fb / (double)R->fp.n_rows);
+  int dense = R->opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : R->opt->dense_factor;
+  enum pf_status s = pf_run_all_quality(res, data, n_data, dense);
+  if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, fb);
+  for (int d = 0; d < res->n_sites && s == PF_OK; d++) { /* the new quality, the profile kept */
+    struct pf_fit_site q = res->site[d];
+    res->site[d] = keep[d];
+    res->site[d].site = q.site;
+    res->site[d].n = q.n;
+    res->site[d].rmse_mmhg = q.rmse_mmhg;
+    res->site[d].max_abs_residual_mmhg = q.max_abs_residual_mmhg;
+    res->site[d].dense_max_dev_mmhg = q.dense_max_dev_mmhg;
+    res->site[d].r2 = q.r2;
+    res->site[d].sbp_err_mmhg = q.sbp_err_mmhg;
+    res->site[d].dbp_err_mmhg = q.dbp_err_mmhg;
+    res->site[d].pp_err_mmhg = q.pp_err_mmhg;
+  }
+  for (int k = 0; k < R->fp.n_lin && s == PF_OK; k++) {
+    const struct fp_linear *l = &R->fp.lin[k];
+    if (l->kind != FL_UC || !l->free) continue;
+    struct pf_fit_site *site = &res->site[l->data];
+    char q[PF_NAME_MAX + 16];
+    snprintf(q, sizeof q, "%s.u_c", R->fp.p.site[R->fp.data[l->data].site].name);
+    for (int i = 0; i < res->n_free; i++)
+      if (strcmp(res->param[i].qname, q) == 0) {
+        res->param[i].profile_lo = site->u_c_profile_lo;
+        res->param[i].profile_hi = site->u_c_profile_hi;
+      }
+    site->u_c_ident = pg_verdict((const double(*)[2])site->u_c_set, site->u_c_n_sets, l->value,
+                                 site->u_c_set_touches_lo, site->u_c_set_touches_hi);
+  }
+  free(keep);
+  if (s != PF_OK) return s;
+  memcpy(y, yb, sizeof(double) * (size_t)n);
+  *f = fb;
+  size_t len = strlen(res->message);
+  snprintf(res->message + len, sizeof res->message - len,
+           "%sthe u_c profile found a better optimum at u_c = %.4g m/s; the fit was moved there "
+           "(RMSE %.4g -> %.4g mmHg)", len ? "; " : "", b->u_low, rmse_old, rmse_new);
+  return PF_OK;
+}
+
 /* One fit of params p (a stage, or the whole fit when final): global
  * stage, polish, and for the final stage the whole report. */
 enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, int first,
@@ -211,7 +280,11 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   if (final && s == PF_OK && res->status != PF_FIT_FAILED) {
     s = pf_run_all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
     if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, f);
-    if (s == PF_OK && opt->profile_u_c) pf_run_profile_linear(R, res, y, f);
+    if (s == PF_OK && opt->profile_u_c) {
+      struct pg_outcome better;
+      s = pf_run_profile_u_c(R, res, y, f, &better);
+      if (s == PF_OK && better.found_lower) s = adopt_better(R, res, data, n_data, y, &f, &better);
+    }
     if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
     if (s == PF_ERR_NOMEM) {
       pf_error_set(err, s, NULL, 0, "out of memory");

@@ -89,6 +89,52 @@ static enum pf_status add_params(struct pf_json *root, const struct pf_fit_resul
   return st;
 }
 
+static const char *profile_mode_name(int m) {
+  return m == PF_FIT_PROFILE_GLOBAL ? "global" : m == PF_FIT_PROFILE_LOCAL ? "local" : "off";
+}
+
+/* u_c's 95% set of a site: u_c_ci95_m_s (a list of [lo, hi]), its hull
+ * under the old key u_c_profile_ci95_m_s, the verdict and the curve. */
+static enum pf_status add_uc_set(struct pf_json *o, const struct pf_fit_site *s) {
+  struct pf_json *set = pf_json_array();
+  enum pf_status st = set ? PF_OK : PF_ERR_NOMEM;
+  for (int k = 0; k < s->u_c_n_sets && st == PF_OK; k++) {
+    struct pf_json *iv = pf_json_array();
+    st = iv ? pf_json_add_number(iv, NULL, s->u_c_set[k][0]) : PF_ERR_NOMEM;
+    if (st == PF_OK) st = pf_json_add_number(iv, NULL, s->u_c_set[k][1]);
+    if (st == PF_OK) st = pf_json_add(set, NULL, iv);
+    else pf_json_free(iv);
+  }
+  if (st == PF_OK) st = pf_json_add(o, "u_c_ci95_m_s", set);
+  else pf_json_free(set);
+  if (st == PF_OK) st = add_pair(o, "u_c_profile_ci95_m_s", s->u_c_profile_lo, s->u_c_profile_hi);
+  if (st == PF_OK && isnan(s->u_c_profile_lo))
+    st = pf_json_add_string(o, "u_c_profile_ci95_reason",
+                            "not computed (u_c fixed, profile off, or interval not bracketed)");
+  if (st == PF_OK) st = pf_json_add_string(o, "u_c_identifiability", pf_uc_ident_name(s->u_c_ident));
+  if (st == PF_OK) st = pf_json_add_string(o, "u_c_profile_method", profile_mode_name(s->u_c_profile_mode));
+  if (st != PF_OK || s->u_c_n_profile == 0) return st;
+  struct pf_json *pr = pf_json_object(), *pts = pf_json_array();
+  st = pr && pts ? PF_OK : PF_ERR_NOMEM;
+  for (int i = 0; i < s->u_c_n_profile && st == PF_OK; i++) {
+    struct pf_json *pt = pf_json_array();
+    st = pt ? pf_json_add_number(pt, NULL, s->u_c_profile_u[i]) : PF_ERR_NOMEM;
+    /* an infeasible point (no real model there) is written as null */
+    if (st == PF_OK) st = pf_json_add_number(pt, NULL, isfinite(s->u_c_profile_ssr[i]) ? s->u_c_profile_ssr[i] : NAN);
+    if (st == PF_OK) st = pf_json_add(pts, NULL, pt);
+    else pf_json_free(pt);
+  }
+  if (st == PF_OK) st = pf_json_add_string(pr, "columns", "u_c_m_s, ssr_mmHg2");
+  if (st == PF_OK) { st = pf_json_add(pr, "points", pts); pts = NULL; }
+  if (st == PF_OK) st = pf_json_add_number(pr, "threshold_ssr_mmHg2", s->u_c_profile_threshold);
+  if (st == PF_OK) st = pf_json_add_number(pr, "ssr_min_mmHg2", s->u_c_profile_ssr_min);
+  if (st == PF_OK) st = pf_json_add_number(pr, "evaluations", (double)s->u_c_profile_evals);
+  if (st == PF_OK) { st = pf_json_add(o, "u_c_profile", pr); pr = NULL; }
+  pf_json_free(pts);
+  pf_json_free(pr);
+  return st;
+}
+
 /* Per-site fit quality. */
 static enum pf_status add_sites(struct pf_json *root, const struct pf_fit_result *res) {
   struct pf_json *sites = pf_json_object();
@@ -106,10 +152,7 @@ static enum pf_status add_sites(struct pf_json *root, const struct pf_fit_result
     if (st == PF_OK) st = pf_json_add_number(o, "sbp_error_mmHg", s->sbp_err_mmhg);
     if (st == PF_OK) st = pf_json_add_number(o, "dbp_error_mmHg", s->dbp_err_mmhg);
     if (st == PF_OK) st = pf_json_add_number(o, "pp_error_mmHg", s->pp_err_mmhg);
-    if (st == PF_OK) st = add_pair(o, "u_c_profile_ci95_m_s", s->u_c_profile_lo, s->u_c_profile_hi);
-    if (st == PF_OK && isnan(s->u_c_profile_lo))
-      st = pf_json_add_string(o, "u_c_profile_ci95_reason",
-                              "not computed (u_c fixed, profile off, or interval not bracketed)");
+    if (st == PF_OK) st = add_uc_set(o, s);
     if (st == PF_OK) st = pf_json_add(sites, res->fitted.site[s->site].name, o);
     else pf_json_free(o);
   }

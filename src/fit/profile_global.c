@@ -1,0 +1,436 @@
+/* profile_global.c: the global profile likelihood of u_c (profile_global.h).
+ *
+ * Raue et al. 2009 (Bioinformatics 25:1923), as PESTO and Data2Dynamics do
+ * it: u_c of one site is held at a value v, every other free parameter is
+ * re-fitted, and the lowest sum of squares found there is the profile
+ * PL(v). The values are a grid across u_c's whole bounds (uniform in
+ * asinh(v/s), finer near 0 where relative widths are judged), refined by
+ * bisection where PL crosses the threshold. Each point is re-fitted from
+ * its neighbours' optima (warm starts, which carry a basin along the
+ * curve) and from fresh random starts (which find the basins the
+ * neighbours are not in); two sweeps along the curve, up and down, then
+ * pass every point's optimum to its neighbours. PL is the lower envelope
+ * over all of them.
+ *
+ * Held at v, u_c must stay below the cap that keeps each term's kappa real
+ * (Eq. 24; fp_u_c_cap): the front arrival T of each of the site's terms is
+ * projected onto T <= 0.998 z sqrt(1 + eps_b^2)/v before the residuals, so
+ * every point the optimisers try is a real model, and a v no shape can
+ * reach is infeasible (PL = +inf, outside the set). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fit/lsq.h"
+#include "fit/optim.h"
+#include "fit/profile_global.h"
+
+#define GRID_POINTS 17     /* grid across the bounds, both bounds included */
+#define GRID_SCALE 0.02    /* asinh scale s = GRID_SCALE * max(|lo|, |hi|) */
+#define POINT_ITER 25      /* LM iterations of a warm start */
+#define FRESH_STARTS 2     /* fresh starts per grid point (local NLopt run + LM) */
+#define FRESH_SCREEN 48    /* random points screened per fresh start */
+#define REFINE_ROUNDS 4    /* bisections of each threshold crossing */
+#define REFINE_REL 0.01    /* stop bisecting below this width (of s + |v|) */
+#define N_LIB 4            /* distinct optima kept and tried at every grid point */
+
+/* One profile point. */
+struct ppt {
+  double u;                     /* u_c held, m/s */
+  double f;                     /* lowest sum of squares found (1e30: infeasible) */
+  double y[PF_FIT_MAX_FREE];    /* its unit coordinates */
+};
+
+/* The profile's working state. */
+struct pg {
+  struct fit_problem *fp;
+  struct fp_linear *l;          /* the profiled u_c */
+  int d;                        /* its data set */
+  int n;                        /* coordinates */
+  double v;                     /* u_c held now */
+  double *r;                    /* residual scratch */
+  int front[PF_MAX_TERMS], omega[PF_MAX_TERMS], tb[PF_MAX_TERMS]; /* coordinate per term, -1 */
+  unsigned long long rng;       /* splitmix64 state */
+  int nomem;                    /* 1 once an allocation failed */
+  struct ppt lib[N_LIB];        /* distinct good optima met so far */
+  int n_lib;
+};
+
+static double unit_rand(unsigned long long *s) {
+  unsigned long long z = (*s += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Moves y's front arrivals of the profiled site's terms inside the cap
+ * for u_c = G->v (see the head of the file). */
+static void project(const struct pg *G, double *y) {
+  const struct fit_problem *fp = G->fp;
+  if (!(G->v > 0)) return;
+  for (int i = 0; i < fp->n_terms; i++) {
+    if (G->front[i] < 0) continue;
+    double w = G->omega[i] >= 0 ? pf_fp_from_unit(fp, G->omega[i], y[G->omega[i]]) : fp->term[i].w;
+    double tb = G->tb[i] >= 0 ? pf_fp_from_unit(fp, G->tb[i], y[G->tb[i]]) : fp->term[i].t_b;
+    double eps = 2.0 * w * tb, z = fp->p.term[fp->term_index[i]].p[PF_TERM_Z].value;
+    double t_cap = 0.998 * z * sqrt(1.0 + eps * eps) / G->v;
+    int k = G->front[i];
+    if (pf_fp_from_unit(fp, k, y[k]) > t_cap) y[k] = pf_fp_to_unit(fp, k, t_cap);
+  }
+}
+
+/* Residuals at unit point y with u_c held at G->v; -1 where no real model
+ * exists there. */
+static int residuals(struct pg *G, const double *y_in, double *r) {
+  double y[PF_FIT_MAX_FREE];
+  for (int i = 0; i < G->n; i++) y[i] = fmin(fmax(y_in[i], 0.0), 1.0);
+  project(G, y);
+  G->l->param->value = G->v;
+  if (pf_fp_residuals(G->fp, y, r) != PF_OK) return -1;
+  return G->v < pf_fp_u_c_cap(G->fp, G->d) ? 0 : -1;
+}
+
+static double ssr(const double *y, void *user) {
+  struct pg *G = user;
+  if (residuals(G, y, G->r) != 0) return 1e30;
+  double s = 0;
+  for (size_t i = 0; i < G->fp->n_rows; i++) s += G->r[i] * G->r[i];
+  return s;
+}
+
+static int lm_fn(const double *v, double *r, void *user) { return residuals(user, v, r); }
+
+/* A short LM run from y (updated to its clamped, projected end); returns
+ * the sum of squares there. */
+static double polish(struct pg *G, double *y, int iters) {
+  double v[PF_FIT_MAX_FREE];
+  memcpy(v, y, sizeof(double) * (size_t)G->n);
+  double f0 = ssr(y, G);
+  if (G->n == 0 || !(f0 < 1e29)) return f0;
+  int it = 0;
+  char why[64];
+  enum pf_status st = pf_lsq_lm(lm_fn, G, G->fp->n_rows, (size_t)G->n, v, iters, 1e-7, 1e-4, &it,
+                                why, sizeof why);
+  if (st == PF_ERR_NOMEM) G->nomem = 1;
+  if (st != PF_OK && st != PF_ERR_NOCONV) return f0;
+  for (int i = 0; i < G->n; i++) v[i] = fmin(fmax(v[i], 0.0), 1.0);
+  project(G, v);
+  double f = ssr(v, G);
+  if (!(f < f0)) return f0;
+  memcpy(y, v, sizeof(double) * (size_t)G->n);
+  return f;
+}
+
+/* A random unit point: uniform, peak flows log-uniform in 0.03..3 m/s
+ * with either sign (as the fit's own random starts). */
+static void random_point(struct pg *G, double *y) {
+  const struct fit_problem *fp = G->fp;
+  for (int i = 0; i < G->n; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (c->kind == FP_AMP) {
+      double mag = 3.0 * pow(10.0, -2.0 * unit_rand(&G->rng));
+      double a = unit_rand(&G->rng) < 0.5 ? -mag : mag;
+      y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
+    } else {
+      y[i] = unit_rand(&G->rng);
+    }
+  }
+  project(G, y);
+}
+
+/* Keeps y (sum of squares f) among the distinct optima tried everywhere. */
+static void remember(struct pg *G, const double *y, double f) {
+  if (!(f < 1e29)) return;
+  for (int k = 0; k < G->n_lib; k++) {
+    double dmax = 0;
+    for (int i = 0; i < G->n; i++) dmax = fmax(dmax, fabs(y[i] - G->lib[k].y[i]));
+    if (dmax < 0.02) {
+      if (f < G->lib[k].f) {
+        G->lib[k].f = f;
+        memcpy(G->lib[k].y, y, sizeof(double) * (size_t)G->n);
+      }
+      return;
+    }
+  }
+  int slot = G->n_lib < N_LIB ? G->n_lib++ : -1;
+  if (slot < 0) { /* replace the worst */
+    slot = 0;
+    for (int k = 1; k < N_LIB; k++)
+      if (G->lib[k].f > G->lib[slot].f) slot = k;
+    if (!(f < G->lib[slot].f)) return;
+  }
+  G->lib[slot].f = f;
+  memcpy(G->lib[slot].y, y, sizeof(double) * (size_t)G->n);
+}
+
+/* Tries y0 as a start at point p (u_c held at p->u) and keeps the better. */
+static void try_start(struct pg *G, struct ppt *p, const double *y0, int iters) {
+  double y[PF_FIT_MAX_FREE];
+  memcpy(y, y0, sizeof(double) * (size_t)G->n);
+  project(G, y);
+  double f = polish(G, y, iters);
+  if (f < p->f) {
+    p->f = f;
+    memcpy(p->y, y, sizeof(double) * (size_t)G->n);
+  }
+}
+
+/* Fresh starts at p: the best of FRESH_SCREEN random points, a local
+ * NLopt run from it, then LM; fresh times. */
+static void fresh_starts(struct pg *G, struct ppt *p, int fresh) {
+  for (int s = 0; s < fresh && G->n > 0; s++) {
+    double y[PF_FIT_MAX_FREE], best[PF_FIT_MAX_FREE], fb = INFINITY;
+    for (int k = 0; k < FRESH_SCREEN; k++) {
+      random_point(G, y);
+      double f = ssr(y, G);
+      if (f < fb) {
+        fb = f;
+        memcpy(best, y, sizeof(double) * (size_t)G->n);
+      }
+    }
+    if (!(fb < 1e29)) continue;
+    struct pf_optim_result res = {0};
+    if (pf_optim_minimize("bobyqa", G->n, best, ssr, G, 25 * (G->n + 1), 1e-7, 1e-5,
+                          (unsigned long)(G->rng & 0xffffffffUL), &res) == PF_ERR_NOMEM)
+      G->nomem = 1;
+    try_start(G, p, best, POINT_ITER);
+  }
+}
+
+/* Re-fits point p from the starts given, the library and fresh starts. */
+static void solve_point(struct pg *G, struct ppt *p, const double *const *warm, int n_warm,
+                        int fresh) {
+  G->v = p->u;
+  for (int k = 0; k < n_warm; k++)
+    if (warm[k] != NULL) try_start(G, p, warm[k], POINT_ITER);
+  for (int k = 0; k < G->n_lib; k++) try_start(G, p, G->lib[k].y, POINT_ITER);
+  fresh_starts(G, p, fresh);
+  remember(G, p->y, p->f);
+}
+
+static int cmp_ppt(const void *a, const void *b) {
+  double x = ((const struct ppt *)a)->u, y = ((const struct ppt *)b)->u;
+  return (x > y) - (x < y);
+}
+
+/* Inserts a point at u (kept ascending); returns its index or -1 when full. */
+static int insert(struct ppt *pt, int *n, double u) {
+  if (*n >= PF_FIT_PROFILE_MAX) return -1;
+  int i = *n;
+  while (i > 0 && pt[i - 1].u > u) {
+    pt[i] = pt[i - 1];
+    i--;
+  }
+  pt[i].u = u;
+  pt[i].f = 1e30;
+  (*n)++;
+  return i;
+}
+
+const char *pf_uc_ident_name(enum pf_uc_ident v) {
+  switch (v) {
+    case PF_UC_NOT_ASSESSED: return "not_assessed";
+    case PF_UC_IDENTIFIED: return "identified";
+    case PF_UC_BOUNDED_BELOW: return "bounded_below";
+    case PF_UC_BOUNDED_ABOVE: return "bounded_above";
+    case PF_UC_MULTIMODAL: return "multimodal";
+    case PF_UC_UNIDENTIFIED: return "unidentified";
+  }
+  return "not_assessed";
+}
+
+enum pf_uc_ident pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
+                            int touch_hi) {
+  if (n <= 0) return PF_UC_NOT_ASSESSED;
+  if (n > 1) return PF_UC_MULTIMODAL;
+  if (touch_lo && touch_hi) return PF_UC_UNIDENTIFIED;
+  if (touch_lo) return PF_UC_BOUNDED_ABOVE;
+  if (touch_hi) return PF_UC_BOUNDED_BELOW;
+  double w = set[0][1] - set[0][0];
+  return fabs(u_hat) > 0 && w <= 0.5 * fabs(u_hat) ? PF_UC_IDENTIFIED : PF_UC_UNIDENTIFIED;
+}
+
+/* Where the profile crosses thr between a (inside) and b (outside):
+ * linear in the sum of squares; the midpoint when b is infeasible. */
+static double crossing(const struct ppt *a, const struct ppt *b, double thr) {
+  if (!(b->f < 1e29)) return 0.5 * (a->u + b->u);
+  double t = (thr - a->f) / (b->f - a->f);
+  return a->u + fmin(fmax(t, 0.0), 1.0) * (b->u - a->u);
+}
+
+/* The set, its bound contacts and the verdict from the points. */
+static void build_set(const struct ppt *pt, int n, double thr, double u_hat,
+                      struct pf_fit_site *s) {
+  int touch_lo = 0, touch_hi = 0, m = 0;
+  double lo = NAN;
+  for (int i = 0; i < n; i++) {
+    int in = pt[i].f <= thr;
+    int prev_in = i > 0 && pt[i - 1].f <= thr;
+    if (in && !prev_in) {
+      if (i == 0) {
+        lo = pt[0].u;
+        touch_lo = 1;
+      } else {
+        lo = crossing(&pt[i], &pt[i - 1], thr);
+        touch_lo |= m == 0 && !(pt[i - 1].f < 1e29); /* the model ends below */
+      }
+    }
+    int next_in = i + 1 < n && pt[i + 1].f <= thr;
+    if (in && !next_in) {
+      double hi = i + 1 == n ? pt[i].u : crossing(&pt[i], &pt[i + 1], thr);
+      if (i + 1 == n) touch_hi = 1;
+      else if (!(pt[i + 1].f < 1e29)) {
+        int all_infeasible = 1; /* the model ends above: nothing feasible beyond */
+        for (int j = i + 1; j < n; j++) all_infeasible &= !(pt[j].f < 1e29);
+        touch_hi |= all_infeasible;
+      }
+      if (m < PF_FIT_UC_MAX_SETS) {
+        s->u_c_set[m][0] = lo;
+        s->u_c_set[m][1] = hi;
+        m++;
+      } else {
+        s->u_c_set[m - 1][1] = hi; /* more pieces than slots: the last absorbs the rest */
+      }
+    }
+  }
+  s->u_c_n_sets = m;
+  s->u_c_set_touches_lo = touch_lo;
+  s->u_c_set_touches_hi = touch_hi;
+  s->u_c_profile_lo = m > 0 ? s->u_c_set[0][0] : NAN;
+  s->u_c_profile_hi = m > 0 ? s->u_c_set[m - 1][1] : NAN;
+  s->u_c_ident = pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
+}
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+enum pf_status pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
+                              int dof, unsigned long seed, struct pf_fit_site *site,
+                              struct pg_outcome *out) {
+  double t0 = now_s();
+  long e0 = fp->evals;
+  memset(out, 0, sizeof *out);
+  if (dof <= 0) return PF_OK;
+  struct pg *G = calloc(1, sizeof *G);
+  struct ppt *pt = calloc(PF_FIT_PROFILE_MAX, sizeof *pt);
+  double *r = malloc(sizeof(double) * fp->n_rows);
+  if (G == NULL || pt == NULL || r == NULL) {
+    free(G);
+    free(pt);
+    free(r);
+    return PF_ERR_NOMEM;
+  }
+  struct fp_linear *l = &fp->lin[lin];
+  *G = (struct pg){.fp = fp, .l = l, .d = l->data, .n = fp->n_coord, .r = r};
+  G->rng = seed * 0x9E3779B97F4A7C15ULL + 0x51ED;
+  for (int i = 0; i < fp->n_terms; i++) G->front[i] = G->omega[i] = G->tb[i] = -1;
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (c->term < 0 || fp->term[c->term].data != l->data) continue;
+    if (c->kind == FP_FRONT) G->front[c->term] = i;
+    if (c->kind == FP_OMEGA) G->omega[c->term] = i;
+    if (c->kind == FP_TB) G->tb[c->term] = i;
+  }
+  double keep = l->param->value, u_hat = l->value, lo = l->lo, hi = l->hi;
+  size_t bytes = sizeof(double) * (size_t)G->n;
+  l->free = 0;
+
+  /* The grid, uniform in asinh(v/s), and the fit's own optimum. */
+  double s = GRID_SCALE * fmax(fmax(fabs(lo), fabs(hi)), 1e-6);
+  double g_lo = asinh(lo / s), g_hi = asinh(hi / s);
+  int n = 0;
+  for (int k = 0; k < GRID_POINTS; k++) {
+    double u = s * sinh(g_lo + (g_hi - g_lo) * k / (GRID_POINTS - 1));
+    if (k == 0) u = lo;
+    if (k == GRID_POINTS - 1) u = hi;
+    if (fabs(u - u_hat) > 1e-3 * (s + fabs(u_hat))) insert(pt, &n, u);
+  }
+  int i0 = insert(pt, &n, u_hat);
+  pt[i0].f = ssr0;
+  memcpy(pt[i0].y, y0, bytes);
+  remember(G, y0, ssr0);
+
+  /* Outward from the optimum, each point warm from the last, plus fresh. */
+  for (int i = i0 + 1; i < n && !G->nomem; i++) {
+    const double *w[2] = {pt[i - 1].y, y0};
+    solve_point(G, &pt[i], w, 2, FRESH_STARTS);
+  }
+  for (int i = i0 - 1; i >= 0 && !G->nomem; i--) {
+    const double *w[2] = {pt[i + 1].y, y0};
+    solve_point(G, &pt[i], w, 2, FRESH_STARTS);
+  }
+  /* Two sweeps pass each point's optimum on to its neighbours. */
+  for (int i = 1; i < n && !G->nomem; i++) {
+    G->v = pt[i].u;
+    try_start(G, &pt[i], pt[i - 1].y, POINT_ITER);
+  }
+  for (int i = n - 2; i >= 0 && !G->nomem; i--) {
+    G->v = pt[i].u;
+    try_start(G, &pt[i], pt[i + 1].y, POINT_ITER);
+  }
+
+  /* Threshold (F form), then bisect every crossing. */
+  double F = pf_lsq_f1_quantile(0.95, dof), fmin_ = INFINITY, thr = 0;
+  for (int round = 0; round < REFINE_ROUNDS && !G->nomem; round++) {
+    fmin_ = INFINITY;
+    for (int i = 0; i < n; i++) fmin_ = fmin(fmin_, pt[i].f);
+    thr = fmin_ * (1.0 + F / dof);
+    double mids[2 * PF_FIT_PROFILE_MAX];
+    int nm = 0;
+    for (int i = 0; i + 1 < n; i++) {
+      int a = pt[i].f <= thr, b = pt[i + 1].f <= thr;
+      double gap = pt[i + 1].u - pt[i].u, scale = s + fmin(fabs(pt[i].u), fabs(pt[i + 1].u));
+      if (a != b && gap > REFINE_REL * scale) mids[nm++] = 0.5 * (pt[i].u + pt[i + 1].u);
+    }
+    if (nm == 0) break;
+    for (int k = 0; k < nm; k++) {
+      int i = insert(pt, &n, mids[k]);
+      if (i < 0) break;
+      const double *w[2] = {pt[i - 1].y, pt[i + 1].y};
+      solve_point(G, &pt[i], w, 2, 1);
+    }
+  }
+  fmin_ = INFINITY;
+  for (int i = 0; i < n; i++) fmin_ = fmin(fmin_, pt[i].f);
+  thr = fmin_ * (1.0 + F / dof);
+  qsort(pt, (size_t)n, sizeof *pt, cmp_ppt);
+
+  site->u_c_profile_mode = PF_FIT_PROFILE_GLOBAL;
+  site->u_c_n_profile = n;
+  for (int i = 0; i < n; i++) {
+    site->u_c_profile_u[i] = pt[i].u;
+    site->u_c_profile_ssr[i] = pt[i].f < 1e29 ? pt[i].f : INFINITY;
+  }
+  site->u_c_profile_threshold = thr;
+  site->u_c_profile_ssr_min = fmin_;
+  build_set(pt, n, thr, u_hat, site);
+  if (fmin_ < ssr0 * (1.0 - 1e-6)) {
+    for (int i = 0; i < n; i++)
+      if (pt[i].f == fmin_) {
+        out->found_lower = 1;
+        out->u_low = pt[i].u;
+        out->ssr_low = pt[i].f;
+        G->v = pt[i].u;
+        memcpy(out->y_low, pt[i].y, bytes);
+        project(G, out->y_low);
+        break;
+      }
+  }
+  /* Leave the problem as it was: u_c free, at the optimum. */
+  l->free = 1;
+  l->param->value = keep;
+  l->value = u_hat;
+  pf_fp_residuals(fp, y0, r);
+  site->u_c_profile_evals = fp->evals - e0;
+  site->u_c_profile_time_s = now_s() - t0;
+  int nomem = G->nomem;
+  free(G);
+  free(pt);
+  free(r);
+  return nomem ? PF_ERR_NOMEM : PF_OK;
+}

@@ -1,0 +1,34 @@
+/* profile_global.h: the global profile likelihood of a site's u_c and its
+ * identifiability verdict (internal; profile_global.c, docs/fitting.md). */
+#ifndef PULSEFIT_PROFILE_GLOBAL_H
+#define PULSEFIT_PROFILE_GLOBAL_H
+
+#include "fit/fit_problem.h"
+#include "pulsefit/fit.h"
+
+/* What the global profile found beyond the set itself. */
+struct pg_outcome {
+  int found_lower;              /* 1: a profile point fits better than the fit's optimum */
+  double u_low;                 /* its u_c, m/s */
+  double ssr_low;               /* its sum of squares */
+  double y_low[PF_FIT_MAX_FREE];/* its unit coordinates */
+};
+
+/* The profile of fp->lin[lin] (a free FL_UC) across its bounds: at each
+ * u_c every other free parameter re-fitted from the neighbours' optima and
+ * from fresh starts, the lower envelope kept; the 95% set is where the
+ * profile sum of squares stays below SSR_min (1 + F(0.95; 1, dof)/dof).
+ * y0/ssr0 are the fit's optimum; the curve, the set and the verdict go to
+ * *site; *out tells whether a better point turned up. fp is left at y0
+ * with the parameter free again. Returns PF_ERR_NOMEM or PF_OK. */
+enum pf_status pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
+                              int dof, unsigned long seed, struct pf_fit_site *site,
+                              struct pg_outcome *out);
+
+/* The verdict of a set of n ascending intervals set[k] = [lo, hi] of an
+ * estimate u_hat within bounds [lo, hi]; touch_lo/touch_hi: the set
+ * reaches the lower/upper bound (or where the model stops being real). */
+enum pf_uc_ident pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
+                            int touch_hi);
+
+#endif

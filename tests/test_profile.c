@@ -1,0 +1,158 @@
+/* test_profile.c: u_c's global profile likelihood and its verdict
+ * (profile_global.c, docs/fitting.md): the verdict rules, a beat whose u_c
+ * the pressure pins, one whose flow is too small to show u_c, and the
+ * curve's own consistency with the threshold (GSL's F quantile as the
+ * independent reference). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_cdf.h>
+
+#include "helpers.h"
+#include "fit/profile_global.h"
+#include "pulsefit/fit.h"
+#include "pulsefit/synth.h"
+
+#define RECOVERY "tests/data/recovery-aorta.ini"
+
+static struct pf_params *load(const char *path) {
+  struct pf_params *p = malloc(sizeof *p);
+  struct pf_error err;
+  assert_non_null(p);
+  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
+  return p;
+}
+
+static const struct pf_fit_param *param(const struct pf_fit_result *r, const char *q) {
+  for (int i = 0; i < r->n_free; i++)
+    if (strcmp(r->param[i].qname, q) == 0) return &r->param[i];
+  fail_msg("no free parameter %s", q);
+  return NULL;
+}
+
+/* Fits a synthetic beat of p (noise sd, seed) with the profile mode. */
+static struct pf_fit_result *fit_synth(const struct pf_params *p, double noise, unsigned seed,
+                                       int mode) {
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, noise, seed, &b, &err), PF_OK);
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.profile_u_c = mode;
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b, NULL};
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+  pf_beat_free(b);
+  return r;
+}
+
+/* The curve agrees with the set: the threshold is SSR_min (1 + F/dof),
+ * every point below it lies in the set, every point above it outside,
+ * and the set's ends lie between a point inside and one outside. */
+static void check_curve(const struct pf_fit_result *r) {
+  const struct pf_fit_site *s = &r->site[0];
+  assert_true(s->u_c_n_profile >= 17 && s->u_c_n_profile <= PF_FIT_PROFILE_MAX);
+  double mn = INFINITY;
+  for (int i = 0; i < s->u_c_n_profile; i++) {
+    mn = fmin(mn, s->u_c_profile_ssr[i]);
+    if (i > 0) assert_true(s->u_c_profile_u[i] > s->u_c_profile_u[i - 1]);
+  }
+  assert_close(s->u_c_profile_ssr_min, mn, 1e-12 * mn);
+  double F = gsl_cdf_fdist_Pinv(0.95, 1, r->dof);
+  assert_close(s->u_c_profile_threshold, mn * (1 + F / r->dof), 1e-9 * mn);
+  for (int i = 0; i < s->u_c_n_profile; i++) {
+    double u = s->u_c_profile_u[i];
+    int in_set = 0;
+    for (int k = 0; k < s->u_c_n_sets; k++)
+      in_set |= s->u_c_set[k][0] <= u && u <= s->u_c_set[k][1];
+    assert_int_equal(in_set, s->u_c_profile_ssr[i] <= s->u_c_profile_threshold);
+  }
+  for (int k = 0; k < s->u_c_n_sets; k++) {
+    assert_true(s->u_c_set[k][0] <= s->u_c_set[k][1]);
+    if (k > 0) assert_true(s->u_c_set[k][0] > s->u_c_set[k - 1][1]);
+  }
+  assert_true(s->u_c_profile_lo == s->u_c_set[0][0]);
+  assert_true(s->u_c_profile_hi == s->u_c_set[s->u_c_n_sets - 1][1]);
+}
+
+static void test_verdict_rules(void **state) {
+  (void)state;
+  const double one[1][2] = {{0.9, 1.3}}, wide[1][2] = {{0.5, 1.6}}, two[2][2] = {{0.2, 0.4}, {2, 3}};
+  assert_int_equal(pg_verdict(one, 1, 1.1, 0, 0), PF_UC_IDENTIFIED);   /* width 36% */
+  assert_int_equal(pg_verdict(wide, 1, 1.1, 0, 0), PF_UC_UNIDENTIFIED); /* width 100% */
+  assert_int_equal(pg_verdict(one, 1, 1.1, 1, 0), PF_UC_BOUNDED_ABOVE);
+  assert_int_equal(pg_verdict(one, 1, 1.1, 0, 1), PF_UC_BOUNDED_BELOW);
+  assert_int_equal(pg_verdict(one, 1, 1.1, 1, 1), PF_UC_UNIDENTIFIED);
+  assert_int_equal(pg_verdict(two, 2, 0.3, 0, 0), PF_UC_MULTIMODAL);
+  assert_int_equal(pg_verdict(one, 0, 1.1, 0, 0), PF_UC_NOT_ASSESSED);
+  assert_string_equal(pf_uc_ident_name(PF_UC_BOUNDED_BELOW), "bounded_below");
+  assert_string_equal(pf_uc_ident_name(PF_UC_IDENTIFIED), "identified");
+}
+
+/* A 1.5 m/s u_c with a visible flow pulse (the recovery preset): the
+ * global profile finds one interval around the truth. */
+static void test_global_profile_identifies_a_pinned_u_c(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_fit_result *r = fit_synth(p, 0.5, 7, PF_FIT_PROFILE_GLOBAL);
+  assert_int_equal(r->status, PF_FIT_OK);
+  const struct pf_fit_site *s = &r->site[0];
+  assert_int_equal(s->u_c_profile_mode, PF_FIT_PROFILE_GLOBAL);
+  assert_int_equal(s->u_c_ident, PF_UC_IDENTIFIED);
+  assert_int_equal(s->u_c_n_sets, 1);
+  assert_true(s->u_c_set[0][0] < 1.5 && 1.5 < s->u_c_set[0][1]);
+  double u = param(r, "aorta.u_c")->value;
+  assert_true(s->u_c_set[0][0] < u && u < s->u_c_set[0][1]);
+  check_curve(r);
+  /* The cost bound of docs/fitting.md: at most 25 fits' evaluations. */
+  assert_true(s->u_c_profile_evals <= 25 * (r->evaluations - s->u_c_profile_evals));
+  pf_fit_result_free(r);
+  free(p);
+}
+
+/* A flow pulse of a few cm/s: P_c = rho u_c u and the Bernoulli term are
+ * below the noise, so no value of u_c can be told apart. */
+static void test_global_profile_does_not_identify_a_hidden_u_c(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  pf_params_find(p, "F.c", NULL)->value = 0.002;
+  struct pf_fit_result *r = fit_synth(p, 0.5, 3, PF_FIT_PROFILE_GLOBAL);
+  assert_int_equal(r->status, PF_FIT_OK);
+  const struct pf_fit_site *s = &r->site[0];
+  assert_true(s->u_c_ident != PF_UC_IDENTIFIED && s->u_c_ident != PF_UC_NOT_ASSESSED);
+  assert_true(s->u_c_set_touches_lo || s->u_c_set_touches_hi || s->u_c_n_sets > 1);
+  check_curve(r);
+  pf_fit_result_free(r);
+  free(p);
+}
+
+/* --profile local keeps one interval around the estimate; off gives none. */
+static void test_local_and_off_modes(void **state) {
+  (void)state;
+  struct pf_params *p = load(RECOVERY);
+  struct pf_fit_result *r = fit_synth(p, 0.5, 7, PF_FIT_PROFILE_LOCAL);
+  const struct pf_fit_site *s = &r->site[0];
+  assert_int_equal(s->u_c_profile_mode, PF_FIT_PROFILE_LOCAL);
+  assert_int_equal(s->u_c_n_sets, 1);
+  assert_int_equal(s->u_c_n_profile, 0);
+  double u = param(r, "aorta.u_c")->value;
+  assert_true(s->u_c_set[0][0] < u && u < s->u_c_set[0][1]);
+  pf_fit_result_free(r);
+  r = fit_synth(p, 0.5, 7, PF_FIT_PROFILE_OFF);
+  assert_int_equal(r->site[0].u_c_n_sets, 0);
+  assert_int_equal(r->site[0].u_c_ident, PF_UC_NOT_ASSESSED);
+  assert_true(isnan(r->site[0].u_c_profile_lo));
+  pf_fit_result_free(r);
+  free(p);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_verdict_rules),
+      cmocka_unit_test(test_global_profile_identifies_a_pinned_u_c),
+      cmocka_unit_test(test_global_profile_does_not_identify_a_hidden_u_c),
+      cmocka_unit_test(test_local_and_off_modes),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
