@@ -35,7 +35,7 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
-.PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer clean format lint install uninstall \
+.PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer bench-recover clean format lint install uninstall \
         fuzz fuzz-smoke fuzz-cov FORCE
 all: $(BIN)
 
@@ -177,6 +177,16 @@ bench-fit: $(BUILD)/bench/bench_fit
 # The scipy peer (scripts/reference/) against pulsefit on the same beats.
 bench-peer: $(BIN)
 	scripts/bench-peer.sh
+
+# The search's own benchmark: random beats of each class (1, 2, 3 terms,
+# joint pairs), each fitted with the default options and compared with a
+# local fit from the truth (docs/validation.md). RECOVER_N cases per class.
+RECOVER_N ?= 20
+bench-recover: $(BIN)
+	$(BIN) recover --random $(RECOVER_N) --terms 1 --seed 1
+	$(BIN) recover --random $(RECOVER_N) --terms 2 --seed 1
+	$(BIN) recover --random $(RECOVER_N) --terms 3 --seed 1
+	$(BIN) recover --random $(RECOVER_N) --terms 2 --pair --seed 1
 
 # Input layer: read + validate + beat-average the 600 s ABP of 03700181.
 bench-input: $(BUILD)/bench/bench_input

@@ -46,4 +46,52 @@ enum pf_status pf_recover_run(const struct pf_params *p, int site,
                               const struct pf_recover_opts *o,
                               struct pf_recover_result *res, struct pf_error *err);
 
+/* The random recovery benchmark (`pulsefit recover --random`): cases of
+ * one class drawn at random in the fitter's shape coordinates
+ * (docs/validation.md gives the distribution), each fitted with the
+ * options `fit` from the class template's start values and compared with
+ * a local fit started at the truth. */
+struct pf_recover_random_opts {
+  int terms;                  /* terms of the (radial) site, 1..6 */
+  int pair;                   /* 1: a joint aorta (1 term) + radial (terms) fit */
+  unsigned long long seed;    /* seed of the draws and the noise */
+  double rate_hz;             /* sampling rate (128) */
+  double noise_mmhg;          /* noise SD (0.5) */
+  struct pf_fit_options fit;  /* options of the fit under test (the defaults) */
+};
+
+/* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit). */
+void pf_recover_random_opts_init(struct pf_recover_random_opts *o);
+
+/* "aorta, 2 terms", "radial-like, 3 terms", "joint aorta (1 term) + ...". */
+const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *buf,
+                                  size_t size);
+
+/* One case of the benchmark: what a table needs, copied out of the fit. */
+struct pf_recover_case {
+  int index;                    /* case number (the draw depends on seed and it) */
+  double period_s;              /* beat length (both sites of a pair) */
+  enum pf_fit_status status;    /* of the fit under test */
+  double ssr_fit;               /* its sum of squares, mmHg^2 (infinite when failed) */
+  double ssr_ref;               /* the local fit from the truth (or the truth's own, if lower) */
+  double ssr_truth;             /* at the truth: the noise's */
+  int optimum;                  /* 1: ssr_fit <= 1.01 ssr_ref */
+  double time_s;                /* wall time of the fit under test */
+  long evaluations;             /* its evaluations */
+  int starts_at_best;           /* its starts within 1% of its best */
+  int n_param;                  /* free parameters reported */
+  struct pf_fit_param param[PF_FIT_MAX_FREE]; /* as reported by the fit */
+  double truth[PF_FIT_MAX_FREE];              /* the true value of each */
+  int n_sites;                  /* sites fitted */
+  struct pf_fit_site site[PF_FIT_MAX_DATA];   /* as reported */
+  double u_c_truth[PF_FIT_MAX_DATA];          /* true u_c per site, m/s */
+  double u_c_fit[PF_FIT_MAX_DATA];            /* fitted u_c per site, m/s */
+};
+
+/* Draws, synthesises and fits case `index` of the class o. Returns PF_OK
+ * with *out set, or an error (memory, bad options). About 2 fits' time.
+ * Reentrant: no global state; stack use small (heap for the results). */
+enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, int index,
+                                      struct pf_recover_case *out, struct pf_error *err);
+
 #endif

@@ -9,10 +9,12 @@
 #include "io/output.h"
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
+#include "recover_table.h"
 
 /* The options of synth and recover (one handler serves both). */
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
-                 SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET };
+                 SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
+                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -34,6 +36,10 @@ static const struct cli_opt recover_opts[] = {
     {SY_PERTURB, "perturb", 0, "REL", "log-scale SD of the start perturbation (default 0.2)"},
     {SY_STARTS, "starts", 0, "N", "multi-start count of each fit"},
     {SY_NO_PROFILE, "no-profile", 0, NULL, "skip the u_c profile likelihood in each fit"},
+    {SY_RANDOM, "random", 0, "N", "benchmark: N cases drawn at random (no parameter file; docs/validation.md)"},
+    {SY_TERMS, "terms", 0, "K", "with --random: terms of the site (default 1)"},
+    {SY_PAIR, "pair", 0, NULL, "with --random: joint aorta (1 term) + radial (K terms) fits"},
+    {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
     {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -50,15 +56,21 @@ const struct cli_command cmd_synth = {
 
 const struct cli_command cmd_recover = {
     "recover", "recovery study: fit N seeded synthetic replicates",
-    "PARAMS.ini [--trials N] [--rate HZ] [--noise-mmhg SD] [--seed N]",
+    "PARAMS.ini [--trials N] [--rate HZ] [--noise-mmhg SD] [--seed N]\n"
+    "       pulsefit recover --random N [--terms K] [--pair] [--seed S]",
     "Generates N noisy replicates from PARAMS.ini, fits each from a perturbed\n"
     "start with the file's free parameters, and reports per parameter the bias,\n"
-    "RMSE, 95% CI coverage and the share of estimates within 5% of the truth.",
+    "RMSE, 95% CI coverage and the share of estimates within 5% of the truth.\n"
+    "With --random, the benchmark of the search: N beats drawn at random in the\n"
+    "fitter's shape coordinates (docs/validation.md), each fitted with the\n"
+    "default options and by a local fit from the truth; prints the share that\n"
+    "reached the optimum, the coverage of each 95% interval and the time.",
     recover_opts, handle, run_recover};
 
 /* Options of both commands. */
 struct synth_args {
   const char *site, *output;      /* --site, -o */
+  int random_n, terms, pair, cases; /* --random, --terms, --pair, --cases */
   struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
   int quiet;                      /* -q */
 };
@@ -86,6 +98,26 @@ static int handle(void *user, int id, const char *arg) {
     case SY_OUTPUT: a->output = arg; return 0;
     case SY_NO_PROFILE: a->ro.fit.profile_u_c = 0; return 0;
     case SY_QUIET: a->quiet = 1; return 0;
+    case SY_PAIR: a->pair = 1; return 0;
+    case SY_CASES: a->cases = 1; return 0;
+    case SY_RANDOM:
+      if ((r = number(cmd, "random", arg, &v)) != 0) return r;
+      if (!(v >= 1)) {
+        cli_error("--random needs at least 1 case, got '%s'", arg);
+        fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmd);
+        return CLI_EXIT_USAGE;
+      }
+      a->random_n = (int)fmin(v, 100000);
+      return 0;
+    case SY_TERMS:
+      if ((r = number(cmd, "terms", arg, &v)) != 0) return r;
+      a->terms = (int)fmin(v, 1000);
+      if (a->terms < 1 || a->terms > 6) {
+        cli_error("--terms must be 1 to 6, got '%s'", arg);
+        fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmd);
+        return CLI_EXIT_USAGE;
+      }
+      return 0;
     case SY_RATE: if ((r = number(cmd, "rate", arg, &v)) == 0) a->ro.rate_hz = v; return r;
     case SY_DURATION:
       if ((r = number(cmd, "duration", arg, &v)) == 0) a->ro.duration_s = v;
@@ -181,6 +213,18 @@ static int run_recover(int argc, char **argv) {
   pf_fit_options_init(&a.ro.fit);
   int first, r = cli_parse(&cmd_recover, argc, argv, &a, &first);
   if (r >= 0) return r;
+  if (a.random_n > 0) {
+    if (argc - first != 0)
+      return cli_usage_error(&cmd_recover, "--random takes no parameter file");
+    struct pf_recover_random_opts ro;
+    pf_recover_random_opts_init(&ro);
+    ro.terms = a.terms > 0 ? a.terms : 1;
+    ro.pair = a.pair;
+    ro.seed = a.ro.seed;
+    return recover_random_main(&ro, a.random_n, a.cases);
+  }
+  if (a.terms || a.pair || a.cases)
+    return cli_usage_error(&cmd_recover, "--terms, --pair and --cases need --random");
   if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
   struct pf_params *p = malloc(sizeof *p);
   struct pf_recover_result *res = malloc(sizeof *res);

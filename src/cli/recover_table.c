@@ -1,0 +1,255 @@
+/* recover_table.c: `pulsefit recover --random N --terms K [--pair]`: runs
+ * the random recovery benchmark of include/pulsefit/recover.h and prints
+ * its tables. Both tables are lists of columns (CLASS_COLS, PARAM_COLS):
+ * a new measure is one more entry there. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/util.h"
+#include "cli.h"
+#include "recover_table.h"
+
+/* One column of the class table: a header and a cell over all cases. */
+struct class_col {
+  const char *head;
+  int width;
+  void (*cell)(const struct pf_recover_case *c, int n, char *buf, size_t size);
+};
+
+/* One column of the parameter table: a cell over parameter k of all cases. */
+struct param_col {
+  const char *head;
+  int width;
+  void (*cell)(const struct pf_recover_case *c, int n, int k, char *buf, size_t size);
+};
+
+static void share(int hit, int of, char *buf, size_t size) {
+  if (of == 0) snprintf(buf, size, "-");
+  else snprintf(buf, size, "%d/%d (%.0f%%)", hit, of, 100.0 * hit / of);
+}
+
+/* The median of v[0..n-1] (base/util.h); sorts v. */
+static double median(double *v, int n) { return pf_median(v, (size_t)n); }
+
+static void col_cases(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  (void)c;
+  snprintf(buf, size, "%d", n);
+}
+
+static void col_optimum(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0;
+  for (int i = 0; i < n; i++) hit += c[i].optimum;
+  share(hit, n, buf, size);
+}
+
+static void col_not_ok(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int nc = 0, failed = 0;
+  for (int i = 0; i < n; i++) {
+    nc += c[i].status == PF_FIT_NOT_CONVERGED;
+    failed += c[i].status == PF_FIT_FAILED;
+  }
+  snprintf(buf, size, "%d/%d", nc, failed);
+}
+
+/* The worst ratio of the fit's sum of squares to the reference's. */
+static void col_worst(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  double w = 0;
+  for (int i = 0; i < n; i++) w = fmax(w, c[i].ssr_fit / c[i].ssr_ref);
+  snprintf(buf, size, isfinite(w) ? "%.3g" : "inf", w);
+}
+
+/* Coverage of the Wald 95% intervals, all free parameters pooled. */
+static void col_wald_all(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < c[i].n_param; k++) {
+      of++;
+      hit += c[i].param[k].ci95_lo <= c[i].truth[k] && c[i].truth[k] <= c[i].param[k].ci95_hi;
+    }
+  snprintf(buf, size, of ? "%.0f%%" : "-", of ? 100.0 * hit / of : 0.0);
+}
+
+/* 1 when parameter k of case c is a site's u_c. */
+static int is_u_c(const struct pf_recover_case *c, int k) {
+  const char *dot = strrchr(c->param[k].qname, '.');
+  return dot != NULL && strcmp(dot + 1, "u_c") == 0;
+}
+
+static void col_uc_wald(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < c[i].n_param; k++)
+      if (is_u_c(&c[i], k)) {
+        of++;
+        hit += c[i].param[k].ci95_lo <= c[i].truth[k] && c[i].truth[k] <= c[i].param[k].ci95_hi;
+      }
+  share(hit, of, buf, size);
+}
+
+static void col_uc_profile(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < c[i].n_param; k++)
+      if (is_u_c(&c[i], k)) {
+        of++;
+        hit += c[i].param[k].profile_lo <= c[i].truth[k] &&
+               c[i].truth[k] <= c[i].param[k].profile_hi;
+      }
+  share(hit, of, buf, size);
+}
+
+static void col_uc_within5(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int d = 0; d < c[i].n_sites; d++) {
+      of++;
+      hit += fabs(c[i].u_c_fit[d] - c[i].u_c_truth[d]) <= 0.05 * fabs(c[i].u_c_truth[d]);
+    }
+  share(hit, of, buf, size);
+}
+
+static void col_time(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  double *t = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1)), mx = 0;
+  if (t == NULL) {
+    snprintf(buf, size, "-");
+    return;
+  }
+  for (int i = 0; i < n; i++) {
+    t[i] = c[i].time_s;
+    mx = fmax(mx, t[i]);
+  }
+  snprintf(buf, size, "%.3f/%.2f", median(t, n), mx);
+  free(t);
+}
+
+/* The class table, one row per run. */
+static const struct class_col CLASS_COLS[] = {
+    {"cases", 5, col_cases},
+    {"optimum", 13, col_optimum},
+    {"worst_ssr_ratio", 15, col_worst},
+    {"not_conv/failed", 15, col_not_ok},
+    {"wald95_all", 10, col_wald_all},
+    {"u_c_wald95", 13, col_uc_wald},
+    {"u_c_profile95", 13, col_uc_profile},
+    {"u_c_within5%", 13, col_uc_within5},
+    {"time_s_median/max", 17, col_time},
+};
+
+static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    if (k < c[i].n_param) {
+      of++;
+      hit += c[i].param[k].ci95_lo <= c[i].truth[k] && c[i].truth[k] <= c[i].param[k].ci95_hi;
+    }
+  share(hit, of, buf, size);
+}
+
+static void pcol_profile(const struct pf_recover_case *c, int n, int k, char *buf,
+                         size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    if (k < c[i].n_param && !isnan(c[i].param[k].profile_lo)) {
+      of++;
+      hit += c[i].param[k].profile_lo <= c[i].truth[k] &&
+             c[i].truth[k] <= c[i].param[k].profile_hi;
+    }
+  share(hit, of, buf, size);
+}
+
+static void pcol_within5(const struct pf_recover_case *c, int n, int k, char *buf,
+                         size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    if (k < c[i].n_param) {
+      of++;
+      hit += fabs(c[i].param[k].value - c[i].truth[k]) <= 0.05 * fabs(c[i].truth[k]);
+    }
+  share(hit, of, buf, size);
+}
+
+/* The median |relative error| of parameter k. */
+static void pcol_relerr(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
+  double *e = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
+  int m = 0;
+  if (e == NULL) {
+    snprintf(buf, size, "-");
+    return;
+  }
+  for (int i = 0; i < n; i++)
+    if (k < c[i].n_param && c[i].truth[k] != 0)
+      e[m++] = fabs(c[i].param[k].value / c[i].truth[k] - 1);
+  snprintf(buf, size, m ? "%.3g" : "-", m ? median(e, m) : 0.0);
+  free(e);
+}
+
+/* The parameter table, one row per free parameter. */
+static const struct param_col PARAM_COLS[] = {
+    {"wald95", 13, pcol_wald},
+    {"profile95", 13, pcol_profile},
+    {"within5%", 13, pcol_within5},
+    {"median_rel_err", 14, pcol_relerr},
+};
+
+#define N_OF(a) (int)(sizeof(a) / sizeof((a)[0]))
+
+static void print_tables(const struct pf_recover_random_opts *o, const struct pf_recover_case *c,
+                         int n) {
+  char name[96], cell[64];
+  pf_recover_class_name(o, name, sizeof name);
+  printf("class: %s; seed %llu; %g Hz, noise %g mmHg\n", name, o->seed, o->rate_hz,
+         o->noise_mmhg);
+  printf("%-40s", "class");
+  for (int j = 0; j < N_OF(CLASS_COLS); j++) printf(" %*s", CLASS_COLS[j].width, CLASS_COLS[j].head);
+  printf("\n%-40s", name);
+  for (int j = 0; j < N_OF(CLASS_COLS); j++) {
+    CLASS_COLS[j].cell(c, n, cell, sizeof cell);
+    printf(" %*s", CLASS_COLS[j].width, cell);
+  }
+  printf("\n\n%-20s", "parameter");
+  for (int j = 0; j < N_OF(PARAM_COLS); j++) printf(" %*s", PARAM_COLS[j].width, PARAM_COLS[j].head);
+  printf("\n");
+  int np = 0;
+  for (int i = 0; i < n; i++) np = c[i].n_param > np ? c[i].n_param : np;
+  for (int k = 0; k < np; k++) {
+    const char *q = "?";
+    for (int i = 0; i < n; i++)
+      if (k < c[i].n_param) {
+        q = c[i].param[k].qname;
+        break;
+      }
+    printf("%-20s", q);
+    for (int j = 0; j < N_OF(PARAM_COLS); j++) {
+      PARAM_COLS[j].cell(c, n, k, cell, sizeof cell);
+      printf(" %*s", PARAM_COLS[j].width, cell);
+    }
+    printf("\n");
+  }
+}
+
+int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_cases) {
+  struct pf_recover_case *c = calloc((size_t)(n > 0 ? n : 1), sizeof *c);
+  if (c == NULL) {
+    cli_error("out of memory");
+    return CLI_EXIT_RUNTIME;
+  }
+  int rc = CLI_EXIT_OK;
+  for (int i = 0; i < n; i++) {
+    struct pf_error err = {0};
+    enum pf_status st = pf_recover_random_case(o, i, &c[i], &err);
+    if (st != PF_OK) {
+      rc = cli_fail(st, &err);
+      break;
+    }
+    if (show_cases)
+      printf("case %3d: %-9s ssr %.4g ref %.4g ratio %.4f starts_at_best %d %.3f s\n", i,
+             c[i].optimum ? "optimum" : "missed",
+             c[i].ssr_fit, c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best,
+             c[i].time_s);
+  }
+  if (rc == CLI_EXIT_OK) print_tables(o, c, n);
+  free(c);
+  return rc;
+}

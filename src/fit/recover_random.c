@@ -1,0 +1,310 @@
+/* recover_random.c: the random recovery benchmark (recover.h,
+ * `pulsefit recover --random`). Each case is a beat drawn at random in the
+ * fitter's shape coordinates (fit_problem.c: peak flow, q, t_b, front
+ * arrival T, oscillation rate w per term; t_s, P_ref, u_c, b1..b3 per
+ * fit), mapped to the paper's parameters by the fit problem itself,
+ * synthesised by the forward model (pf_synth_beat) with Gaussian noise,
+ * and fitted twice: with the default options from the template's start
+ * values, and by a local fit started at the truth (the reference optimum).
+ * docs/validation.md documents the distribution. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/util.h"
+#include "fit/fit_problem.h"
+#include "pulsefit/recover.h"
+#include "pulsefit/synth.h"
+#include "pulsefit/units.h"
+
+#define MMHG PF_PA_PER_MMHG
+#define MAX_DRAWS 2000 /* draws per case before giving up */
+
+/* Start values of the j-th term of a site (the presets' starts,
+ * fits/aorta.ini and fits/radial.ini, cycled): q, c, kappa, gamma, t_b. */
+static const double AORTA_START[2][5] = {{4, 0.005, 0.05, 101.3e-5, 0.080},
+                                         {2.25, 0.003, 0.05, 101.3e-5, 0.060}};
+static const double RADIAL_START[3][5] = {{4, 0.0005, 0.01, 50.6e-5, 0.040},
+                                          {2.25, 0.0003, 0.01, 50.6e-5, 0.040},
+                                          {6, 0.0003, 0.01, 7.7e-5, 0.060}};
+
+/* Appends one [term] of site `site` (geometry of the aorta or the radial
+ * artery, Table 1 via the presets) to buf. */
+static void add_term(char *buf, size_t size, const char *name, const char *site, int radial,
+                     int j) {
+  const double *s = radial ? RADIAL_START[j % 3] : AORTA_START[j % 2];
+  size_t len = strlen(buf);
+  snprintf(buf + len, size - len,
+           "[term %s]\nsite = %s\nq = %g fit 1.5 20\nc = %g fit -10 10\n"
+           "kappa = %g fit %g 2\nn = 3\nsigma0 = 0.3\ngamma = %g fit %g 1\nt0 = 1 s\n"
+           "t_b = %g ms fit 5 2000\nL = %s m\nh = 0.5 mm\nz = %s cm\nxi_m = 1 mm\n"
+           "R0 = %s mm\n\n",
+           name, site, s[0], s[1], s[2], radial ? 1e-4 : 5e-4, s[3], radial ? 1e-7 : 1e-6,
+           1e3 * s[4], radial ? "2" : "1", radial ? "40" : "5", radial ? "4" : "10");
+}
+
+/* The parameter file of a class, with the presets' free sets, bounds and
+ * start values (the starts of the default fit; never the truths). */
+static enum pf_status class_template(int terms, int pair, struct pf_params *p,
+                                     struct pf_error *err) {
+  size_t size = 16384;
+  char *buf = malloc(size);
+  if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  int radial = pair || terms >= 3;
+  snprintf(buf, size, "%s", "");
+  if (pair)
+    snprintf(buf, size, "[site aorta]\nrho_b = 1000 kg/m^3\nP_ref = 80 mmHg fit 20 160\n"
+                        "u_c = 50 cm/s fit 0 1000\n\n");
+  size_t len = strlen(buf);
+  snprintf(buf + len, size - len,
+           "[site %s]\nrho_b = 1000 kg/m^3\nP_ref = 80 mmHg fit 20 160\n"
+           "u_c = %s cm/s fit 0 1000\n\n[solitary]\nb1 = -6 mmHg*s fit -2000 2000\n"
+           "b2 = 400 mmHg/s fit -5000 5000\nb3 = 100 mmHg/s^2 fit -20000 20000\n"
+           "t_s = 0.182 s fit 0.02 2\nt0 = 1 s\n\n",
+           radial ? "radial" : "aorta", radial ? "78.5" : "50");
+  if (pair) add_term(buf, size, "AF", "aorta", 0, 0);
+  for (int j = 0; j < terms; j++) {
+    char name[16];
+    if (j == 0) snprintf(name, sizeof name, "F");
+    else snprintf(name, sizeof name, "R%d", j);
+    add_term(buf, size, name, radial ? "radial" : "aorta", radial, j);
+  }
+  enum pf_status st = pf_params_read_string(buf, pair ? "recover-pair" : "recover-class", p, err);
+  free(buf);
+  return st;
+}
+
+/* Uniform in [lo, hi] and log-uniform in [lo, hi]. */
+static double uni(struct pf_rng *r, double lo, double hi) {
+  return lo + (hi - lo) * pf_rng_uniform(r);
+}
+static double logu(struct pf_rng *r, double lo, double hi) {
+  return lo * pow(hi / lo, pf_rng_uniform(r));
+}
+
+/* 1 when every free parameter of p lies inside its bounds. */
+static int inside_bounds(const struct pf_params *p) {
+  for (int s = 0; s < p->n_sites; s++)
+    for (int k = 0; k < PF_SITE_NKEYS; k++) {
+      const struct pf_param *q = &p->site[s].p[k];
+      if (q->is_free && !(q->value >= q->lo && q->value <= q->hi)) return 0;
+    }
+  for (int k = 0; k < PF_SOL_NKEYS; k++) {
+    const struct pf_param *q = &p->sol.p[k];
+    if (q->is_free && !(q->value >= q->lo && q->value <= q->hi)) return 0;
+  }
+  for (int t = 0; t < p->n_terms; t++)
+    for (int k = 0; k < PF_TERM_NKEYS; k++) {
+      const struct pf_param *q = &p->term[t].p[k];
+      if (q->is_free && !(q->value >= q->lo && q->value <= q->hi)) return 0;
+    }
+  return 1;
+}
+
+/* A plausible arterial beat: finite, mean 40..160 mmHg, minimum above
+ * 20, pulse pressure 10..150 mmHg. */
+static int plausible(const struct pf_beat *b) {
+  double lo = INFINITY, hi = -INFINITY, mean = 0;
+  for (size_t j = 0; j < b->n; j++) {
+    if (!isfinite(b->p_mmhg[j])) return 0;
+    lo = fmin(lo, b->p_mmhg[j]);
+    hi = fmax(hi, b->p_mmhg[j]);
+    mean += b->p_mmhg[j] / (double)b->n;
+  }
+  return mean >= 40 && mean <= 160 && lo > 20 && hi - lo >= 10 && hi - lo <= 150;
+}
+
+/* One draw of the truth (docs/validation.md): shape coordinates mapped by
+ * the fit problem built on the template tp at the case's sample times.
+ * Returns PF_OK with *truth set, PF_ERR_DOMAIN for a draw to reject. */
+static enum pf_status draw_truth(const struct pf_params *tp, const struct pf_fit_data *data,
+                                 int n_data, double w_max, struct pf_rng *r,
+                                 struct pf_params *truth, struct pf_error *err) {
+  struct fit_problem *fp = calloc(1, sizeof *fp);
+  if (fp == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  enum pf_status st = pf_fp_init(fp, tp, data, n_data, w_max, err);
+  double *res = st == PF_OK ? malloc(sizeof(double) * fp->n_rows) : NULL;
+  if (st == PF_OK && res == NULL) st = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  double y[PF_FIT_MAX_FREE];
+  for (int i = 0; i < fp->n_coord && st == PF_OK; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    double x = NAN;
+    switch (c->kind) {
+      case FP_AMP: x = uni(r, 0.3, 1.5); break;     /* peak flow, m/s */
+      case FP_Q: x = uni(r, 2.0, 10.0); break;
+      case FP_TB: x = logu(r, 0.02, 0.2); break;    /* s */
+      case FP_FRONT: x = uni(r, 0.005, 0.25); break; /* s */
+      case FP_OMEGA: x = logu(r, 2.0, 50.0); break; /* rad/s */
+      case FP_PAPER:
+        x = c->param == &fp->p.sol.p[PF_SOL_T_S] ? logu(r, 0.1, 0.6) : uni(r, c->lo, c->hi);
+        break;
+    }
+    if (!(x >= c->lo && x <= c->hi)) st = PF_ERR_DOMAIN;
+    else y[i] = pf_fp_to_unit(fp, i, x);
+  }
+  if (st == PF_OK && pf_fp_residuals(fp, y, res) != PF_OK) st = PF_ERR_DOMAIN;
+  /* The linear parameters, set after the shapes (u_c below the kappa-reality
+   * cap of every term of its site, Eq. 24). */
+  double P_ref = uni(r, 60, 100) * MMHG;
+  for (int k = 0; k < fp->n_lin && st == PF_OK; k++) {
+    struct fp_linear *l = &fp->lin[k];
+    if (!l->free) continue;
+    switch (l->kind) {
+      case FL_B1: l->value = uni(r, -10, 10) * MMHG; break;
+      case FL_B2: l->value = uni(r, 0, 300) * MMHG; break;
+      case FL_B3: l->value = uni(r, -300, 300) * MMHG; break;
+      case FL_PREF: l->value = P_ref; break;
+      case FL_UC: {
+        double cap = INFINITY;
+        for (int i = 0; i < fp->n_terms; i++) {
+          const struct fp_term *t = &fp->term[i];
+          if (t->data != l->data) continue;
+          double z = fp->p.term[fp->term_index[i]].p[PF_TERM_Z].value;
+          double eps = 2.0 * t->w * t->t_b;
+          cap = fmin(cap, (z / t->T) * sqrt(1.0 + eps * eps));
+        }
+        l->value = uni(r, 0.2, 0.9) * fmin(cap, l->hi);
+        break;
+      }
+    }
+  }
+  if (st == PF_OK && pf_fp_write_params(fp, truth) != PF_OK) st = PF_ERR_DOMAIN;
+  if (st == PF_OK && !inside_bounds(truth)) st = PF_ERR_DOMAIN;
+  free(res);
+  pf_fp_free(fp);
+  free(fp);
+  return st;
+}
+
+/* Sum of squares of a fit over its sites (infinite when failed). */
+static double fit_ssr(const struct pf_fit_result *r) {
+  if (r->status == PF_FIT_FAILED) return INFINITY;
+  double ss = 0;
+  for (int d = 0; d < r->n_sites; d++)
+    ss += r->site[d].rmse_mmhg * r->site[d].rmse_mmhg * (double)r->site[d].n;
+  return ss;
+}
+
+void pf_recover_random_opts_init(struct pf_recover_random_opts *o) {
+  memset(o, 0, sizeof *o);
+  o->terms = 1;
+  o->seed = 1;
+  o->rate_hz = 128;
+  o->noise_mmhg = 0.5;
+  pf_fit_options_init(&o->fit);
+}
+
+const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *buf,
+                                  size_t size) {
+  if (o->pair)
+    snprintf(buf, size, "joint aorta (1 term) + radial (%d term%s)", o->terms,
+             o->terms == 1 ? "" : "s");
+  else
+    snprintf(buf, size, "%s, %d term%s", o->terms >= 3 ? "radial-like" : "aorta", o->terms,
+             o->terms == 1 ? "" : "s");
+  return buf;
+}
+
+enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, int index,
+                                      struct pf_recover_case *out, struct pf_error *err) {
+  memset(out, 0, sizeof *out);
+  out->index = index;
+  if (o->terms < 1 || o->terms > 6)
+    return pf_error_set(err, PF_ERR_INVALID, NULL, 0, "--terms must be 1 to 6");
+  struct pf_params *tp = malloc(sizeof *tp), *truth = malloc(sizeof *truth);
+  struct pf_fit_result *fr = pf_fit_result_alloc(), *ref = pf_fit_result_alloc();
+  struct pf_beat *b[2] = {NULL, NULL}, *clean[2] = {NULL, NULL};
+  enum pf_status st = tp && truth && fr && ref ? PF_OK : PF_ERR_NOMEM;
+  if (st != PF_OK) pf_error_set(err, st, NULL, 0, "out of memory");
+  if (st == PF_OK) st = class_template(o->terms, o->pair, tp, err);
+  int n_data = o->pair ? 2 : 1;
+  struct pf_rng r;
+  pf_rng_seed(&r, o->seed * 1000003ULL + (unsigned long long)index, PF_RNG_STREAM_SYNTH);
+  double w_max = 3.14159265358979 * o->rate_hz / 8; /* the fit's cap (search.c) */
+  struct pf_fit_data data[2];
+  int found = 0;
+  for (int draw = 0; draw < MAX_DRAWS && st == PF_OK && !found; draw++) {
+    for (int d = 0; d < 2; d++) {
+      pf_beat_free(b[d]);
+      pf_beat_free(clean[d]);
+      b[d] = clean[d] = NULL;
+    }
+    /* The beat length, the same at both sites of a pair. */
+    out->period_s = uni(&r, 0.7, 1.0);
+    size_t n = (size_t)floor(out->period_s * o->rate_hz + 0.5);
+    for (int d = 0; d < n_data && st == PF_OK; d++) {
+      if ((b[d] = pf_beat_alloc(n, o->rate_hz)) == NULL) st = PF_ERR_NOMEM;
+      else memset(b[d]->p_mmhg, 0, sizeof(double) * n);
+      data[d] = (struct pf_fit_data){d, b[d], NULL};
+    }
+    if (st == PF_ERR_NOMEM) pf_error_set(err, st, NULL, 0, "out of memory");
+    if (st != PF_OK) break;
+    enum pf_status ds = draw_truth(tp, data, n_data, w_max, &r, truth, err);
+    if (ds == PF_ERR_NOMEM || ds == PF_ERR_INVALID) st = ds;
+    if (ds != PF_OK) continue;
+    unsigned long long noise_seed = o->seed * 7919ULL + (unsigned long long)index * 104729ULL;
+    int ok = 1;
+    for (int d = 0; d < n_data && ok; d++) {
+      pf_beat_free(b[d]);
+      b[d] = NULL;
+      ok = pf_synth_beat(truth, d, o->rate_hz, out->period_s, o->noise_mmhg,
+                         noise_seed + (unsigned long long)d, &b[d], NULL) == PF_OK &&
+           pf_synth_beat(truth, d, o->rate_hz, out->period_s, 0.0, 0, &clean[d], NULL) ==
+               PF_OK &&
+           plausible(clean[d]);
+      data[d].beat = b[d];
+    }
+    found = ok;
+  }
+  if (st == PF_OK && !found)
+    st = pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "no plausible beat in %d draws", MAX_DRAWS);
+  if (st == PF_OK) {
+    out->ssr_truth = 0;
+    for (int d = 0; d < n_data; d++)
+      for (size_t j = 0; j < b[d]->n; j++) {
+        double e = b[d]->p_mmhg[j] - clean[d]->p_mmhg[j];
+        out->ssr_truth += e * e;
+      }
+    /* The reference: a local fit from the truth (one start, all terms at
+     * once, no profile), as the issue defines the optimum. */
+    struct pf_fit_options lo = o->fit;
+    lo.n_starts = 1;
+    lo.staged = 0;
+    lo.tries = 1;
+    lo.profile_u_c = 0;
+    st = pf_fit_run(truth, data, n_data, &lo, ref, err);
+    out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref), out->ssr_truth) : out->ssr_truth;
+  }
+  if (st == PF_OK) st = pf_fit_run(tp, data, n_data, &o->fit, fr, err);
+  if (st == PF_OK) {
+    out->status = fr->status;
+    out->ssr_fit = fit_ssr(fr);
+    out->optimum = out->ssr_fit <= 1.01 * out->ssr_ref;
+    out->time_s = fr->time_s;
+    out->evaluations = fr->evaluations;
+    out->starts_at_best = fr->starts_at_best;
+    out->n_param = fr->n_free;
+    memcpy(out->param, fr->param, sizeof(struct pf_fit_param) * (size_t)fr->n_free);
+    for (int k = 0; k < fr->n_free; k++) {
+      const struct pf_param *q = pf_params_find(truth, fr->param[k].qname, NULL);
+      out->truth[k] = q ? q->value : NAN;
+    }
+    out->n_sites = fr->n_sites;
+    memcpy(out->site, fr->site, sizeof(struct pf_fit_site) * (size_t)fr->n_sites);
+    for (int d = 0; d < fr->n_sites; d++)
+      out->u_c_truth[d] = truth->site[fr->site[d].site].p[PF_SITE_U_C].value;
+    out->u_c_fit[0] = out->u_c_fit[1] = NAN;
+    for (int d = 0; d < fr->n_sites; d++)
+      out->u_c_fit[d] = fr->fitted.site[fr->site[d].site].p[PF_SITE_U_C].value;
+  }
+  for (int d = 0; d < 2; d++) {
+    pf_beat_free(b[d]);
+    pf_beat_free(clean[d]);
+  }
+  free(tp);
+  free(truth);
+  pf_fit_result_free(fr);
+  pf_fit_result_free(ref);
+  return st;
+}
