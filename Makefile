@@ -22,7 +22,7 @@ LDLIBS  += $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lcsv -lm -lpthread
 LDFLAGS += $(EXTRA_LDFLAGS)
 
 # The library: one folder per layer (docs/architecture.md); the CLI on top.
-LAYERS   := base io input model fit report
+LAYERS   := base io input model fit report batch
 LIB_SRC  := $(sort $(foreach l,$(LAYERS),$(wildcard src/$(l)/*.c)))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))
 TEST_SRC := $(sort $(wildcard tests/test_*.c))

@@ -10,10 +10,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "batch.h"
 #include "cli.h"
 #include "index.h"
+#include "pulsefit/batch.h"
 #include "pulsefit/clinical.h"
+#include "report/plot.h"
 #include "io/jsonread.h"
 #include "io/output.h"
 
@@ -86,40 +87,10 @@ static int handle(void *user, int id, const char *arg) {
   return CLI_OPT_UNHANDLED;
 }
 
-/* A column of the table: text or number; src is the summary column after
- * "SITE." it is copied from (NULL: computed here). */
-struct col {
-  const char *key;  /* column name / JSON key */
-  int text;         /* 1: text, 0: number */
-  const char *src;  /* source column suffix, or NULL */
-};
-
-enum { C_ID, C_PATIENT, C_SITE, C_UC, C_UC_SE, C_LO, C_HI, C_METHOD, C_QUALITY, C_REASON,
-       C_SBP, C_DBP, C_BSBP, C_BDBP, C_PP, C_MAP, C_HR, C_AIX, C_AIX75, C_RMSE, C_DENSE, C_R2,
-       C_RELW, C_STATUS, N_COLS };
-
-static const struct col COLS[N_COLS] = {
-    {"id", 1, NULL}, {"patient_id", 1, NULL}, {"site", 1, NULL}, {"u_c_m_s", 0, "u_c_m_s"},
-    {"u_c_stderr_m_s", 0, "u_c_stderr_m_s"}, {"u_c_ci95_lo_m_s", 0, "u_c_ci95_lo_m_s"},
-    {"u_c_ci95_hi_m_s", 0, "u_c_ci95_hi_m_s"}, {"u_c_ci95_method", 1, "u_c_ci95_method"},
-    {"quality", 1, NULL}, {"quality_reason", 1, NULL}, {"sbp_mmHg", 0, "sbp_mmHg"},
-    {"dbp_mmHg", 0, "dbp_mmHg"}, {"brachial_sbp_mmHg", 0, NULL}, {"brachial_dbp_mmHg", 0, NULL},
-    {"pp_mmHg", 0, "pp_mmHg"}, {"map_mmHg", 0, "map_mmHg"},
-    {"hr_per_min", 0, "hr_per_min"}, {"aix_pct", 0, "aix_pct"}, {"aix75_pct", 0, "aix75_pct"},
-    {"rmse_mmHg", 0, "rmse_mmHg"}, {"dense_max_dev_mmHg", 0, "dense_max_dev_mmHg"},
-    {"r2", 0, "r2"}, {"u_c_ci95_rel_width", 0, NULL}, {"fit_status", 1, NULL}};
-
-/* One line of the table. */
-struct line {
-  const char *txt[N_COLS];  /* text cells (borrowed) */
-  double num[N_COLS];       /* number cells (NaN = empty) */
-  char reason[800];         /* the quality reason */
-};
-
 /* State of a run. */
 struct index_run {
   const struct index_args *a; /* options */
-  char summary[4200];         /* OUTDIR/summary.csv */
+  char summary[4200];         /* OUTDIR/summary.csv, for messages */
   FILE *f;                    /* the table */
   long rows;                  /* summary rows read */
   int first;                  /* 1 before the first JSON row */
@@ -127,21 +98,9 @@ struct index_run {
   struct pf_error err[1];     /* the failure, if any */
 };
 
-/* The number in column key of row (NaN when absent or empty). */
-static enum pf_status cell_number(struct index_run *r, const struct batch_row *row,
-                                  const char *key, double *out) {
-  const char *v = batch_row_get(row, key);
-  *out = NAN;
-  if (v == NULL || v[0] == '\0') return PF_OK;
-  char *end = NULL;
-  errno = 0;
-  double d = strtod(v, &end);
-  if (end == v || *end != '\0' || errno == ERANGE)
-    return pf_error_set(r->err, PF_ERR_PARSE, r->summary, r->rows + 2,
-                        "column %s: '%s' is not a number", key, v);
-  *out = d;
-  return PF_OK;
-}
+#define N_COLS PF_IX_N_COLS
+#define COL_KEY(c) pf_batch_index_col_name((enum pf_batch_index_col)(c))
+#define COL_TEXT(c) pf_batch_index_col_text((enum pf_batch_index_col)(c))
 
 /* Index of site name in the points' site list, added when new; -1 for "". */
 static enum pf_status site_index(struct index_run *r, const char *name, int *out) {
@@ -158,46 +117,11 @@ static enum pf_status site_index(struct index_run *r, const char *name, int *out
   return PF_OK;
 }
 
-/* Fills line from the SITE.* cells of row and flags it; patient_id and the
- * brachial SBP/DBP of the summary export are per row (patient_id falls
- * back to the id for summaries without the column). */
-static enum pf_status fill_line(struct index_run *r, const struct batch_row *row,
-                                const char *site, struct line *l) {
-  const char *status = batch_row_get(row, "status"), *msg = batch_row_get(row, "message");
-  char key[1024];
-  enum pf_status st = PF_OK;
-  for (int c = 0; c < N_COLS; c++) {
-    l->txt[c] = "";
-    l->num[c] = NAN;
-    if (COLS[c].src == NULL || site[0] == '\0' || st != PF_OK) continue;
-    snprintf(key, sizeof key, "%s.%s", site, COLS[c].src);
-    if (COLS[c].text) l->txt[c] = batch_row_get(row, key) ? batch_row_get(row, key) : "";
-    else st = cell_number(r, row, key, &l->num[c]);
-  }
-  int fitted = strcmp(status, "ok") == 0 || strcmp(status, "not_converged") == 0;
-  struct pf_uc_site s = {fitted, strcmp(status, "ok") == 0, l->num[C_UC], l->num[C_LO],
-                         l->num[C_HI], l->num[C_RMSE], l->num[C_DENSE]};
-  enum pf_uc_flag flag = pf_uc_flag_site(&s, &r->a->lim, l->reason, sizeof l->reason);
-  if (!fitted)
-    snprintf(l->reason, sizeof l->reason, "%s%s%s", status, msg && msg[0] ? ": " : "", msg ? msg : "");
-  const char *pid = batch_row_get(row, "patient_id");
-  if (st == PF_OK) st = cell_number(r, row, "brachial_sbp_mmHg", &l->num[C_BSBP]);
-  if (st == PF_OK) st = cell_number(r, row, "brachial_dbp_mmHg", &l->num[C_BDBP]);
-  l->txt[C_ID] = batch_row_get(row, "id");
-  l->txt[C_PATIENT] = pid && pid[0] ? pid : l->txt[C_ID];
-  l->txt[C_SITE] = site;
-  l->txt[C_QUALITY] = pf_uc_flag_name(flag);
-  l->txt[C_REASON] = l->reason;
-  l->txt[C_STATUS] = status;
-  l->num[C_RELW] = pf_uc_ci_rel_width(&s);
-  return st;
-}
-
 /* Writes line as a CSV line or a JSON object. */
-static enum pf_status write_line(struct index_run *r, const struct line *l) {
+static enum pf_status write_line(struct index_run *r, const struct pf_batch_index_line *l) {
   if (!r->a->json) {
     for (int c = 0; c < N_COLS; c++)
-      if (COLS[c].text) pf_csv_put_text(r->f, l->txt[c], c == 0);
+      if (COL_TEXT(c)) pf_csv_put_text(r->f, l->txt[c], c == 0);
       else pf_csv_put_number(r->f, l->num[c], c == 0);
     pf_csv_end_row(r->f);
     return PF_OK;
@@ -205,8 +129,8 @@ static enum pf_status write_line(struct index_run *r, const struct line *l) {
   struct pf_json *j = pf_json_object();
   enum pf_status st = j ? PF_OK : PF_ERR_NOMEM;
   for (int c = 0; c < N_COLS && st == PF_OK; c++)
-    st = COLS[c].text ? pf_json_add_string(j, COLS[c].key, l->txt[c])
-                      : pf_json_add_number(j, COLS[c].key, l->num[c]);
+    st = COL_TEXT(c) ? pf_json_add_string(j, COL_KEY(c), l->txt[c])
+                      : pf_json_add_number(j, COL_KEY(c), l->num[c]);
   if (st == PF_OK) {
     if (!r->first) fputs(",\n", r->f);
     r->first = 0;
@@ -217,7 +141,7 @@ static enum pf_status write_line(struct index_run *r, const struct line *l) {
 }
 
 /* Keeps the row's u_c, flag and AIx for the statistics and the plot. */
-static enum pf_status keep_point(struct index_run *r, const struct line *l) {
+static enum pf_status keep_point(struct index_run *r, const struct pf_batch_index_line *l) {
   struct index_points *p = &r->pts;
   if (p->n == p->cap) {
     size_t cap = p->cap ? 2 * p->cap : 256;
@@ -227,73 +151,23 @@ static enum pf_status keep_point(struct index_run *r, const struct line *l) {
     p->cap = cap;
   }
   struct index_point *q = &p->pt[p->n];
-  enum pf_status st = site_index(r, l->txt[C_SITE], &q->site);
+  enum pf_status st = site_index(r, l->txt[PF_IX_SITE], &q->site);
   if (st != PF_OK) return st;
-  q->flag = strcmp(l->txt[C_QUALITY], "ok") == 0     ? PF_UC_OK
-            : strcmp(l->txt[C_QUALITY], "poor") == 0 ? PF_UC_POOR : PF_UC_FAILED;
-  q->u_c_m_s = l->num[C_UC];
-  q->aix_pct = l->num[C_AIX];
+  q->flag = strcmp(l->txt[PF_IX_QUALITY], "ok") == 0     ? PF_UC_OK
+            : strcmp(l->txt[PF_IX_QUALITY], "poor") == 0 ? PF_UC_POOR : PF_UC_FAILED;
+  q->u_c_m_s = l->num[PF_IX_UC];
+  q->aix_pct = l->num[PF_IX_AIX];
   p->n++;
   return PF_OK;
 }
 
-/* The sites of the fit report OUTDIR/ID/STEM.json (inputs[].site), for a
- * row whose summary cells name none. Returns how many (0 when none). */
-static int report_sites(const struct index_run *r, const struct batch_row *row,
-                        char site[][PF_NAME_MAX], int max) {
-  const char *id = batch_row_get(row, "id"), *stem = batch_row_get(row, "stem");
-  if (stem == NULL || stem[0] == '\0' || strchr(id, '/') || strchr(stem, '/')) return 0;
-  char path[8600];
-  snprintf(path, sizeof path, "%s/%s/%s.json", r->a->outdir, id, stem);
-  struct pf_json *doc = NULL;
-  if (pf_json_read_file(path, &doc, NULL) != PF_OK) return 0;
-  const struct pf_json *in = pf_json_get(doc, "inputs");
-  int n = 0;
-  for (size_t i = 0; i < pf_json_count(in) && n < max; i++) {
-    const char *s = pf_json_text(pf_json_get(pf_json_at(in, i), "site"));
-    if (s && s[0]) snprintf(site[n++], PF_NAME_MAX, "%s", s);
-  }
-  pf_json_free(doc);
-  return n;
-}
-
-/* The sites of a summary row: those with an RMSE cell, in column order;
- * else those of its report; else one unknown site "". */
-static int row_sites(const struct index_run *r, const struct batch_row *row,
-                     char site[][PF_NAME_MAX], int max) {
-  static const char tail[] = ".rmse_mmHg";
-  int n = 0;
-  for (size_t i = 0; i < row->n && n < max; i++) {
-    size_t len = strlen(row->key[i]), m = sizeof tail - 1;
-    if (len <= m || len - m >= PF_NAME_MAX || strcmp(row->key[i] + len - m, tail) != 0 ||
-        row->val[i][0] == '\0')
-      continue;
-    snprintf(site[n], PF_NAME_MAX, "%.*s", (int)(len - m), row->key[i]);
-    n++;
-  }
-  if (n == 0) n = report_sites(r, row, site, max);
-  if (n == 0) site[n++][0] = '\0';
-  return n;
-}
-
-/* One summary row: a table line per site. */
-static enum pf_status on_row(void *user, const struct batch_row *row) {
+/* One line of the table: written, and kept for the statistics. */
+static enum pf_status on_line(void *user, const struct pf_batch_index_line *l,
+                              struct pf_error *err) {
   struct index_run *r = user;
-  if (batch_row_get(row, "id") == NULL || batch_row_get(row, "status") == NULL)
-    return pf_error_set(r->err, PF_ERR_PARSE, r->summary, 1,
-                        "not a pulsefit batch summary (no id or status column)");
-  char site[INDEX_MAX_SITES][PF_NAME_MAX];
-  int n = row_sites(r, row, site, INDEX_MAX_SITES);
-  struct line *l = malloc(sizeof *l);
-  if (l == NULL) return pf_error_set(r->err, PF_ERR_NOMEM, r->summary, 0, "out of memory");
-  enum pf_status st = PF_OK;
-  for (int k = 0; k < n && st == PF_OK; k++) {
-    st = fill_line(r, row, site[k], l);
-    if (st == PF_OK) st = write_line(r, l);
-    if (st == PF_OK) st = keep_point(r, l);
-  }
-  free(l);
-  r->rows++;
+  (void)err;
+  enum pf_status st = write_line(r, l);
+  if (st == PF_OK) st = keep_point(r, l);
   return st;
 }
 
@@ -386,7 +260,7 @@ static enum pf_status cohort(const struct index_run *r, FILE *f, struct pf_json 
 /* The start of the table: the CSV header, or the JSON head up to "rows". */
 static enum pf_status write_head(struct index_run *r) {
   if (!r->a->json) {
-    for (int c = 0; c < N_COLS; c++) pf_csv_put_text(r->f, COLS[c].key, c == 0);
+    for (int c = 0; c < N_COLS; c++) pf_csv_put_text(r->f, COL_KEY(c), c == 0);
     pf_csv_end_row(r->f);
     return PF_OK;
   }
@@ -418,7 +292,7 @@ static enum pf_status write_tail(struct index_run *r) {
 /* Reads the summary into the open table. Returns an exit code. */
 static int fill_table(struct index_run *r) {
   enum pf_status st = write_head(r);
-  if (st == PF_OK) st = batch_table_read(r->summary, on_row, r, r->err);
+  if (st == PF_OK) st = pf_batch_index_read(r->a->outdir, &r->a->lim, on_line, r, &r->rows, r->err);
   if (st == PF_OK) st = write_tail(r);
   return st == PF_OK ? -1 : cli_fail(st, r->err);
 }

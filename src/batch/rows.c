@@ -7,14 +7,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "batch.h"
-#include "batch_summary.h"
+#include "rows.h"
+#include "summary_match.h"
 #include "io/csvio.h"
 #include "report/fit_job.h"
 #include "pulsefit/indices.h"
 #include "io/output.h"
 
-void batch_row_clear(struct batch_row *r) {
+void pf_batch_row_clear(struct batch_row *r) {
   for (size_t i = 0; i < r->n; i++) {
     free(r->key[i]);
     free(r->val[i]);
@@ -24,14 +24,7 @@ void batch_row_clear(struct batch_row *r) {
   *r = (struct batch_row){0};
 }
 
-static char *dup_text(const char *s) {
-  size_t n = strlen(s) + 1;
-  char *d = malloc(n);
-  if (d) memcpy(d, s, n);
-  return d;
-}
-
-enum pf_status batch_row_put(struct batch_row *r, const char *key, const char *text) {
+enum pf_status pf_batch_row_put(struct batch_row *r, const char *key, const char *text) {
   if (r->n == r->cap) {
     size_t cap = r->cap ? 2 * r->cap : 64;
     char **k = realloc(r->key, cap * sizeof *k);
@@ -42,8 +35,8 @@ enum pf_status batch_row_put(struct batch_row *r, const char *key, const char *t
     r->val = v;
     r->cap = cap;
   }
-  r->key[r->n] = dup_text(key);
-  r->val[r->n] = dup_text(text ? text : "");
+  r->key[r->n] = strdup(key);
+  r->val[r->n] = strdup(text ? text : "");
   if (r->key[r->n] == NULL || r->val[r->n] == NULL) {
     free(r->key[r->n]);
     free(r->val[r->n]);
@@ -53,31 +46,31 @@ enum pf_status batch_row_put(struct batch_row *r, const char *key, const char *t
   return PF_OK;
 }
 
-enum pf_status batch_row_num(struct batch_row *r, const char *key, double v) {
+enum pf_status pf_batch_row_num(struct batch_row *r, const char *key, double v) {
   char buf[64] = "";
   if (isfinite(v)) snprintf(buf, sizeof buf, "%.10g", v);
-  return batch_row_put(r, key, buf);
+  return pf_batch_row_put(r, key, buf);
 }
 
-enum pf_status batch_row_set(struct batch_row *r, const char *key, const char *text) {
+enum pf_status pf_batch_row_set(struct batch_row *r, const char *key, const char *text) {
   for (size_t i = 0; i < r->n; i++) {
     if (strcmp(r->key[i], key) != 0) continue;
-    char *v = dup_text(text ? text : "");
+    char *v = strdup(text ? text : "");
     if (v == NULL) return PF_ERR_NOMEM;
     free(r->val[i]);
     r->val[i] = v;
     return PF_OK;
   }
-  return batch_row_put(r, key, text);
+  return pf_batch_row_put(r, key, text);
 }
 
-const char *batch_row_get(const struct batch_row *r, const char *key) {
+const char *pf_batch_row_get(const struct batch_row *r, const char *key) {
   for (size_t i = 0; i < r->n; i++)
     if (strcmp(r->key[i], key) == 0) return r->val[i];
   return NULL;
 }
 
-int batch_text_column(const char *key) {
+int pf_batch_text_column(const char *key) {
   static const char *const text[] = {"id", "patient_id", "files", "status", "message",
                                      "summary_match", "stem", "outputs"};
   for (size_t i = 0; i < sizeof text / sizeof *text; i++)
@@ -125,9 +118,9 @@ static enum pf_status put_params(struct batch_row *row, const struct pf_fit_resu
     const struct pf_fit_param *p = &res->param[i];
     const char *unit = p->info ? p->info->si_unit : "";
     column_name(key, sizeof key, p->qname, "", unit);
-    st = batch_row_num(row, key, p->value);
+    st = pf_batch_row_num(row, key, p->value);
     column_name(key, sizeof key, p->qname, "_stderr", unit);
-    if (st == PF_OK) st = batch_row_num(row, key, p->stderr_);
+    if (st == PF_OK) st = pf_batch_row_num(row, key, p->stderr_);
   }
   return st;
 }
@@ -152,14 +145,14 @@ static enum pf_status put_site(struct batch_row *row, const struct pf_fit_result
   enum pf_status st = PF_OK;
   for (int k = 0; k < 3 && st == PF_OK; k++) {
     snprintf(key, sizeof key, "%s.%s", name, qk[k]);
-    st = batch_row_num(row, key, q[k]);
+    st = pf_batch_row_num(row, key, q[k]);
   }
   snprintf(key, sizeof key, "%s.u_c_ci95_lo_m_s", name);
-  if (st == PF_OK) st = batch_row_num(row, key, lo);
+  if (st == PF_OK) st = pf_batch_row_num(row, key, lo);
   snprintf(key, sizeof key, "%s.u_c_ci95_hi_m_s", name);
-  if (st == PF_OK) st = batch_row_num(row, key, hi);
+  if (st == PF_OK) st = pf_batch_row_num(row, key, hi);
   snprintf(key, sizeof key, "%s.u_c_ci95_method", name);
-  if (st == PF_OK) st = batch_row_put(row, key, uc == NULL ? "" : prof ? "profile" : "wald");
+  if (st == PF_OK) st = pf_batch_row_put(row, key, uc == NULL ? "" : prof ? "profile" : "wald");
   struct pf_indices ix;
   int have = beat != NULL && pf_indices_compute(beat, &ix, NULL) == PF_OK;
   const enum pf_index_id ids[] = {PF_IDX_SBP, PF_IDX_DBP, PF_IDX_PP, PF_IDX_MAP,
@@ -167,7 +160,7 @@ static enum pf_status put_site(struct batch_row *row, const struct pf_fit_result
   for (size_t k = 0; k < sizeof ids / sizeof *ids && st == PF_OK; k++) {
     const struct pf_index_info *info = pf_index_info(ids[k]);
     snprintf(key, sizeof key, "%s.%s", name, info->key);
-    st = batch_row_num(row, key, have ? pf_index_value(&ix, ids[k]) * info->scale : NAN);
+    st = pf_batch_row_num(row, key, have ? pf_index_value(&ix, ids[k]) * info->scale : NAN);
   }
   return st;
 }
@@ -192,31 +185,31 @@ static void outputs_text(const struct batch_outcome *o, char *buf, size_t size) 
              o->job->stem, o->job->stem, plot);
 }
 
-enum pf_status batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o) {
+enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o) {
   char outputs[2600];
   outputs_text(o, outputs, sizeof outputs);
   double q[3] = {NAN, NAN, NAN};
   if (o->res) pooled_quality(o->res, q);
   int changed = 0;
-  enum pf_status st = batch_row_put(row, "id", o->id);
-  if (st == PF_OK) st = batch_row_put(row, "patient_id", "");
-  if (st == PF_OK) st = batch_row_put(row, "files", o->files);
-  if (st == PF_OK) st = batch_row_put(row, "status", o->status);
-  if (st == PF_OK) st = batch_row_put(row, "message", o->message);
-  if (st == PF_OK) st = batch_row_set_match(row, o->match, &changed);
-  if (st == PF_OK) st = batch_row_num(row, "rmse_mmHg", q[0]);
-  if (st == PF_OK) st = batch_row_num(row, "dense_max_dev_mmHg", q[1]);
-  if (st == PF_OK) st = batch_row_num(row, "r2", q[2]);
+  enum pf_status st = pf_batch_row_put(row, "id", o->id);
+  if (st == PF_OK) st = pf_batch_row_put(row, "patient_id", "");
+  if (st == PF_OK) st = pf_batch_row_put(row, "files", o->files);
+  if (st == PF_OK) st = pf_batch_row_put(row, "status", o->status);
+  if (st == PF_OK) st = pf_batch_row_put(row, "message", o->message);
+  if (st == PF_OK) st = pf_batch_row_set_match(row, o->match, &changed);
+  if (st == PF_OK) st = pf_batch_row_num(row, "rmse_mmHg", q[0]);
+  if (st == PF_OK) st = pf_batch_row_num(row, "dense_max_dev_mmHg", q[1]);
+  if (st == PF_OK) st = pf_batch_row_num(row, "r2", q[2]);
   if (st == PF_OK && o->res) st = put_params(row, o->res);
   for (int d = 0; o->res && d < o->res->n_sites && st == PF_OK; d++)
     st = put_site(row, o->res, d, job_beat(o->job, o->res->site[d].site));
-  if (st == PF_OK) st = batch_row_num(row, "evaluations", o->res ? (double)o->res->evaluations : NAN);
-  if (st == PF_OK) st = batch_row_num(row, "time_s", o->time_s);
-  if (st == PF_OK) st = batch_row_put(row, "stem", o->job ? o->job->stem : "");
-  if (st == PF_OK) st = batch_row_put(row, "outputs", outputs);
-  if (st == PF_OK) st = batch_row_put(row, "inputs_sha256", o->inputs_sha256);
-  if (st == PF_OK) st = batch_row_put(row, "params_sha256", o->params_sha256);
-  if (st == PF_OK) st = batch_row_put(row, "settings_sha256", o->settings_sha256);
+  if (st == PF_OK) st = pf_batch_row_num(row, "evaluations", o->res ? (double)o->res->evaluations : NAN);
+  if (st == PF_OK) st = pf_batch_row_num(row, "time_s", o->time_s);
+  if (st == PF_OK) st = pf_batch_row_put(row, "stem", o->job ? o->job->stem : "");
+  if (st == PF_OK) st = pf_batch_row_put(row, "outputs", outputs);
+  if (st == PF_OK) st = pf_batch_row_put(row, "inputs_sha256", o->inputs_sha256);
+  if (st == PF_OK) st = pf_batch_row_put(row, "params_sha256", o->params_sha256);
+  if (st == PF_OK) st = pf_batch_row_put(row, "settings_sha256", o->settings_sha256);
   return st;
 }
 
@@ -226,7 +219,7 @@ static void pressure_text(char *buf, size_t size, double v) {
   if (isfinite(v)) snprintf(buf, size, "%.10g", v);
 }
 
-enum pf_status batch_row_set_match(struct batch_row *row, const struct batch_match *m,
+enum pf_status pf_batch_row_set_match(struct batch_row *row, const struct batch_match *m,
                                    int *changed) {
   char sbp[64], dbp[64];
   pressure_text(sbp, sizeof sbp, m ? m->sbp_mmhg : NAN);
@@ -235,10 +228,10 @@ enum pf_status batch_row_set_match(struct batch_row *row, const struct batch_mat
   const char *val[4] = {m ? m->patient_id : "", sbp, dbp, m ? m->note : ""};
   enum pf_status st = PF_OK;
   for (int k = 0; k < 4 && st == PF_OK; k++) {
-    const char *old = batch_row_get(row, key[k]);
+    const char *old = pf_batch_row_get(row, key[k]);
     if (old && strcmp(old, val[k]) == 0) continue;
     *changed = 1;
-    st = batch_row_set(row, key[k], val[k]);
+    st = pf_batch_row_set(row, key[k], val[k]);
   }
   return st;
 }
@@ -249,7 +242,7 @@ static void put_line(FILE *f, char *const *cells, size_t n) {
   pf_csv_end_row(f);
 }
 
-enum pf_status batch_row_write(const struct batch_row *row, const char *path,
+enum pf_status pf_batch_row_write(const struct batch_row *row, const char *path,
                                struct pf_error *err) {
   struct pf_out o;
   enum pf_status st = pf_out_open(&o, path, err);
@@ -273,7 +266,7 @@ static enum pf_status table_row(void *user, long line, size_t n_fields,
   struct table_read *t = user;
   enum pf_status st = PF_OK;
   if (t->header.n == 0) {
-    for (size_t i = 0; i < n_fields && st == PF_OK; i++) st = batch_row_put(&t->header, fields[i], "");
+    for (size_t i = 0; i < n_fields && st == PF_OK; i++) st = pf_batch_row_put(&t->header, fields[i], "");
     return st;
   }
   if (n_fields != t->header.n)
@@ -281,21 +274,21 @@ static enum pf_status table_row(void *user, long line, size_t n_fields,
                         n_fields, t->header.n);
   struct batch_row row = {0};
   for (size_t i = 0; i < n_fields && st == PF_OK; i++)
-    st = batch_row_put(&row, t->header.key[i], fields[i]);
+    st = pf_batch_row_put(&row, t->header.key[i], fields[i]);
   t->rows++;
   if (st == PF_OK) st = t->fn(t->user, &row);
-  batch_row_clear(&row);
+  pf_batch_row_clear(&row);
   return st;
 }
 
-enum pf_status batch_table_read(const char *path,
+enum pf_status pf_batch_table_read(const char *path,
                                 enum pf_status (*fn)(void *user, const struct batch_row *row),
                                 void *user, struct pf_error *err) {
   struct table_read t = {{0}, fn, user, path, 0};
   enum pf_status st = pf_csv_read(path, ',', 0, table_row, &t, err);
   if (st == PF_OK && t.header.n == 0)
     st = pf_error_set(err, PF_ERR_PARSE, path, 1, "no header");
-  batch_row_clear(&t.header);
+  pf_batch_row_clear(&t.header);
   return st;
 }
 
@@ -304,19 +297,19 @@ static enum pf_status keep_row(void *user, const struct batch_row *row) {
   struct batch_row *out = user;
   if (out->n != 0) return PF_ERR_PARSE;
   enum pf_status st = PF_OK;
-  for (size_t i = 0; i < row->n && st == PF_OK; i++) st = batch_row_put(out, row->key[i], row->val[i]);
+  for (size_t i = 0; i < row->n && st == PF_OK; i++) st = pf_batch_row_put(out, row->key[i], row->val[i]);
   return st;
 }
 
-enum pf_status batch_row_read(const char *path, struct batch_row *row, struct pf_error *err) {
+enum pf_status pf_batch_row_read(const char *path, struct batch_row *row, struct pf_error *err) {
   FILE *f = fopen(path, "r");
   if (f == NULL) return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
   fclose(f);
-  enum pf_status st = batch_table_read(path, keep_row, row, err);
+  enum pf_status st = pf_batch_table_read(path, keep_row, row, err);
   if (st == PF_OK && row->n == 0) st = PF_ERR_PARSE;
   if (st == PF_ERR_PARSE && err && err->msg[0] == '\0')
     pf_error_set(err, st, path, 0, "not a row file (a header and one row)");
-  if (st != PF_OK) batch_row_clear(row);
+  if (st != PF_OK) pf_batch_row_clear(row);
   return st;
 }
 
@@ -324,7 +317,7 @@ enum pf_status batch_row_read(const char *path, struct batch_row *row, struct pf
 static enum pf_status union_keys(struct batch_row *header, const struct batch_row *row) {
   enum pf_status st = PF_OK;
   for (size_t i = 0; i < row->n && st == PF_OK; i++)
-    if (batch_row_get(header, row->key[i]) == NULL) st = batch_row_put(header, row->key[i], "");
+    if (pf_batch_row_get(header, row->key[i]) == NULL) st = pf_batch_row_put(header, row->key[i], "");
   return st;
 }
 
@@ -355,7 +348,7 @@ static struct pf_json *row_json(const struct batch_row *row) {
     char *end = NULL;
     errno = 0;
     double d = v[0] ? strtod(v, &end) : NAN;
-    if (batch_text_column(k)) st = pf_json_add_string(j, k, v);
+    if (pf_batch_text_column(k)) st = pf_json_add_string(j, k, v);
     else if (v[0] == '\0') st = pf_json_add_null(j, k);
     else if (*end == '\0' && errno == 0) st = pf_json_add_number(j, k, d);
     else st = pf_json_add_string(j, k, v);
@@ -384,7 +377,7 @@ static enum pf_status json_head(FILE *f, const struct batch_summary_info *info) 
 static enum pf_status write_row(FILE *csv, FILE *json, const struct batch_row *header,
                                 const struct batch_row *row, int first) {
   for (size_t c = 0; c < header->n; c++) {
-    const char *v = batch_row_get(row, header->key[c]);
+    const char *v = pf_batch_row_get(row, header->key[c]);
     pf_csv_put_text(csv, v ? v : "", c == 0);
   }
   pf_csv_end_row(csv);
@@ -407,16 +400,16 @@ static enum pf_status write_tables(struct pf_out *csv, struct pf_out *json,
   for (size_t i = 0; i < n && st == PF_OK; i++) {
     if (row_path[i] == NULL) continue;
     struct batch_row row = {0};
-    st = batch_row_read(row_path[i], &row, err);
+    st = pf_batch_row_read(row_path[i], &row, err);
     if (st == PF_OK) st = write_row(csv->f, json->f, header, &row, first);
     first = 0;
-    batch_row_clear(&row);
+    pf_batch_row_clear(&row);
   }
   fputs("\t]\n}\n", json->f);
   return st;
 }
 
-enum pf_status batch_summary_write(const char *outdir, char *const *row_path, size_t n,
+enum pf_status pf_batch_summary_write(const char *outdir, char *const *row_path, size_t n,
                                    const struct batch_summary_info *info,
                                    struct pf_error *err) {
   struct batch_row header = {0};
@@ -424,11 +417,11 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
   for (size_t i = 0; i < n && st == PF_OK; i++) {
     if (row_path[i] == NULL) continue;
     struct batch_row row = {0};
-    st = batch_row_read(row_path[i], &row, err);
+    st = pf_batch_row_read(row_path[i], &row, err);
     if (st == PF_OK) st = union_keys(&header, &row);
-    batch_row_clear(&row);
+    pf_batch_row_clear(&row);
   }
-  if (st == PF_OK && header.n == 0) st = batch_row_put(&header, "id", "");
+  if (st == PF_OK && header.n == 0) st = pf_batch_row_put(&header, "id", "");
   if (st == PF_OK) tail_last(&header);
   char path[4096];
   struct pf_out csv = {0}, json = {0};
@@ -447,11 +440,11 @@ enum pf_status batch_summary_write(const char *outdir, char *const *row_path, si
       st = pf_out_commit(&json, err);
     }
   }
-  batch_row_clear(&header);
+  pf_batch_row_clear(&header);
   return st;
 }
 
-enum pf_status batch_make_dirs(const char *dir, struct pf_error *err) {
+enum pf_status pf_batch_make_dirs(const char *dir, struct pf_error *err) {
   char p[4096];
   if (snprintf(p, sizeof p, "%s", dir) >= (int)sizeof p)
     return pf_error_set(err, PF_ERR_IO, dir, 0, "path too long");

@@ -12,12 +12,12 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "batch_inputs.h"
+#include "inputs.h"
 #include "io/csvio.h"
 #include "io/hash.h"
 #include "pulsefit/waveform.h"
 
-void batch_list_free(struct batch_list *l) {
+void pf_batch_list_free(struct batch_list *l) {
   for (size_t i = 0; i < l->n; i++) {
     for (int k = 0; k < 2; k++) free(l->item[i].path[k]);
     free(l->item[i].match);
@@ -26,13 +26,6 @@ void batch_list_free(struct batch_list *l) {
   free(l->summary);
   free(l->item);
   *l = (struct batch_list){0};
-}
-
-static char *dup_text(const char *s) {
-  size_t n = strlen(s) + 1;
-  char *d = malloc(n);
-  if (d) memcpy(d, s, n);
-  return d;
 }
 
 /* Appends an empty item; NULL when out of memory. */
@@ -81,7 +74,7 @@ static void make_id(const char *rel, char *id, size_t size) {
 /* Keeps path as a summary export. */
 static enum pf_status add_summary(struct batch_list *l, const char *path, struct pf_error *err) {
   char **p = realloc(l->summary, (l->n_summaries + 1) * sizeof *p);
-  if (p == NULL || (p[l->n_summaries] = dup_text(path)) == NULL) {
+  if (p == NULL || (p[l->n_summaries] = strdup(path)) == NULL) {
     if (p) l->summary = p;
     return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   }
@@ -101,7 +94,7 @@ static enum pf_status add_file(struct batch_list *l, const struct batch_scan *sc
     return add_summary(l, path, err);
   if (sc->pattern && fnmatch(sc->pattern, name, 0) != 0) return PF_OK;
   struct batch_item *it = add_item(l);
-  if (it == NULL || (it->path[0] = dup_text(path)) == NULL)
+  if (it == NULL || (it->path[0] = strdup(path)) == NULL)
     return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   it->n = 1;
   make_id(rel, it->id, sizeof it->id);
@@ -152,7 +145,7 @@ static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc
       if (nn == NULL) { st = PF_ERR_NOMEM; break; }
       names = nn;
     }
-    if ((names[n] = dup_text(e->d_name)) == NULL) st = PF_ERR_NOMEM;
+    if ((names[n] = strdup(e->d_name)) == NULL) st = PF_ERR_NOMEM;
     else n++;
   }
   closedir(d);
@@ -211,7 +204,7 @@ static enum pf_status sort_unique(struct batch_list *l, const char *source, stru
   return PF_OK;
 }
 
-enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
+enum pf_status pf_batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
                                struct pf_error *err) {
   enum pf_status st = scan_dir(l, sc, sc->dir, "", 0, err);
   if (st == PF_OK && sc->pairs) join_pairs(l);
@@ -252,7 +245,7 @@ static char *manifest_path(const struct manifest *m, const char *p) {
   char buf[8192];
   if (p[0] == '/' || m->base[0] == '\0') snprintf(buf, sizeof buf, "%s", p);
   else snprintf(buf, sizeof buf, "%s/%s", m->base, p);
-  return dup_text(buf);
+  return strdup(buf);
 }
 
 /* 1 when path is real_base or below it. */
@@ -302,7 +295,7 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
   return PF_OK;
 }
 
-enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
+enum pf_status pf_batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err) {
   struct manifest m = {.l = l, .path = path, .col = {-2, -1, -1}};
   snprintf(m.base, sizeof m.base, "%s", path);
@@ -318,7 +311,7 @@ enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
   return st;
 }
 
-unsigned long batch_shard_of(const char *key, unsigned long n) {
+unsigned long pf_batch_shard_of(const char *key, unsigned long n) {
   char hex[PF_SHA256_HEX];
   pf_sha256_buffer(key, strlen(key), hex);
   unsigned long long h = 0;
@@ -338,11 +331,11 @@ static const char *shard_key(const struct batch_item *it, const char *dir) {
   return rel;
 }
 
-void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n) {
+void pf_batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n) {
   size_t kept = 0;
   for (size_t i = 0; i < l->n; i++) {
     struct batch_item *it = &l->item[i];
-    if (batch_shard_of(shard_key(it, dir), n) == k) {
+    if (pf_batch_shard_of(shard_key(it, dir), n) == k) {
       l->item[kept++] = *it;
       continue;
     }

@@ -10,9 +10,9 @@
 #include <string.h>
 #include <strings.h>
 
-#include "batch_summary.h"
+#include "summary_match.h"
 
-void batch_summaries_free(struct batch_summaries *s) {
+void pf_batch_summaries_free(struct batch_summaries *s) {
   for (size_t i = 0; i < s->n_files; i++) free(s->file[i]);
   free(s->file);
   free(s->sha);
@@ -61,7 +61,7 @@ static enum pf_status grow(struct batch_summaries *s, size_t n_rows) {
   return PF_OK;
 }
 
-enum pf_status batch_summaries_add(struct batch_summaries *s, const char *path,
+enum pf_status pf_batch_summaries_add(struct batch_summaries *s, const char *path,
                                    struct pf_error *err) {
   struct pf_summary *sum = NULL;
   enum pf_status st = pf_summary_read(path, &sum, err);
@@ -139,7 +139,7 @@ static void check_run(struct batch_summaries *s, size_t a, size_t b) {
     }
 }
 
-enum pf_status batch_summaries_finish(struct batch_summaries *s) {
+enum pf_status pf_batch_summaries_finish(struct batch_summaries *s) {
   free(s->order);
   s->order = malloc((s->n + 1) * sizeof *s->order);
   size_t *tmp = malloc((s->n + 1) * sizeof *tmp);
@@ -157,7 +157,7 @@ enum pf_status batch_summaries_finish(struct batch_summaries *s) {
   return PF_OK;
 }
 
-void batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HEX]) {
+void pf_batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HEX]) {
   hex[0] = '\0';
   if (s->n_files == 0) return;
   char *all = malloc(s->n_files * PF_SHA256_HEX + 1);
@@ -275,7 +275,7 @@ static void choose(struct batch_summaries *s, size_t a, size_t b, const char *da
   }
 }
 
-void batch_match_item(struct batch_summaries *s, const struct batch_item *it,
+void pf_batch_match_item(struct batch_summaries *s, const struct batch_item *it,
                       enum pf_input_format format, size_t n_bad, struct batch_match *m) {
   *m = (struct batch_match){.sbp_mmhg = NAN, .dbp_mmhg = NAN};
   struct pf_pwa_header h;
@@ -309,7 +309,7 @@ void batch_match_item(struct batch_summaries *s, const struct batch_item *it,
   else snprintf(m->note, sizeof m->note, "none: no summary row for patient %s%s", m->patient_id, bad);
 }
 
-size_t batch_summaries_unused(const struct batch_summaries *s, char *buf, size_t size) {
+size_t pf_batch_summaries_unused(const struct batch_summaries *s, char *buf, size_t size) {
   size_t n = 0;
   buf[0] = '\0';
   for (size_t i = 0; i < s->n; i++) {

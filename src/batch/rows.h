@@ -2,8 +2,8 @@
  * share: the per-input row (OUTDIR/ID/row.csv, a header and one line of
  * values), reading it back, and assembling OUTDIR/summary.csv and
  * summary.json in input order without holding the rows in memory. */
-#ifndef PULSEFIT_CLI_BATCH_H
-#define PULSEFIT_CLI_BATCH_H
+#ifndef PULSEFIT_BATCH_ROWS_H
+#define PULSEFIT_BATCH_ROWS_H
 
 #include <stddef.h>
 
@@ -11,7 +11,7 @@
 #include "report/fit_job.h"
 #include "pulsefit/status.h"
 
-#define BATCH_ROW_FILE "row.csv"
+#define PF_BATCH_ROW_FILE "row.csv"
 
 /* A row: named text cells in column order (both arrays malloc'd). */
 struct batch_row {
@@ -20,15 +20,15 @@ struct batch_row {
   char **val;       /* cell texts ("" = missing) */
 };
 
-void batch_row_clear(struct batch_row *r);  /* frees the cells; r reusable */
+void pf_batch_row_clear(struct batch_row *r);  /* frees the cells; r reusable */
 /* Appends KEY=text (copied). Returns PF_OK or PF_ERR_NOMEM. */
-enum pf_status batch_row_put(struct batch_row *r, const char *key, const char *text);
+enum pf_status pf_batch_row_put(struct batch_row *r, const char *key, const char *text);
 /* Appends KEY=number (%.10g; NaN/Inf as ""). */
-enum pf_status batch_row_num(struct batch_row *r, const char *key, double v);
+enum pf_status pf_batch_row_num(struct batch_row *r, const char *key, double v);
 /* Sets KEY=text: replaces the cell of key, or appends it. PF_ERR_NOMEM. */
-enum pf_status batch_row_set(struct batch_row *r, const char *key, const char *text);
+enum pf_status pf_batch_row_set(struct batch_row *r, const char *key, const char *text);
 /* The cell of key, or NULL. */
-const char *batch_row_get(const struct batch_row *r, const char *key);
+const char *pf_batch_row_get(const struct batch_row *r, const char *key);
 
 struct batch_match; /* batch_summary.h */
 
@@ -48,25 +48,25 @@ struct batch_outcome {
 };
 
 /* Fills row with every column of o (docs/cli.md, `pulsefit batch`). */
-enum pf_status batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o);
+enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o);
 
 /* Sets the summary-export cells of row (patient_id, brachial_sbp_mmHg,
  * brachial_dbp_mmHg, summary_match) from m (NULL: empty). *changed = 1
  * when a cell was missing or differed. PF_ERR_NOMEM. */
-enum pf_status batch_row_set_match(struct batch_row *row, const struct batch_match *m,
+enum pf_status pf_batch_row_set_match(struct batch_row *row, const struct batch_match *m,
                                    int *changed);
 
 /* Writes row as PATH (header line and value line), atomically. */
-enum pf_status batch_row_write(const struct batch_row *row, const char *path,
+enum pf_status pf_batch_row_write(const struct batch_row *row, const char *path,
                                struct pf_error *err);
 
-/* Reads a two-line row file written by batch_row_write. PF_ERR_IO when it
+/* Reads a two-line row file written by pf_batch_row_write. PF_ERR_IO when it
  * does not exist, PF_ERR_PARSE when it is not a header and one row. */
-enum pf_status batch_row_read(const char *path, struct batch_row *row, struct pf_error *err);
+enum pf_status pf_batch_row_read(const char *path, struct batch_row *row, struct pf_error *err);
 
 /* Calls fn(user, row) for each row of a CSV table (header + rows), such as
  * summary.csv. Stops at the first status fn returns that is not PF_OK. */
-enum pf_status batch_table_read(const char *path,
+enum pf_status pf_batch_table_read(const char *path,
                                 enum pf_status (*fn)(void *user, const struct batch_row *row),
                                 void *user, struct pf_error *err);
 
@@ -86,17 +86,17 @@ struct batch_summary_info {
  * row files row_path[0..n-1] (NULL entries skipped), in that order: one
  * pass for the union of the columns (in order of first appearance), one to
  * write, one row in memory at a time. */
-enum pf_status batch_summary_write(const char *outdir, char *const *row_path, size_t n,
+enum pf_status pf_batch_summary_write(const char *outdir, char *const *row_path, size_t n,
                                    const struct batch_summary_info *info,
                                    struct pf_error *err);
 
 /* Creates directory dir and any missing parents (mkdir -p). PF_ERR_IO (err
  * names the directory) when one cannot be made or is not a directory. */
-enum pf_status batch_make_dirs(const char *dir, struct pf_error *err);
+enum pf_status pf_batch_make_dirs(const char *dir, struct pf_error *err);
 
 /* 1 when the cells of column key are text in JSON (id, patient_id, files,
  * status, message, summary_match, stem, outputs, *_sha256, *_method), 0
  * when numbers. */
-int batch_text_column(const char *key);
+int pf_batch_text_column(const char *key);
 
 #endif

@@ -3,12 +3,12 @@
  * patient's row (patient id, brachial SBP/DBP, and which row it was or why
  * there is none). The rules are in docs/formats.md, "Summary exports in a
  * batch". */
-#ifndef PULSEFIT_CLI_BATCH_SUMMARY_H
-#define PULSEFIT_CLI_BATCH_SUMMARY_H
+#ifndef PULSEFIT_BATCH_SUMMARY_MATCH_H
+#define PULSEFIT_BATCH_SUMMARY_MATCH_H
 
 #include <stddef.h>
 
-#include "batch_inputs.h"
+#include "inputs.h"
 #include "io/hash.h"
 #include "pulsefit/status.h"
 #include "pulsefit/waveform.h"
@@ -51,19 +51,19 @@ struct batch_summaries {
   char conflict[BATCH_CONFLICTS_KEPT][BATCH_NOTE_MAX]; /* the first ones, described */
 };
 
-void batch_summaries_free(struct batch_summaries *s); /* s reusable */
+void pf_batch_summaries_free(struct batch_summaries *s); /* s reusable */
 
 /* Reads the export at path (pf_summary_read) and adds its rows; on failure
  * nothing is added and err says where. */
-enum pf_status batch_summaries_add(struct batch_summaries *s, const char *path,
+enum pf_status pf_batch_summaries_add(struct batch_summaries *s, const char *path,
                                    struct pf_error *err);
 
 /* Sorts the table for matching and finds the conflicts. Call once, after
- * the last batch_summaries_add. PF_ERR_NOMEM. */
-enum pf_status batch_summaries_finish(struct batch_summaries *s);
+ * the last pf_batch_summaries_add. PF_ERR_NOMEM. */
+enum pf_status pf_batch_summaries_finish(struct batch_summaries *s);
 
 /* The sha256 of the exports' sha256 joined by ';' ("" when none). */
-void batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HEX]);
+void pf_batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HEX]);
 
 /* Matches item it: its patient id is the one the header of a SphygmoCor
  * waveform export names (format PF_FMT_AUTO or PF_FMT_SPHYGMOCOR_PWA),
@@ -71,11 +71,11 @@ void batch_summaries_hash(const struct batch_summaries *s, char hex[PF_SHA256_HE
  * one of the recording's date_time, else the last. Marks the patient's
  * rows used. n_bad: exports that could not be read (named in the note of
  * an unmatched input). */
-void batch_match_item(struct batch_summaries *s, const struct batch_item *it,
+void pf_batch_match_item(struct batch_summaries *s, const struct batch_item *it,
                       enum pf_input_format format, size_t n_bad, struct batch_match *m);
 
 /* Rows of patients that no input matched (duplicates not counted); buf
  * receives the first few as "ID (FILE:LINE), ...". */
-size_t batch_summaries_unused(const struct batch_summaries *s, char *buf, size_t size);
+size_t pf_batch_summaries_unused(const struct batch_summaries *s, char *buf, size_t size);
 
 #endif

@@ -1,7 +1,7 @@
 /* batch_inputs.h: selecting the inputs of `pulsefit batch` (a directory
  * scan or a manifest) into a list of uniquely named items, sorted by id. */
-#ifndef PULSEFIT_CLI_BATCH_INPUTS_H
-#define PULSEFIT_CLI_BATCH_INPUTS_H
+#ifndef PULSEFIT_BATCH_INPUTS_H
+#define PULSEFIT_BATCH_INPUTS_H
 
 #include <stddef.h>
 #include <sys/types.h>
@@ -40,27 +40,27 @@ struct batch_scan {
   ino_t skip_ino;            /*   its inode */
 };
 
-void batch_list_free(struct batch_list *l);
+void pf_batch_list_free(struct batch_list *l);
 
 /* Adds the recordings (.csv .tsv .txt .hea) under sc->dir whose name
  * matches sc->pattern; SphygmoCor summary exports (whatever the pattern)
  * go to l->summary instead. The id is the path below DIR without
  * its extension, '/' written '_'. PF_ERR_INVALID when two files give one id. */
-enum pf_status batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
+enum pf_status pf_batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
                                struct pf_error *err);
 
 /* Adds the rows of a manifest CSV with a header naming id and aorta
  * and/or radial (paths relative to the manifest's directory). */
-enum pf_status batch_list_manifest(struct batch_list *l, const char *path,
+enum pf_status pf_batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err);
 
 /* The shard (0 .. n-1) of an input key: the first 64 bits of the SHA-256
  * of key, modulo n. Stable across machines, runs and directory names. */
-unsigned long batch_shard_of(const char *key, unsigned long n);
+unsigned long pf_batch_shard_of(const char *key, unsigned long n);
 
 /* Keeps only the items of shard k (0-based) of n (summary paths stay): for a directory scan the
  * key is the first file's path relative to dir, for a manifest (dir NULL
  * or "") the id. The dropped items are freed; the order is kept. */
-void batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n);
+void pf_batch_list_shard(struct batch_list *l, const char *dir, unsigned long k, unsigned long n);
 
 #endif
