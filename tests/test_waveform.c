@@ -433,7 +433,12 @@ static double wv(const struct waves *W, double t, int deriv) {
   for (int k = 0; k < 3; k++) {
     double g = W->a[k] * gauss(t, W->c[k], W->w[k]);
     double x = (t - W->c[k]) / (W->w[k] * W->w[k]);
-    s += deriv == 0 ? g : deriv == 1 ? -x * g : (x * x - 1 / (W->w[k] * W->w[k])) * g;
+    double u = (t - W->c[k]) / W->w[k], iw = 1 / W->w[k]; /* Hermite: g^(n) = (-1/w)^n He_n(u) g */
+    s += deriv == 0   ? g
+         : deriv == 1 ? -x * g
+         : deriv == 2 ? (x * x - 1 / (W->w[k] * W->w[k])) * g
+         : deriv == 3 ? -iw * iw * iw * (u * u * u - 3 * u) * g
+                      : iw * iw * iw * iw * (u * u * u * u - 6 * u * u + 3) * g;
   }
   return s;
 }
@@ -470,16 +475,21 @@ static void test_indices_type_a_shoulder_then_peak(void **state) {
   struct pf_indices ix;
   assert_int_equal(pf_indices_compute(b, &ix, NULL), PF_OK);
   double t_up = crossing(&W, 2, 0.01, 0.2, +1);      /* max dP/dt */
-  double t1 = crossing(&W, 2, t_up + 1e-3, 0.3, -1);  /* dP/dt minimum */
-  double t2 = crossing(&W, 1, t1 + 1e-3, 0.4, +1);    /* the peak */
+  double t_sh = crossing(&W, 2, t_up + 1e-3, 0.3, -1); /* dP/dt minimum: the shoulder */
+  double t1 = crossing(&W, 4, t_up + 1e-3, t_sh, +1); /* its knee, d3P/dt3 maximum
+                                                         (SphygmoCor's T1) */
+  double t2 = crossing(&W, 1, t_sh + 1e-3, 0.4, +1);  /* the peak */
   double tn = crossing(&W, 1, t2 + 1e-3, 0.6, -1);    /* notch: P minimum */
-  assert_near(ix.t1_s, t1, 0.5 / 128);
+  double ted = crossing(&W, 3, tn - 0.0625, tn, +1);  /* incisura: d2P/dt2 maximum */
+  /* the knee through the +-23 ms least-squares smoothing: within 1.5 samples */
+  assert_near(ix.t1_s, t1, 1.5 / 128);
   assert_near(ix.p1_mmhg, wv(&W, t1, 0), 0.3);
   assert_near(ix.t2_s, t2, 0.5 / 128);
   assert_near(ix.p2_mmhg, wv(&W, t2, 0), 0.05);
   assert_near(ix.t_notch_s, tn, 0.5 / 128);
   assert_near(ix.p_notch_mmhg, wv(&W, tn, 0), 0.05);
-  assert_near(ix.ed_s, tn, 0.5 / 128);
+  assert_true(ted < tn - 0.5 / 128); /* ED ends before the notch minimum */
+  assert_near(ix.ed_s, ted, 1.5 / 128);
   /* the sampled mean is a left Riemann sum: error ~ (P(0) - P(T)) / 2n,
    * here 1.3 mmHg / 204 = 0.007 mmHg */
   assert_near(ix.map_mmhg, exact_map(&W, b->period_s), 0.01);
@@ -681,7 +691,7 @@ static void test_sphygmocor_named_columns_nan_padding_9999(void **state) {
   assert_int_equal(b->n, 102); /* NaN padding trimmed */
   assert_close(b->rate_hz, 128, 1e-12);
   for (size_t i = 0; i < b->n; i++) assert_near(b->p_mmhg[i], radial(b->t_s[i]), 0.006);
-  assert_true(rep.warnings & PF_WARN_PADDING);
+  assert_false(rep.warnings & PF_WARN_PADDING); /* the padding of an average pulse is its layout: no warning */
   pf_beat_free(b);
   /* the radial signal: 9999 at the start trimmed, 5 beats averaged */
   b = read_beat("datasets/sphygmocor_named_pwa.txt", "radial", &rep);

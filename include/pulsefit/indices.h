@@ -12,14 +12,14 @@
 /* Identifies one index (the order of the table printed by inspect). */
 enum pf_index_id {
   PF_IDX_SBP = 0,  /* systolic (max) pressure */
-  PF_IDX_DBP,      /* diastolic pressure: the foot (min) */
+  PF_IDX_DBP,      /* diastolic pressure: min of the first 75 % of the beat */
   PF_IDX_PP,       /* pulse pressure SBP - DBP */
   PF_IDX_MAP,      /* mean pressure over the beat */
   PF_IDX_HR,       /* heart rate 60/period */
   PF_IDX_T_SYS,    /* time of the systolic peak */
   PF_IDX_T_NOTCH,  /* time of the dicrotic notch */
   PF_IDX_P_NOTCH,  /* pressure at the notch */
-  PF_IDX_ED,       /* ejection duration = notch time */
+  PF_IDX_ED,       /* ejection duration: foot to the incisura (formats.md) */
   PF_IDX_T1,       /* time of the first systolic shoulder / peak P1 */
   PF_IDX_P1,       /* pressure P1 */
   PF_IDX_T2,       /* time of the second systolic peak P2 */
@@ -41,7 +41,7 @@ struct pf_indices {
   double t_sys_s;        /* time of the systolic maximum from the foot, s */
   double t_notch_s;      /* time of the dicrotic notch from the foot, s */
   double p_notch_mmhg;   /* pressure at the notch, mmHg */
-  double ed_s;           /* ejection duration (foot to notch), s */
+  double ed_s;           /* ejection duration (foot to the incisura at the notch), s */
   double t1_s;           /* time of P1 from the foot, s */
   double p1_mmhg;        /* first systolic peak / shoulder P1, mmHg */
   double t2_s;           /* time of P2 from the foot, s */

@@ -1,8 +1,9 @@
 /* indices.c: pulse-wave indices of a representative beat (indices.h) with
- * SphygmoCor-compatible definitions: SBP = max, DBP = min, PP, MAP = mean
+ * SphygmoCor-compatible definitions: SBP = max, DBP = min of the first 75 %, PP, MAP = mean
  * over the beat, HR = 60/period, the dicrotic notch (the first pressure
  * minimum after the steepest late-systolic fall, else the largest
- * curvature there), ED = foot-to-notch time, the systolic inflection
+ * curvature there), ED = foot to the incisura (d2P/dt2 peak at the
+ * notch), the systolic inflection
  * points P1, P2 (peaks of P or minima/maxima of dP/dt), AP, AIx, AIx@75. */
 #include <math.h>
 #include <stddef.h>
@@ -12,6 +13,8 @@
 #include "input/pchip.h"
 
 #define NOTCH_SEARCH_END 0.75 /* the notch is searched up to 75 % of the beat */
+#define ED_BEFORE_NOTCH_S 0.0625 /* the incisura is searched 62 ms before the notch */
+#define DBP_WINDOW 0.75       /* DBP is the minimum of the first 75 % */
 #define RISE_WINDOW_S 0.15    /* a notch is followed by a rise within 150 ms */
 
 static const struct pf_index_info infos[PF_IDX_COUNT] = {
@@ -43,10 +46,39 @@ struct shape {
   const double *p;  /* pressures */
   double *d1;       /* dP/di, central differences */
   double *d2;       /* d2P/di2 */
+  double *d2s;      /* smoothed d2P/di2 (two least-squares slopes) */
+  double *d3;       /* smoothed d3P/di3 (three least-squares slopes) */
   size_t n;         /* samples */
   double rate;      /* Hz */
   double pp;        /* pulse pressure */
 };
+
+/* Least-squares slope of v over +-m samples (the straight line through
+ * 2m + 1 points; fewer at the ends), per sample. */
+static void ls_slope(const double *v, size_t n, size_t m, double *out) {
+  for (size_t i = 0; i < n; i++) {
+    size_t a = i >= m ? i - m : 0, b = i + m < n ? i + m : n - 1;
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, k = (double)(b - a + 1);
+    for (size_t j = a; j <= b; j++) {
+      double x = (double)j - (double)i;
+      sx += x;
+      sy += v[j];
+      sxx += x * x;
+      sxy += x * v[j];
+    }
+    double den = k * sxx - sx * sx;
+    out[i] = den > 0 ? (k * sxy - sx * sy) / den : 0;
+  }
+}
+
+/* The smoothed third derivative of SphygmoCor's T1 shoulder: three
+ * successive least-squares slopes over +-3 samples at 128 Hz (+-23 ms). */
+static void third_derivative(struct shape *s) {
+  size_t m = (size_t)fmax(1, round(3.0 * s->rate / 128.0));
+  ls_slope(s->p, s->n, m, s->d3);
+  ls_slope(s->d3, s->n, m, s->d2s);
+  ls_slope(s->d2s, s->n, m, s->d3);
+}
 
 static void differences(struct shape *s) {
   size_t n = s->n;
@@ -135,6 +167,20 @@ static int find_p1_p2(const struct shape *s, size_t i_sys, size_t i_notch,
   double up = s->d1[i_up];
   size_t k = peak_in(s, i_up, i_sys);
   if (k == 0) k = shoulder_in(s, i_up, i_sys, -1, +1, up);
+  if (k != 0 && s->d1[k] > 0 && !(s->p[k] < s->p[k - 1])) {
+    /* a shoulder: SphygmoCor's T1 is the largest positive maximum of the
+     * third derivative before it (the knee of the shoulder) */
+    size_t best = 0;
+    for (size_t i = i_up + 1; i < k && i + 1 < s->n; i++)
+      if (s->d3[i] > 0 && s->d3[i] > s->d3[i - 1] && s->d3[i] >= s->d3[i + 1] &&
+          (best == 0 || s->d3[i] > s->d3[best]))
+        best = i;
+    if (best != 0) {
+      *t1 = refine(s->d3, s->n, best);
+      *t2 = refine(s->p, s->n, i_sys);
+      return 0;
+    }
+  }
   if (k != 0) { /* type A: an early peak or shoulder, then the maximum */
     *t1 = s->p[k] < s->p[k - 1] || s->d1[k] <= 0 ? refine(s->p, s->n, k)
                                                  : refine(s->d1, s->n, k);
@@ -149,7 +195,31 @@ static int find_p1_p2(const struct shape *s, size_t i_sys, size_t i_notch,
     return 0;
   }
   k = shoulder_in(s, i_sys, e, +1, -1, up);
-  *t2 = k ? refine(s->d1, s->n, k) : -1;
+  if (k != 0) {
+    *t2 = refine(s->d1, s->n, k);
+    return 0;
+  }
+  /* SphygmoCor's late shoulder: the lowest local minimum of the smoothed
+   * d2P/dt2 from 31 ms after the peak to 16 ms before the notch, and T2 the
+   * lowest minimum of d3P/dt3 between them while P falls (else the d2
+   * minimum itself) */
+  size_t lz = (size_t)fmax(1, round(4.0 * s->rate / 128.0));
+  size_t sz = (size_t)fmax(1, round(2.0 * s->rate / 128.0));
+  size_t sh = 0;
+  for (size_t i = i_sys + lz; i + sz < e && i + 1 < s->n; i++)
+    if (s->d2s[i] < s->d2s[i - 1] && s->d2s[i] <= s->d2s[i + 1] &&
+        (sh == 0 || s->d2s[i] < s->d2s[sh]))
+      sh = i;
+  if (sh == 0) {
+    *t2 = -1;
+    return 0;
+  }
+  size_t m3 = 0;
+  for (size_t i = i_sys + lz; i < sh; i++)
+    if (s->d1[i] < 0 && s->d3[i] < s->d3[i - 1] && s->d3[i] <= s->d3[i + 1] &&
+        (m3 == 0 || s->d3[i] < s->d3[m3]))
+      m3 = i;
+  *t2 = m3 ? refine(s->d3, s->n, m3) : refine(s->d2s, s->n, sh);
   return 0;
 }
 
@@ -189,7 +259,9 @@ static void set_missing(struct pf_indices *o, enum pf_index_id id, const char *w
  * exact mean of a periodic sampled beat), HR. Returns i_sys. */
 static size_t pressures(const struct pf_beat *b, struct pf_indices *o) {
   size_t i_sys = arg_ext(b->p_mmhg, 0, b->n - 1, +1);
-  size_t i_min = arg_ext(b->p_mmhg, 0, b->n - 1, -1);
+  /* DBP: the minimum over the first 75 % of the beat (SphygmoCor's
+   * calibration minimum; a late diastolic dip below the foot is not it) */
+  size_t i_min = arg_ext(b->p_mmhg, 0, (size_t)(DBP_WINDOW * (double)b->n), -1);
   double sum = 0;
   for (size_t i = 0; i < b->n; i++) sum += b->p_mmhg[i];
   o->sbp_mmhg = b->p_mmhg[i_sys];
@@ -232,6 +304,15 @@ static void timing(const struct shape *s, size_t i_sys, struct pf_indices *o) {
     set_missing(o, PF_IDX_ED, "no dicrotic notch: ejection end unknown");
   } else {
     o->t_notch_s = o->ed_s = xn / s->rate;
+    /* ED: SphygmoCor ends ejection at the incisura, the largest maximum of
+     * the smoothed d2P/dt2 in the 62 ms up to the notch minimum */
+    size_t i_n = (size_t)lround(xn), w = (size_t)lround(ED_BEFORE_NOTCH_S * s->rate);
+    size_t best = 0;
+    for (size_t i = i_n > w ? i_n - w : 1; i <= i_n && i + 1 < s->n; i++)
+      if (s->d2s[i] > 0 && s->d2s[i] > s->d2s[i - 1] && s->d2s[i] >= s->d2s[i + 1] &&
+          (best == 0 || s->d2s[i] > s->d2s[best]))
+        best = i;
+    if (best > i_sys) o->ed_s = refine(s->d2s, s->n, best) / s->rate;
     o->p_notch_mmhg = p_at(s, xn);
   }
   double t1, t2;
@@ -265,17 +346,23 @@ enum pf_status pf_indices_compute(const struct pf_beat *beat,
   }
   size_t i_sys = pressures(beat, out);
   struct shape s = {beat->p_mmhg, malloc(beat->n * sizeof(double)),
+                    malloc(beat->n * sizeof(double)), malloc(beat->n * sizeof(double)),
                     malloc(beat->n * sizeof(double)), beat->n, beat->rate_hz,
                     out->pp_mmhg};
-  if (s.d1 == NULL || s.d2 == NULL) {
+  if (s.d1 == NULL || s.d2 == NULL || s.d2s == NULL || s.d3 == NULL) {
     free(s.d1);
     free(s.d2);
+    free(s.d2s);
+    free(s.d3);
     return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   }
   differences(&s);
+  third_derivative(&s);
   timing(&s, i_sys, out);
   augmentation(out);
   free(s.d1);
   free(s.d2);
+  free(s.d2s);
+  free(s.d3);
   return PF_OK;
 }

@@ -19,4 +19,27 @@ enum pf_status pf_read_wfdb_series(const char *path, const struct pf_read_opts *
                                    struct pf_series *s, struct pf_input_report *rep,
                                    struct pf_error *err);
 
+/* What a SphygmoCor CvMS text file is, from its first lines
+ * (wave_sphygmocor.c; rules in docs/formats.md). */
+enum pf_cvms_kind {
+  PF_CVMS_NONE = 0,     /* not an AtCor layout (CSV or a hand-made export) */
+  PF_CVMS_PWA,          /* one pulse wave analysis: title line, values, waveform block */
+  PF_CVMS_BLOCK,        /* the waveform block alone (PeriphSignal ... titles) */
+  PF_CVMS_SUMMARY,      /* PWA summary: title line, one row per measurement */
+  PF_CVMS_PWV,          /* pulse wave velocity export (refused) */
+  PF_CVMS_HRV,          /* heart rate variability export (refused) */
+  PF_CVMS_PWM,          /* pulse wave monitoring export (refused) */
+  PF_CVMS_PWM_SESSION   /* PWM session trend export (refused) */
+};
+
+/* Classifies path. *line (may be NULL) receives the line that decided a
+ * refused kind. PF_ERR_IO when it cannot be opened. */
+enum pf_status pf_cvms_sniff(const char *path, enum pf_cvms_kind *kind, long *line,
+                             struct pf_error *err);
+
+/* PF_ERR_INVALID "this is a SphygmoCor PWV export, not a pulse wave
+ * analysis" for the refused kinds, PF_OK for the others. */
+enum pf_status pf_cvms_refuse(const char *path, enum pf_cvms_kind kind, long line,
+                              struct pf_error *err);
+
 #endif

@@ -130,6 +130,19 @@ enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
     *f = PF_FMT_WFDB;
     return PF_OK;
   }
+  enum pf_cvms_kind kind;
+  long kline = 0;
+  enum pf_status st = pf_cvms_sniff(path, &kind, &kline, err);
+  if (st == PF_OK) st = pf_cvms_refuse(path, kind, kline, err);
+  if (st != PF_OK) return st;
+  if (kind == PF_CVMS_PWA || kind == PF_CVMS_BLOCK) {
+    *f = PF_FMT_SPHYGMOCOR_PWA;
+    return PF_OK;
+  }
+  if (kind == PF_CVMS_SUMMARY) {
+    *f = PF_FMT_SPHYGMOCOR_SUMMARY;
+    return PF_OK;
+  }
   FILE *fp = fopen(path, "rb");
   if (fp == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));

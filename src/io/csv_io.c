@@ -120,8 +120,10 @@ static enum pf_status feed(struct csv_parser *p, FILE *f, int skip_hash,
   return st;
 }
 
-enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
-                           pf_csv_row_fn row, void *user, struct pf_error *err) {
+/* The reader: quoting 1 = CSV quotes, 0 = none (the quote character is set
+ * to NUL, which feed() refuses before the parser sees it). */
+static enum pf_status read_impl(const char *path, char delim, int skip_hash, int quoting,
+                                pf_csv_row_fn row, void *user, struct pf_error *err) {
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
@@ -136,6 +138,7 @@ enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
     return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   }
   csv_set_delim(&p, (unsigned char)delim);
+  if (!quoting) csv_set_quote(&p, '\0');
   csv_set_space_func(&p, delim == '\t' ? space_only : space_or_tab);
   struct reader r = {0};
   r.row = row;
@@ -159,6 +162,16 @@ enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
   free(r.fields);
   fclose(f);
   return st;
+}
+
+enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
+                           pf_csv_row_fn row, void *user, struct pf_error *err) {
+  return read_impl(path, delim, skip_hash, 1, row, user, err);
+}
+
+enum pf_status pf_csv_read_unquoted(const char *path, char delim, pf_csv_row_fn row,
+                                    void *user, struct pf_error *err) {
+  return read_impl(path, delim, 0, 0, row, user, err);
 }
 
 /* Counts c in line outside double quotes. */

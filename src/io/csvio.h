@@ -24,6 +24,11 @@ typedef enum pf_status (*pf_csv_row_fn)(void *user, long line, size_t n_fields,
 enum pf_status pf_csv_read(const char *path, char delim, int skip_hash,
                            pf_csv_row_fn row, void *user, struct pf_error *err);
 
+/* The same for text written without any quoting (SphygmoCor CvMS exports):
+ * a '"' is an ordinary character wherever it stands. */
+enum pf_status pf_csv_read_unquoted(const char *path, char delim, pf_csv_row_fn row,
+                                    void *user, struct pf_error *err);
+
 /* Guesses the delimiter of path from its first lines that are not blank or
  * '#' comments: the one of tab, ';' and ',' (in that order of preference on
  * ties) that occurs, outside quotes, the same non-zero number of times on
