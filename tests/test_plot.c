@@ -159,6 +159,25 @@ static void test_missing_directory_is_io_error_and_writes_nothing(void **state) 
   assert_int_equal(count_entries(dir), 0);
 }
 
+/* Colours past the palette repeat it (issue 15: a fit of 7 terms has 8
+ * flow series and asked for colour 11, which was refused after the fit). */
+static void test_colours_past_the_palette_repeat_it(void **state) {
+  (void)state;
+  char path[160];
+  snprintf(path, sizeof path, "%s/many.png", pf_test_temp_dir());
+  double x[] = {0, 1}, y[PF_PLOT_MAX_SERIES][2];
+  struct pf_plot_series s[PF_PLOT_MAX_SERIES];
+  for (int k = 0; k < PF_PLOT_MAX_SERIES; k++) {
+    y[k][0] = k;
+    y[k][1] = k + 1;
+    s[k] = (struct pf_plot_series){"s", x, y[k], 2, PF_PLOT_LINE, 1 + k};
+  }
+  struct pf_plot_panel pa[] = {{"x", "y", s, PF_PLOT_MAX_SERIES, 1, 0}};
+  struct pf_error err = {0};
+  assert_int_equal(pf_plot_write(path, PF_PLOT_PNG, NULL, pa, 1, &err), PF_OK);
+  assert_true(file_size(path) > 1000);
+}
+
 static void test_unrenamable_target_is_io_error_and_leaves_no_temporary(void **state) {
   (void)state;
   /* The target is an existing directory: the temporary file is drawn, the
@@ -191,7 +210,7 @@ static void test_invalid_figures_are_refused_before_writing(void **state) {
   snprintf(path, sizeof path, "%s/bad.png", dir);
   double x[] = {0, 1};
   struct pf_plot_series s[] = {{"a", x, NULL, 2, PF_PLOT_LINE, 0}};
-  struct pf_plot_series c[] = {{"a", x, x, 2, PF_PLOT_LINE, PF_PLOT_N_COLORS + 1}};
+  struct pf_plot_series c[] = {{"a", x, x, 2, PF_PLOT_LINE, -2}}; /* below black (-1) */
   struct pf_plot_panel pa[] = {{"x", "y", s, 1, 1, 0}};
   struct pf_plot_panel pc[] = {{"x", "y", c, 1, 1, 0}};
   struct pf_error err = {0};
@@ -253,6 +272,7 @@ int main(void) {
       cmocka_unit_test(test_unrenamable_target_is_io_error_and_leaves_no_temporary),
       cmocka_unit_test(test_existing_file_is_replaced_whole),
       cmocka_unit_test(test_invalid_figures_are_refused_before_writing),
+      cmocka_unit_test(test_colours_past_the_palette_repeat_it),
       cmocka_unit_test(test_format_from_path_by_extension),
       cmocka_unit_test(test_plots_from_several_threads_all_succeed),
   };

@@ -3,8 +3,11 @@
  * SITE=FILE, and writes the report, fitted parameters, residuals and plot. */
 #include <errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "fit_opts.h"
@@ -17,7 +20,7 @@ enum fit_opt { FIT_PARAMS = 1, FIT_OUTPUT, FIT_QUIET };
 
 static const struct cli_opt fit_opts[] = {
     {FIT_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
-    {FIT_OUTPUT, "output", 'o', "DIR", "output directory (created if missing); required"},
+    {FIT_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
     CLI_FIT_OPTS,
     {FIT_QUIET, "quiet", 'q', NULL, "print nothing but errors"},
     CLI_OPT_END};
@@ -46,6 +49,32 @@ struct fit_args {
   enum pf_plot_format plot_fmt;  /* --plot-format */
   int quiet;                     /* --quiet */
 };
+
+/* SIGINT/SIGTERM: while no output is being written, stop at once (nothing
+ * of this run is on disk but the output folder); while the outputs are in
+ * temporary files, ask the job to publish none of them, and exit 130 after
+ * it removed them. The only state a signal handler can reach. */
+static volatile sig_atomic_t stop_requested, writing_outputs;
+
+static void on_signal(int sig) {
+  (void)sig;
+  stop_requested = 1;
+  if (!writing_outputs) {
+    static const char msg[] = "pulsefit: error: interrupted: no output written\n";
+    ssize_t w = write(STDERR_FILENO, msg, sizeof msg - 1);
+    (void)w;
+    _exit(CLI_EXIT_INTERRUPTED);
+  }
+}
+
+static void catch_signals(void) {
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, NULL);
+  sigaction(SIGTERM, &sa, NULL);
+}
 
 static int handle(void *user, int id, const char *arg) {
   struct fit_args *a = user;
@@ -87,7 +116,7 @@ static int load_input(const struct fit_args *a, struct pf_job_input *in) {
 
 /* The terminal summary: status, quality, parameters with CIs. */
 static void print_summary(FILE *f, const struct pf_fit_result *res, const char *outdir,
-                          const char *stem) {
+                          const char *stem, enum pf_plot_format plot_fmt) {
   fprintf(f, "status: %s%s%s\n", pf_fit_status_name(res->status), res->message[0] ? " — " : "",
           res->message);
   for (int d = 0; d < res->n_sites; d++) {
@@ -120,7 +149,8 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   }
   fprintf(f, "starts %d (%d at the best optimum), %ld evaluations, %.2f s\n", res->starts,
           res->starts_at_best, res->evaluations, res->time_s);
-  fprintf(f, "wrote %s/%s.{json,ini,residuals.csv,png}\n", outdir, stem);
+  fprintf(f, "wrote %s/%s.{json,ini,residuals.csv%s}\n", outdir, stem,
+          res->status == PF_FIT_FAILED ? "" : plot_fmt == PF_PLOT_SVG ? ",svg" : ",png");
 }
 
 /* Fits and writes (pf_fit_job_fit_write); the inputs are loaded. Returns
@@ -136,16 +166,21 @@ static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct p
     *job = (struct pf_fit_job){.params_path = a->params, .params = p, .fo = &a->fo,
                                .ro = &a->ro, .resample_hz = a->resample_hz,
                                .outdir = a->outdir, .plot_fmt = a->plot_fmt,
-                               .tool_version = PF_VERSION, .n_inputs = n};
+                               .tool_version = PF_VERSION, .n_inputs = n,
+                               .stop = &stop_requested, .writing = &writing_outputs};
     memcpy(job->input, in, (size_t)n * sizeof *in);
     enum pf_status st = pf_fit_job_fit_write(job, res, &stage, &err);
-    if (st != PF_OK)
+    if (stop_requested) {
+      cli_error(st == PF_OK ? "interrupted after the outputs were written"
+                            : "interrupted: no output written");
+      rc = CLI_EXIT_INTERRUPTED;
+    } else if (st != PF_OK)
       rc = stage == PF_JOB_OUTDIR || (stage == PF_JOB_WRITE && st != PF_ERR_INVALID)
                ? (cli_fail(st, &err), CLI_EXIT_RUNTIME)
                : cli_fail(st, &err);
   }
   if (rc == CLI_EXIT_OK) {
-    if (!a->quiet) print_summary(stdout, res, a->outdir, job->stem);
+    if (!a->quiet) print_summary(stdout, res, a->outdir, job->stem, a->plot_fmt);
     if (res->status != PF_FIT_OK) {
       if (!a->quiet) cli_error("fit %s: %s", pf_fit_status_name(res->status), res->message);
       rc = CLI_EXIT_NOCONV;
@@ -174,6 +209,17 @@ static int run_fit(int argc, char **argv) {
   struct pf_error err = {0};
   enum pf_status st = p ? pf_params_read_file(a.params, p, &err) : PF_ERR_NOMEM;
   int rc = st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
+  /* The output folder before the fit, so that a fit is never lost to it
+   * (removed again, when this run made it, if nothing was written). */
+  struct stat sb;
+  int made = rc == CLI_EXIT_OK && stat(a.outdir, &sb) != 0;
+  if (rc == CLI_EXIT_OK && (st = pf_fit_job_ensure_dir(a.outdir, &err)) != PF_OK)
+    rc = (cli_fail(st, &err), CLI_EXIT_RUNTIME);
+  if (rc == CLI_EXIT_OK && access(a.outdir, W_OK | X_OK) != 0) {
+    cli_error("%s: cannot write into the output folder: %s", a.outdir, strerror(errno));
+    rc = CLI_EXIT_RUNTIME;
+  }
+  if (rc == CLI_EXIT_OK) catch_signals();
   for (int i = 0; i < n && rc == CLI_EXIT_OK; i++) {
     in[i].site = resolve_site(p, argv[first + i], &in[i].path);
     for (int j = 0; j < i && in[i].site >= 0; j++)
@@ -184,6 +230,7 @@ static int run_fit(int argc, char **argv) {
     rc = in[i].site < 0 ? CLI_EXIT_USAGE : load_input(&a, &in[i]);
   }
   if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
+  if (made && rc != CLI_EXIT_OK && rc != CLI_EXIT_NOCONV) rmdir(a.outdir); /* only if empty */
   for (int i = 0; i < n; i++) pf_beat_free(in[i].beat);
   free(p);
   return rc;

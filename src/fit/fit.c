@@ -71,6 +71,40 @@ static int unfittable(const struct pf_params *p, const struct pf_fit_data *data,
   return 0;
 }
 
+/* The free parameters of p that a fit of data estimates (the fitted sites,
+ * P_ref once, the solitary pulse, the fitted sites' terms). */
+static int count_free(const struct pf_params *p, const struct pf_fit_data *data, int n_data) {
+  int n = 0, nk, fitted[PF_MAX_SITES] = {0};
+  for (int d = 0; d < n_data; d++)
+    if (data[d].site >= 0 && data[d].site < p->n_sites) fitted[data[d].site] = 1;
+  pf_params_keys(PF_SEC_SITE, &nk);
+  for (int s = 0, first = 1; s < p->n_sites; s++) {
+    if (!fitted[s]) continue;
+    for (int k = 0; k < nk; k++) n += p->site[s].p[k].is_free && (k != PF_SITE_P_REF || first);
+    first = 0;
+  }
+  pf_params_keys(PF_SEC_SOLITARY, &nk);
+  for (int k = 0; k < nk; k++) n += p->sol.p[k].is_free;
+  pf_params_keys(PF_SEC_TERM, &nk);
+  for (int t = 0; t < p->n_terms; t++)
+    for (int k = 0; k < nk && fitted[p->term[t].site]; k++) n += p->term[t].p[k].is_free;
+  return n;
+}
+
+/* Refuses a fit with at least as many free parameters as samples: the
+ * least-squares problem is underdetermined and has no standard errors. */
+static enum pf_status too_many_free(const struct pf_params *p, const struct pf_fit_data *data,
+                                    int n_data, struct pf_error *err) {
+  size_t rows = 0;
+  for (int d = 0; d < n_data; d++) rows += data[d].beat ? data[d].beat->n : 0;
+  int n_free = count_free(p, data, n_data);
+  if ((size_t)n_free < rows) return PF_OK;
+  return pf_error_set(err, PF_ERR_INVALID, p->file, 0,
+                      "%d free parameters but only %zu samples to fit them to: mark fewer "
+                      "parameters 'fit LO HI' (fewer terms), or fit a longer or faster-sampled "
+                      "beat (--resample 0 keeps the recorded rate)", n_free, rows);
+}
+
 /* A later stage that does not cut the last stage's sum of squares by
  * STALL_GAIN has stalled: the new term found no basin of its own (on the
  * bundled 041s01 ABP beat and the 041s01 record, stage 2 cut it by 79-90%
@@ -121,13 +155,15 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
     res->time_s = now_s() - t0;
     return PF_OK;
   }
+  enum pf_status s = too_many_free(start, data, n_data, err);
+  if (s != PF_OK) return s;
   /* Term by term: a site's terms are added one stage at a time, each stage
    * starting from the last one's fit and randomising only the new term. */
   unsigned is_new[PF_MAX_TERMS] = {0};
   struct pf_params *sub = malloc(sizeof *sub), *prev = malloc(sizeof *prev);
   struct pf_fit_result *tmp = pf_fit_result_alloc();
   long evals = 0;
-  enum pf_status s = sub && prev && tmp ? PF_OK : PF_ERR_NOMEM;
+  s = sub && prev && tmp ? PF_OK : PF_ERR_NOMEM;
   int stages = s == PF_OK ? pf_run_stage_params(start, NULL, 1, sub, is_new) : 0;
   if (!opt->staged) stages = 1;
   double f_prev = INFINITY;

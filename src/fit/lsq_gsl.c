@@ -105,6 +105,10 @@ static double cost(gsl_multifit_nlinear_workspace *w) {
 enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
                          int maxiter, double xtol, double ftol, int *iters,
                          char *reason, size_t reason_size) {
+  if (n < p) { /* GSL cannot fit fewer rows than parameters (its alloc fails) */
+    snprintf(reason, reason_size, "fewer residuals (%zu) than parameters (%zu)", n, p);
+    return PF_ERR_INVALID;
+  }
   struct lm_user u = {f, user, malloc(p * sizeof(double)), malloc(n * sizeof(double))};
   gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
   prm.trs = gsl_multifit_nlinear_trs_lm;

@@ -63,6 +63,11 @@ enum pf_status pf_run_setup_coarse(struct run *R, const struct pf_params *p,
   }
   enum pf_status st = pf_fp_init(&R->coarse, p, cd, n_data, w_max, err);
   R->have_coarse = st == PF_OK;
+  if (st == PF_OK && R->coarse.n_rows < (size_t)R->coarse.n_coord + 1) {
+    /* Too few samples left for the LM runs on them: all samples it is. */
+    pf_fp_free(&R->coarse);
+    R->have_coarse = 0;
+  }
   return st;
 }
 

@@ -36,6 +36,12 @@ void pf_out_remove_stale(const char *dir) {
 enum pf_status pf_out_open(struct pf_out *o, const char *path,
                            struct pf_error *err) {
   memset(o, 0, sizeof *o);
+  if (strcmp(path, "-") == 0) { /* standard output, left open */
+    snprintf(o->path, sizeof o->path, "(stdout)");
+    o->direct = 2;
+    o->f = stdout;
+    return PF_OK;
+  }
   if (strlen(path) + TMP_LEN + 1 > sizeof o->tmp)
     return pf_error_set(err, PF_ERR_IO, path, 0, "output path is too long");
   snprintf(o->path, sizeof o->path, "%s", path);
@@ -68,30 +74,43 @@ enum pf_status pf_out_open(struct pf_out *o, const char *path,
   return PF_OK;
 }
 
-enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err) {
+enum pf_status pf_out_finish(struct pf_out *o, struct pf_error *err) {
   if (o->f == NULL) return pf_error_set(err, PF_ERR_IO, o->path, 0, "not open");
   if (o->direct) {
     int bad = fflush(o->f) != 0 || ferror(o->f);
-    bad |= fclose(o->f) != 0;
+    if (o->direct != 2) bad |= fclose(o->f) != 0; /* stdout stays open */
     o->f = NULL;
     return bad ? pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output") : PF_OK;
   }
   int bad = fflush(o->f) != 0 || ferror(o->f) || fsync(fileno(o->f)) != 0;
+  int e = errno;
   bad |= fclose(o->f) != 0;
   o->f = NULL;
-  if (!bad && rename(o->tmp, o->path) == 0) {
+  if (!bad) return PF_OK;
+  unlink(o->tmp);
+  o->tmp[0] = '\0';
+  return pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output: %s", strerror(e));
+}
+
+enum pf_status pf_out_publish(struct pf_out *o, struct pf_error *err) {
+  if (o->tmp[0] == '\0') return PF_OK; /* written in place */
+  if (rename(o->tmp, o->path) == 0) {
     o->tmp[0] = '\0';
     return PF_OK;
   }
   int e = errno;
   unlink(o->tmp);
   o->tmp[0] = '\0';
-  return pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output: %s",
-                      strerror(e));
+  return pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output: %s", strerror(e));
+}
+
+enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err) {
+  enum pf_status st = pf_out_finish(o, err);
+  return st == PF_OK ? pf_out_publish(o, err) : st;
 }
 
 void pf_out_abort(struct pf_out *o) {
-  if (o->f != NULL) fclose(o->f);
+  if (o->f != NULL && o->direct != 2) fclose(o->f);
   o->f = NULL;
   if (o->tmp[0] != '\0') unlink(o->tmp);
   o->tmp[0] = '\0';

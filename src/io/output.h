@@ -15,20 +15,31 @@ struct pf_out {
   FILE *f;          /* write here */
   char path[4096];  /* final path */
   char tmp[4096];   /* temporary path in the same directory */
-  int direct;       /* 1: path is a device or pipe, written in place */
+  int direct;       /* 1: path is a device or pipe, written in place;
+                       2: path is "-", standard output (never closed) */
 };
 
-/* Opens a temporary file for path. A path that exists and is not a regular
- * file (/dev/null, /dev/stdout, a pipe) is written in place instead; a
- * directory is refused. Returns PF_ERR_IO (err says why). */
+/* Opens a temporary file for path. "-" is standard output. A path that
+ * exists and is not a regular file (/dev/null, /dev/stdout, a pipe) is
+ * written in place instead; a directory is refused. Returns PF_ERR_IO (err
+ * says why). */
 enum pf_status pf_out_open(struct pf_out *o, const char *path,
                            struct pf_error *err);
 
-/* Flushes, syncs, closes and renames into place. On failure the temporary
- * file is removed and PF_ERR_IO returned. */
+/* pf_out_finish, then pf_out_publish. */
 enum pf_status pf_out_commit(struct pf_out *o, struct pf_error *err);
 
-/* Closes and removes the temporary file; harmless on a closed pf_out. */
+/* Flushes, syncs and closes the temporary file, which stays unpublished
+ * (for a set of files published together or not at all). On failure the
+ * temporary file is removed and PF_ERR_IO returned. */
+enum pf_status pf_out_finish(struct pf_out *o, struct pf_error *err);
+
+/* Renames a finished temporary file into place (nothing to do for one
+ * written in place). On failure it is removed and PF_ERR_IO returned. */
+enum pf_status pf_out_publish(struct pf_out *o, struct pf_error *err);
+
+/* Closes and removes the temporary file (finished or not); harmless on a
+ * closed or published pf_out. */
 void pf_out_abort(struct pf_out *o);
 
 /* 1 when name (a file name or a path) has the form of pf_out_open's

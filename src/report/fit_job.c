@@ -49,7 +49,8 @@ void pf_fit_job_make_stem(const struct pf_job_input *in, int n, char *stem, size
   }
 }
 
-enum pf_status pf_fit_job_ensure_dir(const char *dir, struct pf_error *err) {
+/* One directory level (its parent exists). */
+static enum pf_status ensure_one(const char *dir, struct pf_error *err) {
   struct stat st;
   if (stat(dir, &st) == 0) {
     if (S_ISDIR(st.st_mode)) return PF_OK;
@@ -59,6 +60,20 @@ enum pf_status pf_fit_job_ensure_dir(const char *dir, struct pf_error *err) {
     return pf_error_set(err, PF_ERR_IO, dir, 0, "cannot create output directory: %s",
                         strerror(errno));
   return PF_OK;
+}
+
+enum pf_status pf_fit_job_ensure_dir(const char *dir, struct pf_error *err) {
+  char p[4096];
+  if (snprintf(p, sizeof p, "%s", dir) >= (int)sizeof p)
+    return pf_error_set(err, PF_ERR_IO, dir, 0, "output path is too long");
+  for (char *c = p + 1; *c; c++) {
+    if (*c != '/' || c[-1] == '/') continue;
+    *c = '\0';
+    enum pf_status st = ensure_one(p, err);
+    *c = '/';
+    if (st != PF_OK) return st;
+  }
+  return ensure_one(p, err);
 }
 
 /* Fills job->info (tool, params and input hashes) and runs the fit. */
@@ -93,7 +108,8 @@ enum pf_status pf_fit_job_fit_write(struct pf_fit_job *job, struct pf_fit_result
   }
   if (st == PF_OK) {
     where = PF_JOB_WRITE;
-    st = pf_fit_write_all(job->outdir, job->stem, job->plot_fmt, res, &job->info, err);
+    st = pf_fit_write_set(job->outdir, job->stem, job->plot_fmt, res, &job->info, job->stop,
+                          job->writing, err);
   }
   if (stage) *stage = st == PF_OK ? PF_JOB_DONE : where;
   return st;

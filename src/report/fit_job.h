@@ -7,6 +7,7 @@
 #ifndef PULSEFIT_FIT_JOB_H
 #define PULSEFIT_FIT_JOB_H
 
+#include <signal.h>
 #include <stddef.h>
 
 #include "pulsefit/fit.h"
@@ -45,6 +46,8 @@ struct pf_fit_job {
   struct pf_job_input input[PF_FIT_MAX_DATA]; /* the recordings */
   struct pf_fit_run_info info;       /* hashes and inputs, filled by the run */
   char stem[512];                    /* STEM of the outputs, filled by the run */
+  const volatile sig_atomic_t *stop; /* NULL, or set by a signal handler: publish nothing */
+  volatile sig_atomic_t *writing;    /* NULL, or 1 while the job's temporary files exist */
 };
 
 /* The rate a beat of rate_hz is resampled to under resample_hz (< 0
@@ -63,8 +66,9 @@ enum pf_status pf_fit_job_load(struct pf_job_input *in,
 void pf_fit_job_make_stem(const struct pf_job_input *in, int n, char *stem,
                           size_t size);
 
-/* Creates directory dir unless it exists. PF_ERR_IO (err names dir) when
- * it cannot be made or is not a directory. */
+/* Creates directory dir, and its missing parents, unless it exists.
+ * PF_ERR_IO (err names the directory) when one cannot be made or is not a
+ * directory. */
 enum pf_status pf_fit_job_ensure_dir(const char *dir, struct pf_error *err);
 
 /* With every input loaded: hashes, fits (into res, caller-allocated with

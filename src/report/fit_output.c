@@ -367,9 +367,11 @@ static void site_panels(const struct pf_fit_result *res, const struct pf_fit_inp
   pan[3] = (struct pf_plot_panel){"time (s)", "residual (mmHg)", s + ns, 1, 1.0, 0};
 }
 
-enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
-                                 const struct pf_fit_result *res,
-                                 const struct pf_fit_run_info *info, struct pf_error *err) {
+/* The picture of the fit into out (staged: pf_plot_write_staged), or
+ * written in place when out is NULL. */
+static enum pf_status fit_plot(struct pf_out *out, const char *path, enum pf_plot_format fmt,
+                               const struct pf_fit_result *res,
+                               const struct pf_fit_run_info *info, struct pf_error *err) {
   struct site_curves c[2] = {0};
   struct pf_model m[2];
   struct pf_plot_series s[2][PF_PLOT_MAX_SERIES];
@@ -383,10 +385,18 @@ enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
   char title[160];
   snprintf(title, sizeof title, "pulsefit fit: %s, RMSE %.3g mmHg", pf_fit_status_name(res->status),
            res->n_sites > 0 ? res->site[0].rmse_mmhg : NAN);
-  if (st == PF_OK) st = pf_plot_write(path, fmt, title, pan, 4 * n, err);
+  if (st == PF_OK)
+    st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, 4 * n, err)
+                     : pf_plot_write(path, fmt, title, pan, 4 * n, err);
   else pf_error_set(err, st, path, 0, "cannot evaluate the fitted model for the plot");
   for (int i = 0; i < 2; i++) free(c[i].block);
   return st;
+}
+
+enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
+                                 const struct pf_fit_result *res,
+                                 const struct pf_fit_run_info *info, struct pf_error *err) {
+  return fit_plot(NULL, path, fmt, res, info, err);
 }
 
 /* Widens the fit bounds of a free parameter whose fitted value left them
@@ -413,26 +423,34 @@ static enum pf_status write_fitted_ini(FILE *f, const struct pf_fit_result *res)
   return st;
 }
 
-/* Writes one output through a temporary file. */
-static enum pf_status write_one(const char *path, const struct pf_fit_result *res,
+/* Writes one output into a finished, unpublished temporary file (o). */
+static enum pf_status write_one(struct pf_out *o, const char *path,
+                                const struct pf_fit_result *res,
                                 const struct pf_fit_run_info *info, int kind,
                                 struct pf_error *err) {
-  struct pf_out o;
-  enum pf_status st = pf_out_open(&o, path, err);
+  enum pf_status st = pf_out_open(o, path, err);
   if (st != PF_OK) return st;
-  if (kind == 0) st = pf_fit_write_report(o.f, res, info);
-  else if (kind == 1) st = write_fitted_ini(o.f, res);
-  else st = pf_fit_write_residuals(o.f, res, info);
+  if (kind == 0) st = pf_fit_write_report(o->f, res, info);
+  else if (kind == 1) st = write_fitted_ini(o->f, res);
+  else st = pf_fit_write_residuals(o->f, res, info);
   if (st != PF_OK) {
-    pf_out_abort(&o);
+    pf_out_abort(o);
     return pf_error_set(err, st, path, 0, "cannot write %s", pf_status_string(st));
   }
-  return pf_out_commit(&o, err);
+  return pf_out_finish(o, err);
 }
 
 enum pf_status pf_fit_write_all(const char *outdir, const char *stem, enum pf_plot_format fmt,
                                 const struct pf_fit_result *res,
                                 const struct pf_fit_run_info *info, struct pf_error *err) {
+  return pf_fit_write_set(outdir, stem, fmt, res, info, NULL, NULL, err);
+}
+
+enum pf_status pf_fit_write_set(const char *outdir, const char *stem, enum pf_plot_format fmt,
+                                const struct pf_fit_result *res,
+                                const struct pf_fit_run_info *info,
+                                const volatile sig_atomic_t *stop,
+                                volatile sig_atomic_t *writing, struct pf_error *err) {
   const char *ext[4] = {".json", ".ini", ".residuals.csv",
                         fmt == PF_PLOT_SVG ? ".svg" : ".png"};
   char path[4][4096];
@@ -444,9 +462,26 @@ enum pf_status pf_fit_write_all(const char *outdir, const char *stem, enum pf_pl
       return pf_error_set(err, PF_ERR_INVALID, path[k], 0,
                           "refusing to overwrite an input file with an output");
   }
+  /* All four into temporary files first, then renamed into place together:
+   * a failure (a plot that cannot be drawn, a full disk) or a stop request
+   * leaves no part of a new set. */
+  struct pf_out o[4];
+  int published[4] = {0};
+  memset(o, 0, sizeof o);
+  int n = res->status != PF_FIT_FAILED ? 4 : 3;
+  if (writing) *writing = 1;
   enum pf_status st = PF_OK;
-  for (int k = 0; k < 3 && st == PF_OK; k++) st = write_one(path[k], res, info, k, err);
-  if (st == PF_OK && res->status != PF_FIT_FAILED)
-    st = pf_fit_write_plot(path[3], fmt, res, info, err);
+  for (int k = 0; k < 3 && st == PF_OK; k++) st = write_one(&o[k], path[k], res, info, k, err);
+  if (st == PF_OK && n == 4) st = fit_plot(&o[3], path[3], fmt, res, info, err);
+  if (st == PF_OK && stop != NULL && *stop)
+    st = pf_error_set(err, PF_ERR_IO, outdir, 0, "interrupted: no output written");
+  for (int k = 0; k < n && st == PF_OK; k++)
+    if ((st = pf_out_publish(&o[k], err)) == PF_OK) published[k] = !o[k].direct;
+  if (st != PF_OK)
+    for (int k = 0; k < n; k++) {
+      if (published[k]) remove(path[k]); /* renamed before the failure: not half a set */
+      pf_out_abort(&o[k]);
+    }
+  if (writing) *writing = 0;
   return st;
 }

@@ -6,6 +6,7 @@
 #ifndef PULSEFIT_FIT_OUTPUT_H
 #define PULSEFIT_FIT_OUTPUT_H
 
+#include <signal.h>
 #include <stdio.h>
 
 #include "pulsefit/fit.h"
@@ -50,13 +51,25 @@ enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
                                  struct pf_error *err);
 
 /* Writes all four files as OUTDIR/STEM.{json,ini,residuals.csv,png|svg}
- * (the plot is skipped for a failed fit). Refuses (PF_ERR_INVALID) to
+ * (the plot is skipped for a failed fit), all or none (pf_fit_write_set). Refuses (PF_ERR_INVALID) to
  * write over an input or the parameter file. */
 enum pf_status pf_fit_write_all(const char *outdir, const char *stem,
                                 enum pf_plot_format fmt,
                                 const struct pf_fit_result *res,
                                 const struct pf_fit_run_info *info,
                                 struct pf_error *err);
+
+/* pf_fit_write_all, all or nothing: the files go to temporary files first
+ * and are renamed into place only when all are written, so a failure
+ * leaves none of the new set. *writing (may be NULL) is 1 while temporary
+ * files exist; when *stop (may be NULL, set by a signal handler) is set
+ * before the renames, nothing is published and PF_ERR_IO returned. */
+enum pf_status pf_fit_write_set(const char *outdir, const char *stem,
+                                enum pf_plot_format fmt,
+                                const struct pf_fit_result *res,
+                                const struct pf_fit_run_info *info,
+                                const volatile sig_atomic_t *stop,
+                                volatile sig_atomic_t *writing, struct pf_error *err);
 
 /* "ok", "not_converged" or "failed". */
 const char *pf_fit_status_name(enum pf_fit_status s);

@@ -36,8 +36,9 @@ struct pf_plot_series {
   const double *y;          /* n ordinates (caller-owned) */
   size_t n;                 /* number of points, may be 0 */
   enum pf_plot_style style; /* line, dashed or points */
-  int color;                /* 0 = automatic (series index), k = palette entry k
-                               (1 .. PF_PLOT_N_COLORS), -1 = black */
+  int color;                /* 0 = automatic (series index), k >= 1 = palette
+                               entry (k - 1) mod PF_PLOT_N_COLORS + 1 (the
+                               colours repeat, as automatic ones do), -1 = black */
 };
 
 /* One panel. The y range covers every finite point of the panel's series;
@@ -65,6 +66,15 @@ enum pf_status pf_plot_write(const char *path, enum pf_plot_format fmt,
                              const char *title,
                              const struct pf_plot_panel *panels, int n_panels,
                              struct pf_error *err);
+
+/* pf_plot_write without the last step: the plot is in out's finished
+ * temporary file, for the caller to pf_out_publish (or pf_out_abort)
+ * together with other outputs. Nothing to publish or abort on failure. */
+struct pf_out;
+enum pf_status pf_plot_write_staged(struct pf_out *out, const char *path,
+                                    enum pf_plot_format fmt, const char *title,
+                                    const struct pf_plot_panel *panels, int n_panels,
+                                    struct pf_error *err);
 
 /* The format named by path's extension: ".png" or ".svg" (any case), else
  * PF_PLOT_NONE. */

@@ -125,10 +125,10 @@ static enum pf_status check_figure(const struct pf_plot_panel *panels, int n_pan
       if (se->n > 0 && (se->x == NULL || se->y == NULL))
         return pf_error_set(err, PF_ERR_INVALID, NULL, 0,
                             "panel %d, series %d: no data arrays", p + 1, s + 1);
-      if (se->color < -1 || se->color > PF_PLOT_N_COLORS)
+      if (se->color < -1)
         return pf_error_set(err, PF_ERR_INVALID, NULL, 0,
-                            "panel %d, series %d: colour %d is not -1 .. %d", p + 1,
-                            s + 1, se->color, PF_PLOT_N_COLORS);
+                            "panel %d, series %d: colour %d is not -1 or more", p + 1,
+                            s + 1, se->color);
     }
   }
   return PF_OK;
@@ -210,7 +210,7 @@ static void compute_layout(const struct pf_plot_panel *panels, int n_panels,
 /* cmap0 index of series s. */
 static PLINT series_color(const struct pf_plot_series *se, int s) {
   if (se->color == -1) return COL_AXES;
-  if (se->color > 0) return COL_FIRST + se->color - 1;
+  if (se->color > 0) return COL_FIRST + (se->color - 1) % PF_PLOT_N_COLORS;
   return COL_FIRST + s % PF_PLOT_N_COLORS;
 }
 
@@ -346,8 +346,20 @@ static enum pf_status draw_locked(const char *tmp, unsigned char *rgb, enum pf_p
 enum pf_status pf_plot_write(const char *path, enum pf_plot_format fmt,
                              const char *title, const struct pf_plot_panel *panels,
                              int n_panels, struct pf_error *err) {
+  struct pf_out o;
+  enum pf_status st = pf_plot_write_staged(&o, path, fmt, title, panels, n_panels, err);
+  return st == PF_OK ? pf_out_publish(&o, err) : st;
+}
+
+enum pf_status pf_plot_write_staged(struct pf_out *out, const char *path,
+                                    enum pf_plot_format fmt, const char *title,
+                                    const struct pf_plot_panel *panels, int n_panels,
+                                    struct pf_error *err) {
+  memset(out, 0, sizeof *out);
   enum pf_status st = check_figure(panels, n_panels, fmt, err);
   if (st != PF_OK) return st;
+  if (strcmp(path, "-") == 0 && fmt == PF_PLOT_SVG)
+    return pf_error_set(err, PF_ERR_INVALID, path, 0, "an SVG plot needs a file, not '-'");
   struct layout lay;
   compute_ranges(panels, n_panels, &lay);
   compute_layout(panels, n_panels, title != NULL, &lay);
@@ -374,8 +386,10 @@ enum pf_status pf_plot_write(const char *path, enum pf_plot_format fmt,
     return st;
   }
   /* An SVG was written by PLplot through its own handle; o.f still refers
-   * to the same file, so committing syncs and renames it. */
-  return pf_out_commit(&o, err);
+   * to the same file, so finishing syncs it. */
+  st = pf_out_finish(&o, err);
+  *out = o;
+  return st;
 }
 
 enum pf_plot_format pf_plot_format_from_path(const char *path) {
