@@ -23,7 +23,7 @@
 #include "pulsefit/synth.h"
 #include "pulsefit/waveform.h"
 
-#define RECOVERY "tests/data/recovery-aorta.ini"
+#define RECOVERY "fits/recovery-aorta.ini"
 #define BEAT_CSV "datasets/mimic_041s01_abp_beat1.csv"
 #define PWA_TXT "datasets/sphygmocor_named_pwa.txt"
 

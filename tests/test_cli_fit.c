@@ -8,7 +8,7 @@
 
 #include "helpers.h"
 
-#define PRESET "tests/data/recovery-aorta.ini"
+#define PRESET "fits/recovery-aorta.ini"
 
 /* Synthesises a beat with `pulsefit synth` into dir/name. */
 static void synth(const char *dir, const char *name, const char *params, const char *site,

@@ -14,7 +14,7 @@
 #include "pulsefit/fit.h"
 #include "pulsefit/synth.h"
 
-#define RECOVERY "tests/data/recovery-aorta.ini"
+#define RECOVERY "fits/recovery-aorta.ini"
 
 static struct pf_params *load(const char *path) {
   struct pf_params *p = malloc(sizeof *p);

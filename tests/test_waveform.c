@@ -662,7 +662,11 @@ static void test_inspect_prints_table_json_and_beat_out(void **state) {
   assert_int_equal(r.status, 0);
   assert_non_null(strstr(r.out, "\"not_systemic\":\ttrue"));
   assert_non_null(strstr(r.out, "\"hr_per_min\""));
-  assert_non_null(strstr(r.err, "not a systemic"));
+  /* Issue 15 ("print it once"): the warning is in the report, not on
+   * stderr too (this assertion was on r.err before). */
+  assert_non_null(strstr(r.out, "\"warnings\":\t[\"4 of 13 beats rejected"));
+  assert_non_null(strstr(r.out, "not a systemic"));
+  assert_null(strstr(r.err, "not a systemic"));
   pf_run_free(&r);
   r = pf_run_cli("inspect", "/nonexistent/x.csv", NULL);
   assert_int_equal(r.status, 3);

@@ -6,7 +6,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include "cli.h"
+#include "pulsefit/params.h"
 
 static void vsay(const char *level, const char *fmt, va_list ap) {
   fprintf(stderr, "pulsefit: %s: ", level);
@@ -203,6 +207,133 @@ int cli_parse(const struct cli_command *cmd, int argc, char **argv, void *user,
   }
   *first_arg = optind;
   return -1;
+}
+
+/* 1 when path names an existing folder. */
+static int is_folder(const char *path) {
+  struct stat st;
+  return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+/* 1 when path ends in ext (any case). */
+static int ends_with(const char *path, const char *ext) {
+  size_t n = strlen(path), m = strlen(ext);
+  if (n < m) return 0;
+  for (size_t i = 0; i < m; i++)
+    if ((path[n - m + i] | 0x20) != (ext[i] | 0x20)) return 0;
+  return 1;
+}
+
+/* All of standard input, NUL-terminated (malloc'd), or NULL. */
+static char *slurp_stdin(void) {
+  size_t n = 0, cap = 1 << 16;
+  char *buf = malloc(cap);
+  while (buf != NULL) {
+    if (n + 1 >= cap) {
+      char *b = cap < ((size_t)1 << 30) ? realloc(buf, cap * 2) : NULL;
+      if (b == NULL) break;
+      buf = b;
+      cap *= 2;
+    }
+    size_t got = fread(buf + n, 1, cap - 1 - n, stdin);
+    n += got;
+    if (got == 0) {
+      if (ferror(stdin)) break;
+      buf[n] = '\0';
+      return buf;
+    }
+  }
+  free(buf);
+  return NULL;
+}
+
+int cli_read_params(const char *path, struct pf_params *p) {
+  struct pf_error err = {0};
+  enum pf_status st;
+  if (strcmp(path, "-") == 0) {
+    char *text = slurp_stdin();
+    if (text == NULL) {
+      cli_error("-: cannot read the parameter file from standard input");
+      return CLI_EXIT_RUNTIME;
+    }
+    st = pf_params_read_string(text, "-", p, &err);
+    free(text);
+    return st == PF_OK ? 0 : cli_fail(st, &err);
+  }
+  if (is_folder(path)) {
+    cli_error("%s: is a folder, not a parameter file (the presets are fits/aorta.ini, "
+              "fits/radial.ini, fits/pair.ini)", path);
+    return CLI_EXIT_INPUT;
+  }
+  st = pf_params_read_file(path, p, &err);
+  if (st == PF_OK) return 0;
+  const char *rec[] = {".csv", ".tsv", ".txt", ".hea", ".dat"};
+  int recording = 0;
+  for (size_t i = 0; i < sizeof rec / sizeof rec[0]; i++) recording |= ends_with(path, rec[i]);
+  if (recording && st != PF_ERR_IO) {
+    cli_error("%s: is a recording, not a parameter file: give the recording as an argument "
+              "and a parameter file (e.g. fits/aorta.ini) after --params", path);
+    return CLI_EXIT_INPUT;
+  }
+  return cli_fail(st, &err);
+}
+
+int cli_check_recording(const char *path) {
+  if (!is_folder(path)) return 0;
+  cli_error("%s: is a folder, not a recording (to fit every recording in it: pulsefit batch "
+            "%s --params P.ini -o OUTDIR)", path, path);
+  return CLI_EXIT_INPUT;
+}
+
+int cli_stdin_file(char *path, size_t size) {
+  const char *tmp = getenv("TMPDIR");
+  char dir[4096];
+  snprintf(dir, sizeof dir, "%s/pulsefit-XXXXXX", tmp && tmp[0] ? tmp : "/tmp");
+  if (mkdtemp(dir) == NULL || (size_t)snprintf(path, size, "%s/stdin", dir) >= size) {
+    cli_error("cannot make a temporary copy of standard input: %s", strerror(errno));
+    return CLI_EXIT_RUNTIME;
+  }
+  FILE *f = fopen(path, "wb");
+  char buf[65536];
+  size_t n;
+  int bad = f == NULL;
+  while (!bad && (n = fread(buf, 1, sizeof buf, stdin)) > 0) bad = fwrite(buf, 1, n, f) != n;
+  bad |= ferror(stdin) != 0;
+  if (f != NULL) bad |= fclose(f) != 0;
+  if (bad) {
+    cli_error("-: cannot copy standard input to %s", path);
+    cli_stdin_release(path);
+    return CLI_EXIT_RUNTIME;
+  }
+  return 0;
+}
+
+void cli_stdin_release(const char *path) {
+  char dir[4096];
+  snprintf(dir, sizeof dir, "%s", path);
+  char *slash = strrchr(dir, '/');
+  unlink(path);
+  if (slash != NULL) {
+    *slash = '\0';
+    rmdir(dir);
+  }
+}
+
+int cli_input_format(const struct cli_command *cmd, const char *arg,
+                     enum pf_input_format *out) {
+  if (strcmp(arg, "sphygmocor") == 0) {
+    cli_warn("'pulsefit %s': the input format 'sphygmocor' is now 'sphygmocor-pwa' (the old "
+             "name goes in the next version)", cmd->name);
+    arg = "sphygmocor-pwa";
+  }
+  if (pf_input_format_parse(arg, out) != 0)
+    return cli_usage_error(cmd, "--input-format is one of %s, not '%s'", CLI_INPUT_FORMATS, arg);
+  return 0;
+}
+
+void cli_warn_renamed(const struct cli_command *cmd, const char *old, const char *now) {
+  cli_warn("'pulsefit %s': %s is now %s (the old name goes in the next version)", cmd->name, old,
+           now);
 }
 
 int cli_parse_quantity(const char *text, enum pf_dim dim,

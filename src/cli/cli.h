@@ -9,6 +9,7 @@
 
 #include "pulsefit/status.h"
 #include "pulsefit/units.h"
+#include "pulsefit/waveform.h"
 
 #define PF_VERSION "0.1.0"
 
@@ -91,6 +92,37 @@ int cli_parse(const struct cli_command *cmd, int argc, char **argv, void *user,
  * option (the hidden `pulsefit --check-options`, run by the tests). Prints
  * each problem; returns the number found. */
 int cli_check_commands(FILE *f);
+
+/* Reads the parameter file path ("-": standard input) into p, with the
+ * errors a person can act on: a folder, or a recording given where a
+ * parameter file belongs, is named as such with the fix. Returns 0 or the
+ * exit code after the error was printed. */
+struct pf_params;
+int cli_read_params(const char *path, struct pf_params *p);
+
+/* Refuses a folder given as a recording ("is a folder, not a recording",
+ * with the fix). Returns 0 or the exit code after the error was printed. */
+int cli_check_recording(const char *path);
+
+/* Standard input copied once into a private temporary folder as
+ * FOLDER/stdin, for a reader that opens its file by name (and hashes it).
+ * path (size >= 64) gets the file. Returns 0 or an exit code after the
+ * error was printed; cli_stdin_release removes the copy and its folder. */
+int cli_stdin_file(char *path, size_t size);
+void cli_stdin_release(const char *path);
+
+/* The input format names, one per format, as --help and the errors list
+ * them. */
+#define CLI_INPUT_FORMATS "auto, csv, sphygmocor-pwa, sphygmocor-summary, wfdb"
+
+/* --input-format NAME of cmd (one of CLI_INPUT_FORMATS; the old spelling
+ * "sphygmocor" of fit and batch is taken with a warning, for one version).
+ * Returns 0, or the usage error's exit code. */
+int cli_input_format(const struct cli_command *cmd, const char *arg,
+                     enum pf_input_format *out);
+
+/* The warning for an old option name kept for one version. */
+void cli_warn_renamed(const struct cli_command *cmd, const char *old, const char *now);
 
 /* Parses "NUMBER[UNIT]" (e.g. "1", "500ms", "2 s") of dimension dim; a
  * bare number is in default_unit. Returns 0 on success. */

@@ -17,7 +17,7 @@ enum batch_opt { BO_PARAMS = 1, BO_OUTPUT, BO_PATTERN, BO_RECURSIVE, BO_MANIFEST
 
 static const struct cli_opt batch_opts[] = {
     {BO_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
-    {BO_OUTPUT, "output", 'o', "DIR", "output directory (created, with its parents, if missing); required"},
+    {BO_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
     {BO_PATTERN, "pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
     {BO_RECURSIVE, "recursive", 'r', NULL, "descend into subdirectories"},
     {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},

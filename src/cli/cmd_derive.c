@@ -14,7 +14,7 @@ enum derive_opt { DO_FORMAT = 1, DO_OUTPUT, DO_QUIET };
 
 static const struct cli_opt derive_opts[] = {
     {DO_FORMAT, "format", 0, "table|json", "output format (default table)"},
-    {DO_OUTPUT, "output", 'o', "FILE", "write to FILE (default: stdout)"},
+    {DO_OUTPUT, "output", 'o', "FILE", "output file (default or '-': stdout)"},
 {DO_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -173,10 +173,11 @@ static int run_derive(int argc, char **argv) {
   struct pf_params *p = malloc(sizeof *p);
   struct pf_term_derived *d = malloc(sizeof *d * PF_MAX_TERMS);
   struct pf_error err = {0};
-  enum pf_status st = p && d ? pf_params_read_file(argv[first], p, &err) : PF_ERR_NOMEM;
-  for (int t = 0; st == PF_OK && t < p->n_terms; t++)
+  r = p && d ? cli_read_params(argv[first], p) : CLI_EXIT_RUNTIME;
+  enum pf_status st = PF_OK;
+  for (int t = 0; r == 0 && st == PF_OK && t < p->n_terms; t++)
     st = pf_term_derive(p, t, &d[t], &err);
-  r = st == PF_OK ? write_all(&a, p, d) : cli_fail(st, &err);
+  if (r == 0) r = st == PF_OK ? write_all(&a, p, d) : cli_fail(st, &err);
   free(p);
   free(d);
   return r;

@@ -90,12 +90,30 @@ static int handle(void *user, int id, const char *arg) {
 /* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */
 static int resolve_site(const struct pf_params *p, const char *arg, const char **path) {
   const char *eq = strchr(arg, '=');
+  struct stat sb;
   if (eq != NULL && (size_t)(eq - arg) < PF_NAME_MAX) {
     char name[PF_NAME_MAX];
     memcpy(name, arg, (size_t)(eq - arg));
     name[eq - arg] = '\0';
     int s = pf_params_site_index(p, name);
     if (s >= 0) { *path = eq + 1; return s; }
+    if (stat(arg, &sb) != 0 && eq > arg) { /* not a file whose name holds '=' */
+      char sites[PF_MAX_SITES * (PF_NAME_MAX + 2)] = "";
+      for (int k = 0; k < p->n_sites; k++)
+        snprintf(sites + strlen(sites), sizeof sites - strlen(sites), "%s%s", k ? ", " : "",
+                 p->site[k].name);
+      char preset[PF_NAME_MAX + 16], hint[PF_NAME_MAX + 64] = "";
+      snprintf(preset, sizeof preset, "fits/%s.ini", name);
+      if (access(preset, R_OK) == 0) snprintf(hint, sizeof hint, " (e.g. %s)", preset);
+      if (p->n_sites == 1)
+        cli_usage_error(&cmd_fit, "%s has no site '%s' (its one site is %s): write %s=%s or "
+                        "just %s, or give a parameter file with a site '%s'%s", p->file, name,
+                        sites, sites, eq + 1, eq + 1, name, hint);
+      else
+        cli_usage_error(&cmd_fit, "%s has no site '%s': name one of its sites (%s) as SITE=%s",
+                        p->file, name, sites, eq + 1);
+      return -1;
+    }
   }
   *path = arg;
   if (p->n_sites == 1) return 0;
@@ -207,8 +225,23 @@ static int run_fit(int argc, char **argv) {
   struct pf_params *p = malloc(sizeof *p);
   struct pf_job_input in[PF_FIT_MAX_DATA] = {0};
   struct pf_error err = {0};
-  enum pf_status st = p ? pf_params_read_file(a.params, p, &err) : PF_ERR_NOMEM;
-  int rc = st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
+  enum pf_status st = PF_OK;
+  char stdin_path[4200] = "";
+  int rc = p ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
+  /* '-' is standard input, read once: into a temporary file, since a fit
+   * reads and hashes its files by name (the outputs are named STEM "stdin"). */
+  int dashes = strcmp(a.params, "-") == 0;
+  for (int i = 0; i < n; i++) {
+    const char *eq = strchr(argv[first + i], '=');
+    dashes += strcmp(argv[first + i], "-") == 0 || (eq != NULL && strcmp(eq + 1, "-") == 0);
+  }
+  if (rc == CLI_EXIT_OK && dashes > 1)
+    rc = cli_usage_error(&cmd_fit, "standard input ('-') can be read once, it is given %d times",
+                         dashes);
+  if (rc == CLI_EXIT_OK && dashes == 1)
+    rc = cli_stdin_file(stdin_path, sizeof stdin_path);
+  if (rc == CLI_EXIT_OK && strcmp(a.params, "-") == 0) a.params = stdin_path;
+  if (rc == CLI_EXIT_OK) rc = cli_read_params(a.params, p);
   /* The output folder before the fit, so that a fit is never lost to it
    * (removed again, when this run made it, if nothing was written). */
   struct stat sb;
@@ -227,11 +260,14 @@ static int run_fit(int argc, char **argv) {
         cli_usage_error(&cmd_fit, "site %s is given twice", p->site[in[i].site].name);
         in[i].site = -1;
       }
+    if (in[i].site >= 0 && strcmp(in[i].path, "-") == 0) in[i].path = stdin_path;
+    if (in[i].site >= 0 && (rc = cli_check_recording(in[i].path)) != CLI_EXIT_OK) break;
     rc = in[i].site < 0 ? CLI_EXIT_USAGE : load_input(&a, &in[i]);
   }
   if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
   if (made && rc != CLI_EXIT_OK && rc != CLI_EXIT_NOCONV) rmdir(a.outdir); /* only if empty */
   for (int i = 0; i < n; i++) pf_beat_free(in[i].beat);
+  if (stdin_path[0] != '\0') cli_stdin_release(stdin_path);
   free(p);
   return rc;
 }

@@ -21,7 +21,7 @@
 enum index_opt { IX_OUTPUT = 1, IX_FORMAT, IX_PLOT, IX_MAX_RMSE_MMHG, IX_MAX_DENSE_DEV_MMHG, IX_MAX_CI_REL_WIDTH, IX_INCLUDE_POOR, IX_QUIET };
 
 static const struct cli_opt index_opts[] = {
-    {IX_OUTPUT, "output", 'o', "FILE", "the table ('-' = stdout; default OUTDIR/index.csv or index.json)"},
+    {IX_OUTPUT, "output", 'o', "FILE", "output file of the table ('-' = stdout; default OUTDIR/index.csv or .json)"},
     {IX_FORMAT, "format", 0, "csv|json", "table format (default csv, json when FILE ends in .json)"},
     {IX_PLOT, "plot", 0, "FILE.png", "picture: u_c histogram per site and u_c against AIx (.png or .svg)"},
     {IX_MAX_RMSE_MMHG, "max-rmse-mmhg", 0, "X", "poor when the site's RMSE exceeds X mmHg (default 1.0)"},

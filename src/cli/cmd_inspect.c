@@ -15,10 +15,9 @@
 enum inspect_opt { IO_FORMAT = 1, IO_INPUT_FORMAT, IO_SIGNAL, IO_RATE, IO_TIME_COL, IO_PRESSURE_COL, IO_FROM, IO_TO, IO_BEAT_OUT, IO_QUIET };
 
 static const struct cli_opt inspect_opts[] = {
-    {IO_FORMAT, "format", 0, "table|json|FMT", "output table (default) or json; an input "
-                                    "format name forces that input format"},
-    {IO_INPUT_FORMAT, "input-format", 0, "FMT", "force the input format: csv, sphygmocor-pwa, "
-                               "sphygmocor-summary, wfdb (default auto)"},
+    {IO_FORMAT, "format", 0, "table|json", "output format: a table (default) or json"},
+    {IO_INPUT_FORMAT, "input-format", 0, "FMT", "input format: " CLI_INPUT_FORMATS
+                                                " (default auto)"},
     {IO_SIGNAL, "signal", 0, "NAME", "WFDB signal (ABP) or SphygmoCor radial|aortic|"
                           "radial-avg|aortic-avg"},
     {IO_RATE, "rate", 0, "HZ", "sampling rate of a file without a time column"},
@@ -27,7 +26,7 @@ static const struct cli_opt inspect_opts[] = {
     {IO_FROM, "from", 0, "S", "start of the window, s from the record start"},
     {IO_TO, "to", 0, "S", "end of the window, s"},
     {IO_BEAT_OUT, "beat-out", 0, "FILE.csv", "write the representative beat (time_s,pressure_mmHg)"},
-{IO_QUIET, "quiet", 'q', NULL, "no warnings on stderr (the report still lists them)"},
+{IO_QUIET, "quiet", 'q', NULL, "nothing on stderr but errors (always so here: the report lists the warnings)"},
     CLI_OPT_END};
 
 static int run_inspect(int argc, char **argv);
@@ -58,20 +57,26 @@ static int time_opt(const char *name, const char *arg, double *out) {
   return 0;
 }
 
-/* --format: an output format, or an input format name. */
-static int format_opt(struct inspect_args *a, const char *arg, int input_only) {
-  if (!input_only && strcmp(arg, "json") == 0) a->json = 1;
-  else if (!input_only && strcmp(arg, "table") == 0) a->json = 0;
-  else if (pf_input_format_parse(arg, &a->ro.format) != 0)
-    return cli_usage_error(&cmd_inspect, "unknown format '%s'", arg);
+/* --format: the output format; an input format name, as it used to be
+ * taken here, is taken with a warning for one version. */
+static int format_opt(struct inspect_args *a, const char *arg) {
+  enum pf_input_format f;
+  if (strcmp(arg, "json") == 0) a->json = 1;
+  else if (strcmp(arg, "table") == 0) a->json = 0;
+  else if (pf_input_format_parse(arg, &f) == 0 || strcmp(arg, "sphygmocor") == 0) {
+    cli_warn_renamed(&cmd_inspect, "--format FMT for the input format", "--input-format FMT");
+    return cli_input_format(&cmd_inspect, arg, &a->ro.format);
+  } else
+    return cli_usage_error(&cmd_inspect, "--format is table or json, not '%s' (the input "
+                           "format is --input-format)", arg);
   return 0;
 }
 
 static int handle(void *user, int id, const char *arg) {
   struct inspect_args *a = user;
   switch ((enum inspect_opt)id) {
-    case IO_FORMAT: return format_opt(a, arg, 0);
-    case IO_INPUT_FORMAT: return format_opt(a, arg, 1);
+    case IO_FORMAT: return format_opt(a, arg);
+    case IO_INPUT_FORMAT: return cli_input_format(&cmd_inspect, arg, &a->ro.format);
     case IO_SIGNAL: a->ro.signal = arg; return 0;
     case IO_TIME_COL: a->ro.time_col = arg; return 0;
     case IO_PRESSURE_COL: a->ro.pressure_col = arg; return 0;
@@ -257,21 +262,22 @@ static int summary_json(const char *path, const struct pf_summary *s) {
   return st == PF_OK ? CLI_EXIT_OK : cli_fail(st, NULL);
 }
 
-static int inspect_summary(const struct inspect_args *a, const char *path) {
+/* path is read; shown names it in the report ("-" for standard input). */
+static int inspect_summary(const struct inspect_args *a, const char *path, const char *shown) {
   if (a->beat_out != NULL)
     return cli_usage_error(&cmd_inspect, "--beat-out: a summary export has no waveform");
   struct pf_summary *s = NULL;
   struct pf_error err = {0};
   enum pf_status st = pf_summary_read(path, &s, &err);
   if (st != PF_OK) return cli_fail(st, &err);
-  int r = a->json ? summary_json(path, s) : summary_table(path, s);
+  int r = a->json ? summary_json(shown, s) : summary_table(shown, s);
   pf_summary_free(s);
   return r;
 }
 
 /* ---- run ------------------------------------------------------------ */
 
-static int inspect_wave(const struct inspect_args *a, const char *path) {
+static int inspect_wave(const struct inspect_args *a, const char *path, const char *shown) {
   struct pf_beat *b = NULL;
   struct pf_input_report rep;
   struct pf_error err = {0};
@@ -285,9 +291,9 @@ static int inspect_wave(const struct inspect_args *a, const char *path) {
     cli_fail(st, &err);
     return CLI_EXIT_RUNTIME;
   }
-  for (int i = 0; i < rep.n_warnings && !a->quiet; i++) cli_warn("%s: %s", path, rep.warning[i]);
-  if (a->json) return print_json(path, &rep, &ix);
-  table_report(stdout, path, &rep);
+  /* The warnings are printed once, in the report (not on stderr too). */
+  if (a->json) return print_json(shown, &rep, &ix);
+  table_report(stdout, shown, &rep);
   table_indices(stdout, &ix);
   table_warnings(stdout, &rep);
   return CLI_EXIT_OK;
@@ -307,10 +313,17 @@ static int run_inspect(int argc, char **argv) {
   if (a.beat_out != NULL && pf_same_file(a.beat_out, path))
     return cli_usage_error(&cmd_inspect, "--beat-out %s would overwrite the input",
                            a.beat_out);
+  if ((r = cli_check_recording(path)) != 0) return r;
+  char stdin_path[4200] = "";
+  if (strcmp(path, "-") == 0) { /* standard input: read once, into a temporary file */
+    if ((r = cli_stdin_file(stdin_path, sizeof stdin_path)) != 0) return r;
+    path = stdin_path;
+  }
   enum pf_input_format f = a.ro.format;
   struct pf_error err = {0};
-  if (f == PF_FMT_AUTO && pf_input_detect(path, &f, &err) != PF_OK)
-    return cli_fail(PF_ERR_IO, &err);
-  if (f == PF_FMT_SPHYGMOCOR_SUMMARY) return inspect_summary(&a, path);
-  return inspect_wave(&a, path);
+  if (f == PF_FMT_AUTO && pf_input_detect(path, &f, &err) != PF_OK) r = cli_fail(PF_ERR_IO, &err);
+  else if (f == PF_FMT_SPHYGMOCOR_SUMMARY) r = inspect_summary(&a, path, argv[first]);
+  else r = inspect_wave(&a, path, argv[first]);
+  if (stdin_path[0] != '\0') cli_stdin_release(stdin_path);
+  return r;
 }

@@ -14,7 +14,7 @@
 enum merge_opt { MG_OUTPUT = 1, MG_MOVE, MG_PARTIAL, MG_QUIET };
 
 static const struct cli_opt merge_opts[] = {
-    {MG_OUTPUT, "output", 'o', "DIR", "the merged output directory (created, with its parents, if missing); required"},
+    {MG_OUTPUT, "output", 'o', "DIR", "output folder of the merge (created, with its parents, if missing); required"},
     {MG_MOVE, "move", 0, NULL, "move the per-id directories instead of copying (consumes the inputs)"},
     {MG_PARTIAL, "partial", 0, NULL, "merge even when some shards of K/N are missing"},
     {MG_QUIET, "quiet", 'q', NULL, "print nothing but errors"},

@@ -19,7 +19,7 @@ static const struct cli_opt model_opts[] = {
     {MO_SITE, "site", 0, "NAME", "site to evaluate (default: the only site)"},
     {MO_T_END, "t-end", 0, "S", "end time, s unless a unit is given (default 1 s)"},
     {MO_DT, "dt", 0, "S", "time step, s unless a unit is given (default 1 ms)"},
-    {MO_OUTPUT, "output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
+    {MO_OUTPUT, "output", 'o', "FILE", "output file of the CSV (default or '-': stdout)"},
     {MO_SUMMARY, "summary", 0, NULL, "print a short summary of the curve on stderr"},
     {MO_VARY, "vary", 0, "NAME=LIST", "one run per value, e.g. radial.u_c=4,5,8m/s or F.q=2,4"},
     {MO_PLOT, "plot", 0, "FILE", "draw the curve(s) into FILE.png or FILE.svg"},
@@ -266,9 +266,8 @@ static int write_outputs(const struct run *r) {
 
 /* Reads the file, sets up the sweep, evaluates and writes. */
 static int run_file(const struct model_args *a, const char *path, struct pf_params *p) {
-  struct pf_error err = {0};
-  enum pf_status st = pf_params_read_file(path, p, &err);
-  if (st != PF_OK) return cli_fail(st, &err);
+  int rc0 = cli_read_params(path, p);
+  if (rc0 != 0) return rc0;
   struct run *r = calloc(1, sizeof *r);
   if (r == NULL) return CLI_EXIT_RUNTIME;
   r->a = a;

@@ -22,7 +22,7 @@ static const struct cli_opt profile_opts[] = {
     {PO_KAPPA, "kappa", 0, "LIST", "kappa values, e.g. 1,3,5 (default: the term's kappa)"},
     {PO_PSI, "psi", 0, "VALUE", "the value of Psi (default 2e-3, Fig. 3's systolic peak)"},
     {PO_POINTS, "points", 0, "N", "radial samples from the axis to the wall (default 201)"},
-    {PO_OUTPUT, "output", 'o', "FILE", "write the CSV to FILE (default: stdout)"},
+    {PO_OUTPUT, "output", 'o', "FILE", "output file of the CSV (default or '-': stdout)"},
     {PO_PLOT, "plot", 0, "FILE", "draw the profiles into FILE.png or FILE.svg"},
 {PO_QUIET, "quiet", 'q', NULL, "no warnings (the CSV is unchanged)"},
     CLI_OPT_END};
@@ -207,9 +207,8 @@ static int write_outputs(const struct profile_args *a, const struct profiles *pr
 
 /* Everything after the options: read, compute, write. */
 static int run_file(const struct profile_args *a, const char *path, struct pf_params *p) {
-  struct pf_error err = {0};
-  enum pf_status st = pf_params_read_file(path, p, &err);
-  if (st != PF_OK) return cli_fail(st, &err);
+  int rc0 = cli_read_params(path, p);
+  if (rc0 != 0) return rc0;
   int t = choose_term(p, a->term);
   if (t < 0) return CLI_EXIT_USAGE;
   struct profiles pr = {0};

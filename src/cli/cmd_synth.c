@@ -22,7 +22,7 @@ static const struct cli_opt synth_opts[] = {
     {SY_DURATION, "duration", 0, "S", "beat length in s (default 0.8)"},
     {SY_NOISE_MMHG, "noise-mmhg", 0, "SD", "Gaussian noise SD in mmHg (default 0)"},
     {SY_SEED, "seed", 0, "N", "noise seed (default 1)"},
-    {SY_OUTPUT, "output", 'o', "FILE", "write time_s,pressure_mmHg CSV to FILE (default stdout)"},
+    {SY_OUTPUT, "output", 'o', "FILE", "output file of the time_s,pressure_mmHg CSV (default or '-': stdout)"},
     {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -148,9 +148,8 @@ static int handle(void *user, int id, const char *arg) {
 /* Reads the parameter file and picks the site; returns an exit code. */
 static int load(const struct cli_command *cmd, const char *path, const char *site_name,
                 struct pf_params *p, int *site) {
-  struct pf_error err = {0};
-  enum pf_status st = pf_params_read_file(path, p, &err);
-  if (st != PF_OK) return cli_fail(st, &err);
+  int rc = cli_read_params(path, p);
+  if (rc != 0) return rc;
   if (site_name == NULL && p->n_sites != 1)
     return cli_usage_error(cmd, "%s has %d sites; choose one with --site", path, p->n_sites);
   *site = site_name ? pf_params_site_index(p, site_name) : 0;

@@ -43,10 +43,9 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
     case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
     case CLI_FIT_SIGNAL: t->ro->signal = arg; return 0;
     case CLI_FIT_FORMAT:
-      if (pf_input_format_parse(strcmp(arg, "sphygmocor") == 0 ? "sphygmocor-pwa" : arg,
-                                &t->ro->format) != 0)
-        return cli_usage_error(cmd, "--format is auto, csv, sphygmocor or wfdb, not '%s'", arg);
-      return 0;
+      cli_warn_renamed(cmd, "--format", "--input-format");
+      return cli_input_format(cmd, arg, &t->ro->format);
+    case CLI_FIT_INPUT_FORMAT: return cli_input_format(cmd, arg, &t->ro->format);
     case CLI_FIT_SEED:
       if ((r = count(cmd, "seed", arg, 0, &v)) != 0) return r;
       fo->seed = (unsigned long)v;

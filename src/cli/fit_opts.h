@@ -13,7 +13,7 @@
 enum cli_fit_opt_id {
   CLI_FIT_SEED = 1000, CLI_FIT_TRIES, CLI_FIT_ALGORITHM, CLI_FIT_STARTS, CLI_FIT_MAXEVAL,
   CLI_FIT_MAX_OMEGA, CLI_FIT_NO_PROFILE, CLI_FIT_NO_STAGES, CLI_FIT_RESAMPLE, CLI_FIT_FORMAT,
-  CLI_FIT_SIGNAL, CLI_FIT_RATE, CLI_FIT_PLOT_FORMAT, CLI_FIT_PROFILE
+  CLI_FIT_SIGNAL, CLI_FIT_RATE, CLI_FIT_PLOT_FORMAT, CLI_FIT_INPUT_FORMAT, CLI_FIT_PROFILE
 };
 
 /* Entries of struct cli_opt, for the middle of a command's table. */
@@ -28,7 +28,8 @@ enum cli_fit_opt_id {
   {CLI_FIT_NO_PROFILE, "no-profile", 0, NULL, "the same as --profile off"},                  \
   {CLI_FIT_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once instead of term by term"},                 \
   {CLI_FIT_RESAMPLE, "resample", 0, "HZ", "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)"}, \
-  {CLI_FIT_FORMAT, "format", 0, "FMT", "input format: auto, csv, sphygmocor, wfdb (default auto)"},       \
+  {CLI_FIT_INPUT_FORMAT, "input-format", 0, "FMT", "input format: " CLI_INPUT_FORMATS " (default auto)"}, \
+  {CLI_FIT_FORMAT, "format", 0, "FMT", "old name of --input-format (goes in the next version)"}, \
   {CLI_FIT_SIGNAL, "signal", 0, "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)"}, \
   {CLI_FIT_RATE, "rate", 0, "HZ", "sampling rate of a one-column CSV"},                                  \
   {CLI_FIT_PLOT_FORMAT, "plot-format", 0, "png|svg", "format of the plots (default png)"}
