@@ -254,16 +254,20 @@ static void test_misplaced_files_are_named(void **state) {
   pf_run_free(&r);
 }
 
-/* The padding warning once: in inspect's report, not on stderr too. */
-static void test_the_padding_warning_is_printed_once(void **state) {
+/* A warning once: in inspect's report, not on stderr too (the SphygmoCor
+ * padding warning was printed on both; the padding is now read as the
+ * layout, without a warning, so a PAP recording's two warnings stand in). */
+static void test_a_warning_is_printed_once(void **state) {
   (void)state;
-  struct pf_run r = pf_run_cli("inspect", "datasets/sphygmocor_named_pwa.txt", "--signal",
-                               "radial-avg", NULL);
+  char pap[4096];
+  snprintf(pap, sizeof pap, "%s/datasets/raw/physionet-mimicdb/041s01_PAP.csv",
+           pf_test_shared_dir());
+  struct pf_run r = pf_run_cli("inspect", pap, NULL);
   expect_status(&r, 0);
-  assert_null(strstr(r.err, "padding"));
-  const char *w = strstr(r.out, "padding/missing samples trimmed");
+  assert_string_equal(r.err, "");
+  const char *w = strstr(r.out, "not a systemic arterial pressure");
   assert_non_null(w);
-  assert_null(strstr(w + 1, "padding/missing samples trimmed"));
+  assert_null(strstr(w + 1, "not a systemic arterial pressure"));
   pf_run_free(&r);
 }
 
@@ -278,7 +282,7 @@ int main(void) {
       cmocka_unit_test(test_one_name_per_meaning),
       cmocka_unit_test(test_every_output_option_says_file_or_folder),
       cmocka_unit_test(test_misplaced_files_are_named),
-      cmocka_unit_test(test_the_padding_warning_is_printed_once),
+      cmocka_unit_test(test_a_warning_is_printed_once),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
