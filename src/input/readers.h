@@ -19,6 +19,13 @@ enum pf_status pf_read_wfdb_series(const char *path, const struct pf_read_opts *
                                    struct pf_series *s, struct pf_input_report *rep,
                                    struct pf_error *err);
 
+/* Reads o->signal (name, 0-based number or NULL = the arterial pressure)
+ * of the WFDB record path in digital units (no scaling, invalid samples
+ * kept as the format's invalid value; a multi-segment record over
+ * o->from_s..o->to_s): the decoder, for tests against rdsamp. */
+enum pf_status pf_wfdb_read_digital(const char *path, const struct pf_read_opts *o,
+                                    struct pf_series *s, struct pf_error *err);
+
 /* What a SphygmoCor CvMS text file is, from its first lines
  * (wave_sphygmocor.c; rules in docs/formats.md). */
 enum pf_cvms_kind {

@@ -205,7 +205,7 @@ static double jitter_of(const struct pf_series *s, double med, size_t *worst) {
 static enum pf_status to_uniform(const struct pf_series *s, size_t i0, size_t i1,
                                  double dt, int resample,
                                  struct pf_recording **out) {
-  double t0 = s->t_s ? s->t_s[i0] : (double)i0 * dt;
+  double t0 = s->t_s ? s->t_s[i0] : s->t0_s + (double)i0 * dt;
   size_t n = i1 - i0 + 1;
   if (resample) n = (size_t)floor((s->t_s[i1] - t0) / dt + 1e-9) + 1;
   struct pf_recording *r = pf_recording_alloc(n, 1.0 / dt);
@@ -228,12 +228,12 @@ static enum pf_status window_of(const char *path, const struct pf_series *s,
   *i0 = 0;
   *i1 = s->n - 1;
   if (o->from_s <= 0 && o->to_s <= 0) return PF_OK;
-  double tstart = s->t_s ? s->t_s[0] : 0;
-  double tend = s->t_s ? s->t_s[s->n - 1] : (double)(s->n - 1) * dt;
+  double tstart = s->t_s ? s->t_s[0] : s->t0_s;
+  double tend = s->t_s ? s->t_s[s->n - 1] : s->t0_s + (double)(s->n - 1) * dt;
   double from = o->from_s, to = o->to_s > 0 ? o->to_s : INFINITY;
-  while (*i0 < s->n && (s->t_s ? s->t_s[*i0] : (double)*i0 * dt) < from - 1e-9)
+  while (*i0 < s->n && (s->t_s ? s->t_s[*i0] : s->t0_s + (double)*i0 * dt) < from - 1e-9)
     (*i0)++;
-  while (*i1 > *i0 && (s->t_s ? s->t_s[*i1] : (double)*i1 * dt) > to + 1e-9)
+  while (*i1 > *i0 && (s->t_s ? s->t_s[*i1] : s->t0_s + (double)*i1 * dt) > to + 1e-9)
     (*i1)--;
   if (*i0 >= s->n || to <= from || *i1 - *i0 < 1)
     return pf_error_set(err, PF_ERR_INVALID, path, 0,

@@ -17,6 +17,8 @@ struct pf_series {
   long *line;          /* n source lines (text) or 1-based samples (WFDB) */
   int by_sample;       /* 1: line[] are sample numbers, not lines */
   double rate_hz;      /* rate stated by the file (0 = none) */
+  double t0_s;         /* time of sample 0 when there are no times (a window
+                          read from the middle of a WFDB record), s */
   int single_beat;     /* 1: the format says this is one averaged beat */
   char signal[64];     /* name of the signal / column read */
 };
