@@ -84,10 +84,10 @@ static void test_cli_prints_the_tables(void **state) {
   assert_non_null(strstr(r.out, "aorta.u_c"));
   assert_non_null(strstr(r.out, "case   1:"));
   pf_run_free(&r);
-  r = pf_run_cli("recover", "--terms", "2", "tests/data/recovery-aorta.ini", NULL);
+  r = pf_run_cli("recover", "--terms", "2", "fits/recovery-aorta.ini", NULL);
   assert_int_equal(r.status, 2);
   pf_run_free(&r);
-  r = pf_run_cli("recover", "--random", "1", "tests/data/recovery-aorta.ini", NULL);
+  r = pf_run_cli("recover", "--random", "1", "fits/recovery-aorta.ini", NULL);
   assert_int_equal(r.status, 2);
   pf_run_free(&r);
   r = pf_run_cli("recover", "--random", "1", "--terms", "9", NULL);

@@ -72,6 +72,22 @@ int pf_fit_algorithm_known(const char *name);
 /* Names of the accepted --algorithm values, comma separated. */
 const char *pf_fit_algorithm_list(void);
 
+/* Why a converged fit is not plain "ok" (docs/cli.md, "Fit status"):
+ * the bits of pf_fit_result.flags. */
+enum pf_fit_flag {
+  PF_FIT_FLAG_UNCONFIRMED = 1u << 0, /* fewer than PF_FIT_CONFIRM starts reached the best optimum */
+  PF_FIT_FLAG_DEGENERATE = 1u << 1,  /* flat parameters: |r| >= 0.99 or a vanishing singular value */
+  PF_FIT_FLAG_AT_BOUND = 1u << 2,    /* a free parameter at a bound (the kappa cap on u_c is one) */
+  PF_FIT_FLAG_DENSE = 1u << 3,       /* between samples the model strays > 1 mmHg beyond the largest residual */
+  PF_FIT_FLAG_PERIODS = 1u << 4      /* a joint fit's beat lengths differ by more than 10% */
+};
+#define PF_FIT_N_FLAGS 5
+#define PF_FIT_CONFIRM 2        /* starts that must agree on the best optimum */
+
+/* "unconfirmed", "degenerate", "at_bound", "dense_grid", "periods_differ"
+ * for one bit; "" for another value. */
+const char *pf_fit_flag_name(unsigned bit);
+
 /* Outcome of a fit. */
 enum pf_fit_status {
   PF_FIT_OK = 0,            /* converged (incl. NLopt ROUNDOFF_LIMITED) */
@@ -144,6 +160,9 @@ struct pf_fit_result {
   int dof;                      /* degrees of freedom N - n_free */
   int tries;                    /* seeded fits run (the result is the best) */
   double try_rmse_mmhg[PF_FIT_MAX_TRIES]; /* RMSE over all samples of each try */
+  unsigned flags;               /* PF_FIT_FLAG_* bits: why a converged fit is not plain "ok" */
+  char flag_detail[1024];       /* what each flag found, "; "-separated ("" = none) */
+  int optimum_confirmed_by;     /* starts of the final stage that reached the best optimum */
 };
 
 struct pf_fit_result *pf_fit_result_alloc(void);

@@ -160,6 +160,9 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
             p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: see docs/fitting.md)" : p->at_bound ? "  (at bound)" : "");
   }
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
+  for (int b = 0; b < PF_FIT_N_FLAGS; b++)
+    if (res->flags & (1u << b)) fprintf(f, "flag: %s\n", pf_fit_flag_name(1u << b));
+  if (res->flag_detail[0]) fprintf(f, "warning: %s\n", res->flag_detail);
   if (res->tries > 1) {
     fprintf(f, "tries %d, RMSE of each:", res->tries);
     for (int k = 0; k < res->tries; k++) fprintf(f, " %.4g", res->try_rmse_mmhg[k]);

@@ -14,7 +14,7 @@
 /* The options of synth and recover (one handler serves both). */
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
-                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES };
+                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -40,6 +40,8 @@ static const struct cli_opt recover_opts[] = {
     {SY_TERMS, "terms", 0, "K", "with --random: terms of the site (default 1)"},
     {SY_PAIR, "pair", 0, NULL, "with --random: joint aorta (1 term) + radial (K terms) fits"},
     {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
+    {SY_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once (as pulsefit fit --no-stages)"},
+    {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
     {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -100,6 +102,10 @@ static int handle(void *user, int id, const char *arg) {
     case SY_QUIET: a->quiet = 1; return 0;
     case SY_PAIR: a->pair = 1; return 0;
     case SY_CASES: a->cases = 1; return 0;
+    case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
+    case SY_TRIES:
+      if ((r = number(cmd, "tries", arg, &v)) == 0) a->ro.fit.tries = (int)fmin(fmax(v, 1), 16);
+      return r;
     case SY_RANDOM:
       if ((r = number(cmd, "random", arg, &v)) != 0) return r;
       if (!(v >= 1)) {
@@ -220,6 +226,7 @@ static int run_recover(int argc, char **argv) {
     ro.terms = a.terms > 0 ? a.terms : 1;
     ro.pair = a.pair;
     ro.seed = a.ro.seed;
+    ro.fit = a.ro.fit; /* the defaults, unless --starts, --no-stages, --tries, --no-profile */
     return recover_random_main(&ro, a.random_n, a.cases);
   }
   if (a.terms || a.pair || a.cases)

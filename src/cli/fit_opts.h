@@ -22,7 +22,7 @@ enum cli_fit_opt_id {
   {CLI_FIT_TRIES, "tries", 0, "N", "keep the best of N fits with seeds S..S+N-1, S = --seed (default 1)"}, \
   {CLI_FIT_ALGORITHM, "algorithm", 0, "NAME", "NLopt algorithm of the global stage (default bobyqa)"},        \
   {CLI_FIT_STARTS, "starts", 0, "N", "starts per stage (default 8 + 8 per new term, 4 + 4 later)"},        \
-  {CLI_FIT_MAXEVAL, "maxeval", 0, "N", "cap on model evaluations of a fit (default 200000)"},               \
+  {CLI_FIT_MAXEVAL, "maxeval", 0, "N", "cap on the search and polish evaluations (default 200000)"},               \
   {CLI_FIT_MAX_OMEGA, "max-omega", 0, "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)"},                   \
   {CLI_FIT_PROFILE, "profile", 0, "MODE", "u_c's 95% set: global (profile across its bounds), local (inside the fitted basin) or off"}, \
   {CLI_FIT_NO_PROFILE, "no-profile", 0, NULL, "the same as --profile off"},                  \

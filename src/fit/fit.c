@@ -3,6 +3,7 @@
  * polish, reported by uncertainty.c and profile.c) and the best of
  * several seeded fits (--tries). The run's private interface: run.h. */
 #include <math.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -39,6 +40,61 @@ static double now_s(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+const char *pf_fit_flag_name(unsigned bit) {
+  switch (bit) {
+    case PF_FIT_FLAG_UNCONFIRMED: return "unconfirmed";
+    case PF_FIT_FLAG_DEGENERATE: return "degenerate";
+    case PF_FIT_FLAG_AT_BOUND: return "at_bound";
+    case PF_FIT_FLAG_DENSE: return "dense_grid";
+    case PF_FIT_FLAG_PERIODS: return "periods_differ";
+    default: return "";
+  }
+}
+
+/* Adds flag bit with its detail (printf-style) to res. */
+static void add_flag(struct pf_fit_result *res, unsigned bit, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void add_flag(struct pf_fit_result *res, unsigned bit, const char *fmt, ...) {
+  res->flags |= bit;
+  size_t len = strlen(res->flag_detail);
+  if (len + 3 >= sizeof res->flag_detail) return;
+  if (len) len += (size_t)snprintf(res->flag_detail + len, sizeof res->flag_detail - len, "; ");
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(res->flag_detail + len, sizeof res->flag_detail - len, fmt, ap);
+  va_end(ap);
+}
+
+/* The beat lengths of a joint fit: beats of one heartbeat have about one
+ * length. Longer / shorter > PERIOD_REFUSE is refused (PF_ERR_INVALID),
+ * > PERIOD_WARN flagged (issue 12: a 0.39 s radial beat was fitted with a
+ * 1.0 s aortic one and reported ok). *ratio gets longer / shorter. */
+#define PERIOD_WARN 1.10
+#define PERIOD_REFUSE 1.50
+static enum pf_status check_periods(const struct pf_params *p, const struct pf_fit_data *data,
+                                    int n_data, double *ratio, int *lo_d, int *hi_d,
+                                    struct pf_error *err) {
+  double lo = INFINITY, hi = 0;
+  *ratio = 1;
+  *lo_d = *hi_d = 0;
+  for (int d = 0; d < n_data; d++) {
+    if (data[d].beat == NULL || !(data[d].beat->period_s > 0)) continue;
+    double T = data[d].beat->period_s;
+    if (T < lo) { lo = T; *lo_d = d; }
+    if (T > hi) { hi = T; *hi_d = d; }
+  }
+  if (!(lo < INFINITY) || n_data < 2) return PF_OK;
+  *ratio = hi / lo;
+  const char *a = data[*lo_d].site >= 0 && data[*lo_d].site < p->n_sites ? p->site[data[*lo_d].site].name : "?";
+  const char *b = data[*hi_d].site >= 0 && data[*hi_d].site < p->n_sites ? p->site[data[*hi_d].site].name : "?";
+  if (*ratio > PERIOD_REFUSE)
+    return pf_error_set(err, PF_ERR_INVALID, NULL, 0,
+                        "the beats of a joint fit must be of one heartbeat: site %s's is %.3g s, "
+                        "site %s's %.3g s (%.0f%% longer; at most %.0f%% is fitted)",
+                        a, lo, b, hi, 100 * (*ratio - 1), 100 * (PERIOD_REFUSE - 1));
+  return PF_OK;
 }
 
 /* Data a fit cannot use: a flat line or a non-systemic pressure. */
@@ -121,20 +177,26 @@ static enum pf_status run_stage_retrying(const struct pf_params *p, const unsign
   double f = INFINITY;
   enum pf_status s =
       pf_run_stage(p, is_new, k == 1, final, data, n_data, opt, res, evals, &f, err);
-  struct pf_fit_result *alt = NULL;
+  /* The best run stays where it is (best), the next runs into spare; the
+   * results are swapped by pointer, and copied once at the end if the
+   * best is not in res (a pf_fit_result is ~100 KB). */
+  struct pf_fit_result *alt = NULL, *best = res, *spare = NULL;
   for (int a = 1; a <= STAGE_RETRIES && s == PF_OK && k > 1 && f >= (1.0 - STALL_GAIN) * *f_prev;
        a++) {
-    if (alt == NULL && (alt = pf_fit_result_alloc()) == NULL)
+    if (alt == NULL && (alt = spare = pf_fit_result_alloc()) == NULL)
       return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
     struct pf_fit_options o = *opt;
     o.seed = opt->seed + 7919UL * (unsigned long)a;
     double fa = INFINITY;
-    s = pf_run_stage(p, is_new, 0, final, data, n_data, &o, alt, evals, &fa, err);
+    s = pf_run_stage(p, is_new, 0, final, data, n_data, &o, spare, evals, &fa, err);
     if (s == PF_OK && fa < f) {
       f = fa;
-      *res = *alt;
+      struct pf_fit_result *t = best;
+      best = spare;
+      spare = t;
     }
   }
+  if (best != res) memcpy(res, best, sizeof *res);
   pf_fit_result_free(alt);
   *f_prev = f;
   return s;
@@ -161,9 +223,8 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
    * starting from the last one's fit and randomising only the new term. */
   unsigned is_new[PF_MAX_TERMS] = {0};
   struct pf_params *sub = malloc(sizeof *sub), *prev = malloc(sizeof *prev);
-  struct pf_fit_result *tmp = pf_fit_result_alloc();
   long evals = 0;
-  s = sub && prev && tmp ? PF_OK : PF_ERR_NOMEM;
+  s = sub && prev ? PF_OK : PF_ERR_NOMEM;
   int stages = s == PF_OK ? pf_run_stage_params(start, NULL, 1, sub, is_new) : 0;
   if (!opt->staged) stages = 1;
   double f_prev = INFINITY;
@@ -175,18 +236,18 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
     } else {
       pf_run_stage_params(start, k > 1 ? prev : NULL, k, sub, is_new);
     }
-    struct pf_fit_result *r = final ? res : tmp;
-    s = run_stage_retrying(sub, is_new, k, final, data, n_data, opt, r, &evals, &f_prev, err);
-    if (s == PF_OK && !final && tmp->status == PF_FIT_FAILED) {
-      *res = *tmp;
-      break;
+    /* Every stage runs in res; the final one from a clean result. */
+    if (final && k > 1) {
+      memset(res, 0, sizeof *res);
+      res->fitted = *start;
     }
-    if (s == PF_OK && !final) *prev = tmp->fitted;
+    s = run_stage_retrying(sub, is_new, k, final, data, n_data, opt, res, &evals, &f_prev, err);
+    if (s == PF_OK && !final && res->status == PF_FIT_FAILED) break;
+    if (s == PF_OK && !final) *prev = res->fitted;
   }
-  if (s == PF_ERR_NOMEM && !(sub && prev && tmp)) pf_error_set(err, s, NULL, 0, "out of memory");
+  if (s == PF_ERR_NOMEM && !(sub && prev)) pf_error_set(err, s, NULL, 0, "out of memory");
   free(sub);
   free(prev);
-  pf_fit_result_free(tmp);
   res->evaluations = evals;
   res->time_s = now_s() - t0;
   return s;
@@ -201,9 +262,19 @@ static double result_ssr(const struct pf_fit_result *r) {
   return ss;
 }
 
-enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
-                          int n_data, const struct pf_fit_options *opt,
-                          struct pf_fit_result *res, struct pf_error *err) {
+/* 1 when try a (status sa, sum of squares fa) beats the best so far: a
+ * converged try beats one that did not converge (which beats a failed
+ * one), whatever their sums of squares; within a status the lower sum of
+ * squares wins (issue 12: --tries kept a not-converged try). */
+static int better_try(enum pf_fit_status sa, double fa, enum pf_fit_status sb, double fb) {
+  if (sa != sb) return sa < sb; /* PF_FIT_OK < PF_FIT_NOT_CONVERGED < PF_FIT_FAILED */
+  return fa < fb;
+}
+
+/* The tries of a fit (--tries): the best of them in res. */
+static enum pf_status run_tries(const struct pf_params *start, const struct pf_fit_data *data,
+                                int n_data, const struct pf_fit_options *opt,
+                                struct pf_fit_result *res, struct pf_error *err) {
   int tries = opt->tries > 1 ? (opt->tries < PF_FIT_MAX_TRIES ? opt->tries : PF_FIT_MAX_TRIES) : 1;
   enum pf_status s = fit_once(start, data, n_data, opt, res, err);
   double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res), rows = 0;
@@ -215,29 +286,59 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
     return s;
   }
   /* The best of several seeded fits (seed, seed + 1, ...): the multi-start
-   * search is chaotic enough that another seed can land in a better basin. */
-  struct pf_fit_result *tmp = pf_fit_result_alloc();
+   * search is chaotic enough that another seed can land in a better basin.
+   * The best stays where it is; results swap by pointer and are copied
+   * once at the end if the best is not in res. */
+  struct pf_fit_result *tmp = pf_fit_result_alloc(), *bestr = res, *spare = tmp;
   if (tmp == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   struct pf_fit_options o = *opt;
   long evals = res->evaluations;
   double time_s = res->time_s;
   for (int k = 1; k < tries && s == PF_OK; k++) {
     o.seed = opt->seed + (unsigned long)k;
-    s = fit_once(start, data, n_data, &o, tmp, err);
+    s = fit_once(start, data, n_data, &o, spare, err);
     if (s != PF_OK) break;
-    evals += tmp->evaluations;
-    time_s += tmp->time_s;
-    double f = result_ssr(tmp);
+    evals += spare->evaluations;
+    time_s += spare->time_s;
+    double f = result_ssr(spare);
     try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
-    if (f < best) {
+    if (better_try(spare->status, f, bestr->status, best)) {
       best = f;
-      *res = *tmp;
+      struct pf_fit_result *t = bestr;
+      bestr = spare;
+      spare = t;
     }
   }
+  if (bestr != res) memcpy(res, bestr, sizeof *res);
   pf_fit_result_free(tmp);
   res->evaluations = evals;
   res->time_s = time_s;
   res->tries = tries;
   memcpy(res->try_rmse_mmhg, try_rmse, sizeof(double) * (size_t)tries);
+  return s;
+}
+
+/* The flags of a converged fit (docs/cli.md, "Fit status"). */
+static void set_flags(struct pf_fit_result *res, const struct pf_params *start,
+                      const struct pf_fit_data *data, double ratio, int lo_d, int hi_d) {
+  res->flags = 0;
+  res->flag_detail[0] = '\0';
+  if (res->status == PF_FIT_FAILED) return;
+  if (ratio > PERIOD_WARN)
+    add_flag(res, PF_FIT_FLAG_PERIODS,
+             "the beats differ in length by %.0f%% (site %s %.3g s, site %s %.3g s): a joint "
+             "fit assumes one heartbeat", 100 * (ratio - 1), start->site[data[lo_d].site].name,
+             data[lo_d].beat->period_s, start->site[data[hi_d].site].name,
+             data[hi_d].beat->period_s);
+}
+
+enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
+                          int n_data, const struct pf_fit_options *opt,
+                          struct pf_fit_result *res, struct pf_error *err) {
+  double ratio;
+  int lo_d, hi_d;
+  enum pf_status s = check_periods(start, data, n_data, &ratio, &lo_d, &hi_d, err);
+  if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
+  if (s == PF_OK) set_flags(res, start, data, ratio, lo_d, hi_d);
   return s;
 }

@@ -470,12 +470,18 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
   int m = 0, map[16];
   for (int k = 0; k < fp->n_lin; k++) {
     struct fp_linear *l = &fp->lin[k];
+    /* A u_c that must stay above the kappa-reality cap (fixed there, or a
+     * lower bound above it) has no paper parameters at this point
+     * (map_term): the point is infeasible, not capped to a u_c the
+     * bounds forbid (issue 12: fixed or narrow u_c ended "no feasible
+     * point was found"). */
+    double cap = l->kind == FL_UC ? pf_fp_u_c_cap(fp, l->data) : INFINITY;
     if (!l->free) l->value = l->param->value;
+    if (l->kind == FL_UC && (l->free ? l->lo : l->value) > cap) return PF_ERR_DOMAIN;
     if (!l->free) continue;
     map[m] = k;
     lo[m] = l->lo;
-    hi[m] = l->kind == FL_UC ? fmin(l->hi, pf_fp_u_c_cap(fp, l->data)) : l->hi;
-    if (hi[m] < lo[m]) hi[m] = lo[m];
+    hi[m] = l->kind == FL_UC ? fmin(l->hi, cap) : l->hi;
     z[m] = l->value;
     m++;
   }

@@ -7,11 +7,21 @@
 
 #include "fit/run.h"
 
+/* --maxeval is a cap on the search and the polish: once their
+ * evaluations reach it, every further one is refused (an infeasible
+ * point), the stage ends with what it has, and the fit is reported not
+ * converged (issue 12: --maxeval 50 ran 2,363 evaluations). */
+int pf_run_capped(struct run *R) {
+  if (R->uncapped || R->fp.evals + R->coarse.evals < R->eval_cap) return 0;
+  R->cap_hit = 1;
+  return 1;
+}
+
 /* Sum of squares at y; infeasible points get a large finite value. */
 double pf_run_ssr(const double *y, void *user) {
   struct run *R = user;
   struct fit_problem *fp = R->use_coarse ? &R->coarse : &R->fp;
-  if (pf_fp_residuals(fp, y, R->r) != PF_OK) return 1e30;
+  if (pf_run_capped(R) || pf_fp_residuals(fp, y, R->r) != PF_OK) return 1e30;
   double s = 0;
   for (size_t i = 0; i < fp->n_rows; i++) s += R->r[i] * R->r[i];
   return s;
@@ -75,6 +85,7 @@ int pf_run_lm_residuals(const double *v, double *r, void *user) {
   struct run *R = user;
   double y[PF_FIT_MAX_FREE];
   for (int i = 0; i < R->fp.n_coord; i++) y[i] = V2Y(v[i]);
+  if (pf_run_capped(R)) return -1;
   return pf_fp_residuals(R->use_coarse ? &R->coarse : &R->fp, y, r) == PF_OK ? 0 : -1;
 }
 

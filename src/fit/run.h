@@ -38,7 +38,13 @@ struct run {
   long budget;                  /* evaluations left */
   double t_start;               /* monotonic start time */
   int nomem;                    /* 1 once an allocation failed: the fit ends PF_ERR_NOMEM */
+  long eval_cap;                /* evaluations this stage may spend (--maxeval less earlier stages') */
+  int cap_hit;                  /* 1 once the search or polish was refused an evaluation */
+  int uncapped;                 /* 1: the report's evaluations, not counted against eval_cap */
 };
+
+/* 1 when the search and polish may not evaluate any more (sets cap_hit). */
+int pf_run_capped(struct run *R);
 
 /* One start's outcome. */
 struct start {

@@ -254,6 +254,7 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   }
   R->opt = opt;
   R->budget = opt->maxeval - *evals;
+  R->eval_cap = R->budget;
   double rate = data[0].beat->rate_hz;
   double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
   enum pf_status s = pf_fp_init(&R->fp, p, data, n_data, w_max, err);
@@ -271,16 +272,23 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   if (s == PF_OK && R->nomem) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   if (s == PF_OK) {
     start_stats(res, st, n_starts, R->fp.n_rows);
-    if (f < 1e29) f = pf_run_ssr(y, R); /* the problem's state is the best point */
+    R->uncapped = 1; /* from here on the report, not the search */
+    if (f < 1e29 || (R->cap_hit && n_starts > 0))
+      f = pf_run_ssr(y, R); /* the problem's state is the best point */
     if (!(f < 1e29) || pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) {
       res->status = PF_FIT_FAILED;
       snprintf(res->message, sizeof res->message, "no feasible point was found");
+    } else if (R->cap_hit) {
+      res->status = PF_FIT_NOT_CONVERGED;
+      snprintf(res->message, sizeof res->message,
+               "the evaluation cap (--maxeval %ld) was reached before the search and polish "
+               "ended", opt->maxeval);
     }
   }
   if (final && s == PF_OK && res->status != PF_FIT_FAILED) {
     s = pf_run_all_quality(res, data, n_data, opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor);
     if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, f);
-    if (s == PF_OK && opt->profile_u_c) {
+    if (s == PF_OK && opt->profile_u_c && !R->cap_hit) {
       struct pg_outcome better;
       s = pf_run_profile_u_c(R, res, y, f, &better);
       if (s == PF_OK && better.found_lower) s = adopt_better(R, res, data, n_data, y, &f, &better);

@@ -246,6 +246,15 @@ static enum pf_status add_run(struct pf_json *root, const struct pf_fit_result *
   if (st == PF_OK) st = pf_json_add_string(ss, "polish_result", res->polish_result);
   if (st == PF_OK) { st = pf_json_add(root, "start_statistics", ss); ss = NULL; }
   if (st == PF_OK) st = pf_json_add_string(root, "degeneracy", res->degeneracy);
+  if (st == PF_OK) { /* why a converged fit is not plain ok (docs/cli.md, "Fit status") */
+    struct pf_json *fl = pf_json_array();
+    st = fl ? PF_OK : PF_ERR_NOMEM;
+    for (int b = 0; b < PF_FIT_N_FLAGS && st == PF_OK; b++)
+      if (res->flags & (1u << b)) st = pf_json_add_string(fl, NULL, pf_fit_flag_name(1u << b));
+    if (st == PF_OK) st = pf_json_add(root, "flags", fl);
+    else pf_json_free(fl);
+  }
+  if (st == PF_OK) st = pf_json_add_string(root, "flag_detail", res->flag_detail);
   if (st == PF_OK) st = pf_json_add_number_or_reason(root, "jacobian_condition", res->rank_cond,
                                                      "singular Jacobian");
   pf_json_free(pf);
