@@ -150,6 +150,12 @@ static void test_dash_is_standard_input_and_output(void **state) {
   assert_int_equal(strncmp(r.out, "t_s,P_mmHg,", 11), 0);
   assert_false(pf_test_exists("-"));
   pf_run_free(&r);
+  r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "-p", "fits/aorta.ini", "-o", "-",
+                 NULL);
+  expect_status(&r, 2);
+  assert_non_null(strstr(r.err, "-o takes a folder"));
+  assert_false(pf_test_exists("-"));
+  pf_run_free(&r);
   char *out = NULL;
   const char *model[] = {"model", "-", NULL};
   assert_int_equal(run_with_stdin("fits/aorta.ini", &out, model), 0);
@@ -245,6 +251,15 @@ static void test_misplaced_files_are_named(void **state) {
   expect_status(&r, 3);
   assert_non_null(strstr(r.err, "is a recording, not a parameter file"));
   assert_false(pf_test_exists(out));
+  pf_run_free(&r);
+  r = pf_run_cli("batch", "datasets", "--params", "fits", "-o", out, NULL);
+  expect_status(&r, 3);
+  assert_non_null(strstr(r.err, "fits: is a folder, not a parameter file"));
+  pf_run_free(&r);
+  r = pf_run_cli("batch", "datasets", "--params", "datasets/mimic_041s01_abp_beat1.csv", "-o", out,
+                 NULL);
+  expect_status(&r, 3);
+  assert_non_null(strstr(r.err, "is a recording, not a parameter file"));
   pf_run_free(&r);
   r = pf_run_cli("fit", "radial=datasets/mimic_041s01_abp_beat1.csv", "--params",
                  "fits/aorta.ini", "-o", out, NULL);

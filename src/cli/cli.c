@@ -215,15 +215,6 @@ static int is_folder(const char *path) {
   return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
 }
 
-/* 1 when path ends in ext (any case). */
-static int ends_with(const char *path, const char *ext) {
-  size_t n = strlen(path), m = strlen(ext);
-  if (n < m) return 0;
-  for (size_t i = 0; i < m; i++)
-    if ((path[n - m + i] | 0x20) != (ext[i] | 0x20)) return 0;
-  return 1;
-}
-
 /* All of standard input, NUL-terminated (malloc'd), or NULL. */
 static char *slurp_stdin(void) {
   size_t n = 0, cap = 1 << 16;
@@ -260,21 +251,8 @@ int cli_read_params(const char *path, struct pf_params *p) {
     free(text);
     return st == PF_OK ? 0 : cli_fail(st, &err);
   }
-  if (is_folder(path)) {
-    cli_error("%s: is a folder, not a parameter file (the presets are fits/aorta.ini, "
-              "fits/radial.ini, fits/pair.ini)", path);
-    return CLI_EXIT_INPUT;
-  }
   st = pf_params_read_file(path, p, &err);
   if (st == PF_OK) return 0;
-  const char *rec[] = {".csv", ".tsv", ".txt", ".hea", ".dat"};
-  int recording = 0;
-  for (size_t i = 0; i < sizeof rec / sizeof rec[0]; i++) recording |= ends_with(path, rec[i]);
-  if (recording && st != PF_ERR_IO) {
-    cli_error("%s: is a recording, not a parameter file: give the recording as an argument "
-              "and a parameter file (e.g. fits/aorta.ini) after --params", path);
-    return CLI_EXIT_INPUT;
-  }
   return cli_fail(st, &err);
 }
 

@@ -55,11 +55,18 @@ struct fit_args {
  * temporary files, ask the job to publish none of them, and exit 130 after
  * it removed them. The only state a signal handler can reach. */
 static volatile sig_atomic_t stop_requested, writing_outputs;
+/* The copy of standard input, removed by the handler too (unlink and rmdir
+ * are async-signal-safe); set before the handler is installed. */
+static char stdin_copy[4200], stdin_dir[4200];
 
 static void on_signal(int sig) {
   (void)sig;
   stop_requested = 1;
   if (!writing_outputs) {
+    if (stdin_copy[0] != '\0') {
+      unlink(stdin_copy);
+      rmdir(stdin_dir);
+    }
     static const char msg[] = "pulsefit: error: interrupted: no output written\n";
     ssize_t w = write(STDERR_FILENO, msg, sizeof msg - 1);
     (void)w;
@@ -212,6 +219,64 @@ static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct p
   return rc;
 }
 
+/* '-' is standard input, read once: into a temporary file (stdin_path),
+ * since a fit reads and hashes its files by name (STEM "stdin"); the
+ * signal handler learns the copy too. Returns an exit code. */
+static int spool_stdin(struct fit_args *a, char **args, int n, char *stdin_path, size_t size) {
+  int dashes = strcmp(a->params, "-") == 0, rc = CLI_EXIT_OK;
+  for (int i = 0; i < n; i++) {
+    const char *eq = strchr(args[i], '=');
+    dashes += strcmp(args[i], "-") == 0 || (eq != NULL && strcmp(eq + 1, "-") == 0);
+  }
+  if (dashes > 1)
+    return cli_usage_error(&cmd_fit, "standard input ('-') can be read once, it is given %d times",
+                           dashes);
+  if (dashes == 1) rc = cli_stdin_file(stdin_path, size);
+  if (rc == CLI_EXIT_OK && strcmp(a->params, "-") == 0) a->params = stdin_path;
+  if (rc == CLI_EXIT_OK && stdin_path[0] != '\0') {
+    snprintf(stdin_copy, sizeof stdin_copy, "%s", stdin_path);
+    snprintf(stdin_dir, sizeof stdin_dir, "%s", stdin_path);
+    char *slash = strrchr(stdin_dir, '/');
+    if (slash != NULL) *slash = '\0';
+  }
+  return rc;
+}
+
+/* The output folder, made (with its parents) and checked writable before
+ * the fit, so that a fit is never lost to it; *made says this run made it
+ * (it is removed again if nothing was written). Returns an exit code. */
+static int prepare_outdir(const char *outdir, int *made) {
+  struct stat sb;
+  struct pf_error err = {0};
+  *made = stat(outdir, &sb) != 0;
+  enum pf_status st = pf_fit_job_ensure_dir(outdir, &err);
+  if (st != PF_OK) return (cli_fail(st, &err), CLI_EXIT_RUNTIME);
+  if (access(outdir, W_OK | X_OK) != 0) {
+    cli_error("%s: cannot write into the output folder: %s", outdir, strerror(errno));
+    return CLI_EXIT_RUNTIME;
+  }
+  return CLI_EXIT_OK;
+}
+
+/* Resolves and reads the recordings args[0..n-1] into in. Returns an exit
+ * code. */
+static int load_all(struct fit_args *a, const struct pf_params *p, char **args, int n,
+                    const char *stdin_path, struct pf_job_input *in) {
+  int rc = CLI_EXIT_OK;
+  for (int i = 0; i < n && rc == CLI_EXIT_OK; i++) {
+    in[i].site = resolve_site(p, args[i], &in[i].path);
+    for (int j = 0; j < i && in[i].site >= 0; j++)
+      if (in[j].site == in[i].site) {
+        cli_usage_error(&cmd_fit, "site %s is given twice", p->site[in[i].site].name);
+        in[i].site = -1;
+      }
+    if (in[i].site < 0) return CLI_EXIT_USAGE;
+    if (strcmp(in[i].path, "-") == 0) in[i].path = stdin_path;
+    if ((rc = cli_check_recording(in[i].path)) == CLI_EXIT_OK) rc = load_input(a, &in[i]);
+  }
+  return rc;
+}
+
 static int run_fit(int argc, char **argv) {
   struct fit_args a = {0};
   pf_fit_options_init(&a.fo);
@@ -223,50 +288,20 @@ static int run_fit(int argc, char **argv) {
   int n = argc - first;
   if (a.params == NULL) return cli_usage_error(&cmd_fit, "--params FILE is required");
   if (a.outdir == NULL) return cli_usage_error(&cmd_fit, "-o OUTDIR is required");
+  if (strcmp(a.outdir, "-") == 0)
+    return cli_usage_error(&cmd_fit, "-o takes a folder for the four outputs; '-' (stdout) "
+                           "cannot hold them");
   if (n < 1 || n > PF_FIT_MAX_DATA)
     return cli_usage_error(&cmd_fit, "expected 1 to %d recordings, got %d", PF_FIT_MAX_DATA, n);
   struct pf_params *p = malloc(sizeof *p);
   struct pf_job_input in[PF_FIT_MAX_DATA] = {0};
-  struct pf_error err = {0};
-  enum pf_status st = PF_OK;
   char stdin_path[4200] = "";
-  int rc = p ? CLI_EXIT_OK : CLI_EXIT_RUNTIME;
-  /* '-' is standard input, read once: into a temporary file, since a fit
-   * reads and hashes its files by name (the outputs are named STEM "stdin"). */
-  int dashes = strcmp(a.params, "-") == 0;
-  for (int i = 0; i < n; i++) {
-    const char *eq = strchr(argv[first + i], '=');
-    dashes += strcmp(argv[first + i], "-") == 0 || (eq != NULL && strcmp(eq + 1, "-") == 0);
-  }
-  if (rc == CLI_EXIT_OK && dashes > 1)
-    rc = cli_usage_error(&cmd_fit, "standard input ('-') can be read once, it is given %d times",
-                         dashes);
-  if (rc == CLI_EXIT_OK && dashes == 1)
-    rc = cli_stdin_file(stdin_path, sizeof stdin_path);
-  if (rc == CLI_EXIT_OK && strcmp(a.params, "-") == 0) a.params = stdin_path;
+  int made = 0, rc = p ? spool_stdin(&a, argv + first, n, stdin_path, sizeof stdin_path)
+                       : CLI_EXIT_RUNTIME;
   if (rc == CLI_EXIT_OK) rc = cli_read_params(a.params, p);
-  /* The output folder before the fit, so that a fit is never lost to it
-   * (removed again, when this run made it, if nothing was written). */
-  struct stat sb;
-  int made = rc == CLI_EXIT_OK && stat(a.outdir, &sb) != 0;
-  if (rc == CLI_EXIT_OK && (st = pf_fit_job_ensure_dir(a.outdir, &err)) != PF_OK)
-    rc = (cli_fail(st, &err), CLI_EXIT_RUNTIME);
-  if (rc == CLI_EXIT_OK && access(a.outdir, W_OK | X_OK) != 0) {
-    cli_error("%s: cannot write into the output folder: %s", a.outdir, strerror(errno));
-    rc = CLI_EXIT_RUNTIME;
-  }
+  if (rc == CLI_EXIT_OK) rc = prepare_outdir(a.outdir, &made);
   if (rc == CLI_EXIT_OK) catch_signals();
-  for (int i = 0; i < n && rc == CLI_EXIT_OK; i++) {
-    in[i].site = resolve_site(p, argv[first + i], &in[i].path);
-    for (int j = 0; j < i && in[i].site >= 0; j++)
-      if (in[j].site == in[i].site) {
-        cli_usage_error(&cmd_fit, "site %s is given twice", p->site[in[i].site].name);
-        in[i].site = -1;
-      }
-    if (in[i].site >= 0 && strcmp(in[i].path, "-") == 0) in[i].path = stdin_path;
-    if (in[i].site >= 0 && (rc = cli_check_recording(in[i].path)) != CLI_EXIT_OK) break;
-    rc = in[i].site < 0 ? CLI_EXIT_USAGE : load_input(&a, &in[i]);
-  }
+  if (rc == CLI_EXIT_OK) rc = load_all(&a, p, argv + first, n, stdin_path, in);
   if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
   if (made && rc != CLI_EXIT_OK && rc != CLI_EXIT_NOCONV) rmdir(a.outdir); /* only if empty */
   for (int i = 0; i < n; i++) pf_beat_free(in[i].beat);

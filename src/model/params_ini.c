@@ -5,6 +5,7 @@
 #include <ctype.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <ini.h>
 
@@ -271,16 +272,37 @@ static void init(struct parse *ps, struct pf_params *out, const char *name,
   pf_error_clear(err);
 }
 
+/* 1 when path ends in ext (any case). */
+static int has_ext(const char *path, const char *ext) {
+  size_t n = strlen(path), m = strlen(ext);
+  if (n < m) return 0;
+  for (size_t i = 0; i < m; i++)
+    if (tolower((unsigned char)path[n - m + i]) != ext[i]) return 0;
+  return 1;
+}
+
 enum pf_status pf_params_read_file(const char *path, struct pf_params *out,
                                    struct pf_error *err) {
   struct parse ps;
   init(&ps, out, path, err);
+  struct stat sb;
+  if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode))
+    return pf_error_set(err, PF_ERR_IO, path, 0, "is a folder, not a parameter file (the "
+                        "presets are in fits/: aorta.ini, radial.ini, pair.ini)");
   ps.file = fopen(path, "r");
   if (ps.file == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open parameter file");
   enum pf_status st = pf_text_check(ps.file, path, "not a parameter file", err);
   if (st == PF_OK) st = run(&ps, read_file_line);
   fclose(ps.file);
+  /* A recording where a parameter file belongs: say so, not its first
+   * line's syntax. */
+  const char *rec[] = {".csv", ".tsv", ".txt", ".hea", ".dat"};
+  int recording = 0;
+  for (size_t i = 0; i < sizeof rec / sizeof rec[0]; i++) recording |= has_ext(path, rec[i]);
+  if (st == PF_ERR_PARSE && recording && err != NULL && err->line <= 1)
+    pf_error_set(err, st, path, 0, "is a recording, not a parameter file: give the recording as "
+                 "an argument and a parameter file (e.g. fits/aorta.ini) as --params");
   return st;
 }
 
