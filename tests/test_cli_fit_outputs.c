@@ -128,10 +128,12 @@ static const char *binary(void) {
 
 /* SIGTERM at several moments of a fit (the fit, the writing of the PNG,
  * after): exit 130, no temporary file, and either no output or all four.
- * Every delay must end the same way. */
+ * Every delay must end the same way. The delays count from the moment the
+ * output folder exists (the handler is installed just before it is made),
+ * so that a slow start (valgrind, ASan) does not eat them. */
 static void test_sigterm_leaves_nothing_half_written(void **state) {
   (void)state;
-  const double delays_s[] = {0.02, 0.08, 0.14, 0.16, 0.18, 0.2, 0.25};
+  const double delays_s[] = {0.02, 0.08, 0.14, 0.2, 0.3, 0.45, 0.7, 1.0};
   int interrupted = 0;
   for (size_t k = 0; k < sizeof delays_s / sizeof delays_s[0]; k++) {
     char out[4096];
@@ -143,10 +145,15 @@ static void test_sigterm_leaves_nothing_half_written(void **state) {
       dup2(devnull, 1);
       dup2(devnull, 2);
       execl(binary(), binary(), "fit", BEAT, "--params", "fits/aorta.ini", "-o", out, "-q",
-            (char *)NULL);
+            "--no-profile", (char *)NULL); /* a short fit: the delays reach the writing */
       _exit(127);
     }
-    struct timespec ts = {0, (long)(delays_s[k] * 1e9)};
+    struct timespec tick = {0, 1000000}, ts = {0, (long)(delays_s[k] * 1e9)};
+    struct stat sb;
+    for (int w = 0; w < 120000 && stat(out, &sb) != 0; w++) {
+      if (waitpid(pid, NULL, WNOHANG) == pid) fail_msg("fit ended before making %s", out);
+      nanosleep(&tick, NULL);
+    }
     nanosleep(&ts, NULL);
     kill(pid, SIGTERM);
     int status = 0;
@@ -161,6 +168,7 @@ static void test_sigterm_leaves_nothing_half_written(void **state) {
     assert_true(rc == 130 || rc == 0 || rc == 4);
     if (rc == 130 && n == 4) expect_full_set(out);
     interrupted += rc == 130;
+    if (getenv("PF_TEST_VERBOSE")) print_message("delay %.2f s: exit %d, %d files\n", delays_s[k], rc, n);
   }
   assert_true(interrupted > 0);
 }

@@ -200,7 +200,7 @@ static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct p
     enum pf_status st = pf_fit_job_fit_write(job, res, &stage, &err);
     if (stop_requested) {
       cli_error(st == PF_OK ? "interrupted after the outputs were written"
-                            : "interrupted: no output written");
+                            : "interrupted while writing: no output written");
       rc = CLI_EXIT_INTERRUPTED;
     } else if (st != PF_OK)
       rc = stage == PF_JOB_OUTDIR || (stage == PF_JOB_WRITE && st != PF_ERR_INVALID)
@@ -299,8 +299,8 @@ static int run_fit(int argc, char **argv) {
   int made = 0, rc = p ? spool_stdin(&a, argv + first, n, stdin_path, sizeof stdin_path)
                        : CLI_EXIT_RUNTIME;
   if (rc == CLI_EXIT_OK) rc = cli_read_params(a.params, p);
+  if (rc == CLI_EXIT_OK) catch_signals(); /* before the output folder exists */
   if (rc == CLI_EXIT_OK) rc = prepare_outdir(a.outdir, &made);
-  if (rc == CLI_EXIT_OK) catch_signals();
   if (rc == CLI_EXIT_OK) rc = load_all(&a, p, argv + first, n, stdin_path, in);
   if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
   if (made && rc != CLI_EXIT_OK && rc != CLI_EXIT_NOCONV) rmdir(a.outdir); /* only if empty */
