@@ -27,7 +27,7 @@ static const struct cli_opt batch_opts[] = {
     {BO_JOBS, "jobs", 'j', "N", "worker threads (default: the number of cores)"},
     {BO_RESUME, "resume", 0, NULL, "skip inputs whose outputs are complete and up to date"},
     {BO_SHARD, "shard", 0, "K/N", "fit only the K-th of N deterministic shards (pulsefit merge joins them)"},
-    CLI_FIT_OPTS,
+    CLI_FIT_OPTS
     {BO_QUIET, "quiet", 'q', NULL, "print nothing but errors (no progress)"},
     CLI_OPT_END};
 

@@ -21,7 +21,7 @@ enum fit_opt { FIT_PARAMS = 1, FIT_OUTPUT, FIT_QUIET };
 static const struct cli_opt fit_opts[] = {
     {FIT_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
     {FIT_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
-    CLI_FIT_OPTS,
+    CLI_FIT_OPTS
     {FIT_QUIET, "quiet", 'q', NULL, "print nothing but errors"},
     CLI_OPT_END};
 
