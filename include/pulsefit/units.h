@@ -3,6 +3,8 @@
 #ifndef PULSEFIT_UNITS_H
 #define PULSEFIT_UNITS_H
 
+#include <stddef.h>
+
 /* Dimension of a quantity. Each has one SI unit. */
 enum pf_dim {
   PF_DIM_NONE = 0,   /* dimensionless */
@@ -27,6 +29,14 @@ struct pf_unit {
 
 /* Looks up a unit by exact name. Returns NULL when unknown. */
 const struct pf_unit *pf_unit_find(const char *name);
+
+/* The column (or key) name of a quantity: name, then "_" and its SI unit
+ * written with '/' as '_' (per), '*' as '_x_' (times) and '^' dropped:
+ * m/s -> u_c_m_s, Pa*s -> b1_Pa_x_s, Pa/s -> b2_Pa_s, Pa/s^2 -> b3_Pa_s2;
+ * a dimensionless unit ("" or NULL) adds nothing. One scheme for every
+ * table pulsefit writes (docs/formats.md, "Column names"). Writes at most
+ * size bytes (NUL included) to buf. */
+void pf_unit_column_name(char *buf, size_t size, const char *name, const char *si_unit);
 
 /* The SI unit name of a dimension ("" for dimensionless). */
 const char *pf_dim_si_name(enum pf_dim dim);

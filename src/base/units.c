@@ -1,4 +1,5 @@
 /* units.c: the table of accepted units and their SI factors. */
+#include <stdio.h>
 #include <string.h>
 
 #include "pulsefit/units.h"
@@ -62,4 +63,15 @@ const char *pf_dim_name(enum pf_dim dim) {
     case PF_DIM_P_RATE2: return "pressure/time^2";
   }
   return "?";
+}
+
+void pf_unit_column_name(char *buf, size_t size, const char *name, const char *si_unit) {
+  if (size == 0) return;
+  size_t n = (size_t)snprintf(buf, size, "%s%s", name, si_unit && si_unit[0] ? "_" : "");
+  for (const char *c = si_unit ? si_unit : ""; *c && n + 1 < size; c++) {
+    const char *add = *c == '/' ? "_" : *c == '*' ? "_x_" : *c == '^' ? "" : NULL;
+    char one[2] = {*c, '\0'};
+    for (const char *a = add ? add : one; *a && n + 1 < size; a++) buf[n++] = *a;
+    buf[n] = '\0';
+  }
 }

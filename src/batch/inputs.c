@@ -101,14 +101,38 @@ static enum pf_status add_file(struct batch_list *l, const struct batch_scan *sc
   return PF_OK;
 }
 
+/* The real folders a scan has entered (device and inode), so that each is
+ * visited once whatever symbolic links lead to it (no loops). */
+struct visited {
+  size_t n, cap;
+  struct { dev_t dev; ino_t ino; } *f;
+};
+
+/* 1 when (dev, ino) was visited; else records it and returns 0 (-1 when
+ * out of memory). */
+static int seen(struct visited *v, dev_t dev, ino_t ino) {
+  for (size_t i = 0; i < v->n; i++)
+    if (v->f[i].dev == dev && v->f[i].ino == ino) return 1;
+  if (v->n == v->cap) {
+    size_t cap = v->cap ? 2 * v->cap : 32;
+    void *f = realloc(v->f, cap * sizeof *v->f);
+    if (f == NULL) return -1;
+    v->f = f;
+    v->cap = cap;
+  }
+  v->f[v->n].dev = dev;
+  v->f[v->n++].ino = ino;
+  return 0;
+}
+
 static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc,
-                               const char *dir, const char *rel, int depth,
+                               struct visited *v, const char *dir, const char *rel, int depth,
                                struct pf_error *err);
 
 /* One directory entry of scan_dir. */
 static enum pf_status scan_entry(struct batch_list *l, const struct batch_scan *sc,
-                                 const char *dir, const char *rel, const char *name,
-                                 int depth, struct pf_error *err) {
+                                 struct visited *v, const char *dir, const char *rel,
+                                 const char *name, int depth, struct pf_error *err) {
   char path[4096], sub[4096];
   snprintf(path, sizeof path, "%s/%s", dir, name);
   snprintf(sub, sizeof sub, "%s%s%s", rel, rel[0] ? "/" : "", name);
@@ -117,7 +141,10 @@ static enum pf_status scan_entry(struct batch_list *l, const struct batch_scan *
   if (S_ISDIR(st.st_mode)) {
     if (!sc->recursive || depth > 64) return PF_OK;
     if (st.st_dev == sc->skip_dev && st.st_ino == sc->skip_ino) return PF_OK;
-    return scan_dir(l, sc, path, sub, depth + 1, err);
+    int s = seen(v, st.st_dev, st.st_ino);
+    if (s < 0) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+    if (s > 0) return PF_OK; /* a folder already scanned (a link to it, or a loop) */
+    return scan_dir(l, sc, v, path, sub, depth + 1, err);
   }
   if (!S_ISREG(st.st_mode) || !recording_name(name)) return PF_OK;
   return add_file(l, sc, path, sub, name, err);
@@ -130,7 +157,7 @@ static int cmp_name(const void *a, const void *b) {
 
 /* Every recording in dir (and below when recursive), in name order. */
 static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc,
-                               const char *dir, const char *rel, int depth,
+                               struct visited *v, const char *dir, const char *rel, int depth,
                                struct pf_error *err) {
   DIR *d = opendir(dir);
   if (d == NULL) return pf_error_set(err, PF_ERR_IO, dir, 0, "cannot open directory: %s", strerror(errno));
@@ -151,7 +178,7 @@ static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc
   closedir(d);
   if (n) qsort(names, n, sizeof *names, cmp_name);
   for (size_t i = 0; i < n && st == PF_OK; i++)
-    st = scan_entry(l, sc, dir, rel, names[i], depth, err);
+    st = scan_entry(l, sc, v, dir, rel, names[i], depth, err);
   for (size_t i = 0; i < n; i++) free(names[i]);
   free(names);
   if (st == PF_ERR_NOMEM && err && err->msg[0] == '\0') pf_error_set(err, st, dir, 0, "out of memory");
@@ -194,8 +221,24 @@ static int cmp_item(const void *a, const void *b) {
   return strcmp(((const struct batch_item *)a)->id, ((const struct batch_item *)b)->id);
 }
 
-/* Sorts by id; ids given twice are an error naming both files. */
+/* 1 when id is the name of a file the batch (or `pulsefit index`) writes
+ * in OUTDIR, so that OUTDIR/ID/ would take its place. */
+static int output_name(const char *id) {
+  static const char *const names[] = {"summary.csv", "summary.json", "index.csv", "index.json"};
+  for (size_t i = 0; i < sizeof names / sizeof *names; i++)
+    if (strcmp(id, names[i]) == 0) return 1;
+  return 0;
+}
+
+/* Sorts by id; ids given twice, or clashing with an output, are an error
+ * naming the files. */
 static enum pf_status sort_unique(struct batch_list *l, const char *source, struct pf_error *err) {
+  for (size_t i = 0; i < l->n; i++)
+    if (output_name(l->item[i].id))
+      return pf_error_set(err, PF_ERR_INVALID, source, 0,
+                          "input id '%s' (%s) is the name of a batch output "
+                          "(summary.csv, summary.json, index.csv, index.json); rename the file "
+                          "or give it another id", l->item[i].id, l->item[i].path[0]);
   if (l->n) qsort(l->item, l->n, sizeof *l->item, cmp_item);
   for (size_t i = 1; i < l->n; i++)
     if (strcmp(l->item[i].id, l->item[i - 1].id) == 0)
@@ -206,7 +249,13 @@ static enum pf_status sort_unique(struct batch_list *l, const char *source, stru
 
 enum pf_status pf_batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
                                struct pf_error *err) {
-  enum pf_status st = scan_dir(l, sc, sc->dir, "", 0, err);
+  struct visited v = {0};
+  struct stat top;
+  enum pf_status st = PF_OK;
+  if (stat(sc->dir, &top) == 0 && seen(&v, top.st_dev, top.st_ino) < 0)
+    st = pf_error_set(err, PF_ERR_NOMEM, sc->dir, 0, "out of memory");
+  if (st == PF_OK) st = scan_dir(l, sc, &v, sc->dir, "", 0, err);
+  free(v.f);
   if (st == PF_OK && sc->pairs) join_pairs(l);
   else if (st == PF_OK)
     for (size_t i = 0; i < l->n; i++)

@@ -12,6 +12,7 @@
 #include "io/csvio.h"
 #include "report/fit_job.h"
 #include "pulsefit/indices.h"
+#include "pulsefit/units.h"
 #include "io/output.h"
 
 void pf_batch_row_clear(struct batch_row *r) {
@@ -80,19 +81,6 @@ int pf_batch_text_column(const char *key) {
          (n >= 7 && strcmp(key + n - 7, "_method") == 0);
 }
 
-/* "NAME_UNIT" for a column: '*' and '^' dropped, '/' as '_' (m/s -> m_s,
- * Pa*s -> Pas, Pa/s^2 -> Pa_s2); a dimensionless value has no suffix. */
-static void column_name(char *out, size_t size, const char *name, const char *what,
-                        const char *unit) {
-  char u[32] = "";
-  size_t k = 0;
-  for (const char *c = unit ? unit : ""; *c && k + 1 < sizeof u; c++)
-    if (*c == '/') u[k++] = '_';
-    else if (*c != '*' && *c != '^') u[k++] = *c;
-  u[k] = '\0';
-  snprintf(out, size, "%s%s%s%s", name, what, u[0] ? "_" : "", u);
-}
-
 /* Pooled quality of all sites: RMSE over all samples, worst dense-grid
  * deviation, lowest R². */
 static void pooled_quality(const struct pf_fit_result *res, double q[3]) {
@@ -117,9 +105,11 @@ static enum pf_status put_params(struct batch_row *row, const struct pf_fit_resu
   for (int i = 0; i < res->n_free && st == PF_OK; i++) {
     const struct pf_fit_param *p = &res->param[i];
     const char *unit = p->info ? p->info->si_unit : "";
-    column_name(key, sizeof key, p->qname, "", unit);
+    pf_unit_column_name(key, sizeof key, p->qname, unit);
     st = pf_batch_row_num(row, key, p->value);
-    column_name(key, sizeof key, p->qname, "_stderr", unit);
+    char se[PF_NAME_MAX + 32];
+    snprintf(se, sizeof se, "%s_stderr", p->qname);
+    pf_unit_column_name(key, sizeof key, se, unit);
     if (st == PF_OK) st = pf_batch_row_num(row, key, p->stderr_);
   }
   return st;
@@ -206,7 +196,7 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK) st = pf_batch_row_num(row, "evaluations", o->res ? (double)o->res->evaluations : NAN);
   if (st == PF_OK) st = pf_batch_row_num(row, "time_s", o->time_s);
   if (st == PF_OK) st = pf_batch_row_put(row, "stem", o->job ? o->job->stem : "");
-  if (st == PF_OK) st = pf_batch_row_put(row, "outputs", outputs);
+  if (st == PF_OK && !o->retry) st = pf_batch_row_put(row, "outputs", outputs);
   if (st == PF_OK) st = pf_batch_row_put(row, "inputs_sha256", o->inputs_sha256);
   if (st == PF_OK) st = pf_batch_row_put(row, "params_sha256", o->params_sha256);
   if (st == PF_OK) st = pf_batch_row_put(row, "settings_sha256", o->settings_sha256);

@@ -45,6 +45,8 @@ struct batch_outcome {
   const char *settings_sha256;      /* hash of the settings */
   double time_s;                    /* wall time of the whole job */
   const struct batch_match *match;  /* its summary-export match, or NULL */
+  int retry;                        /* 1: an output could not be written (a full disk): not a
+                                       result; the row has no outputs cell, so --resume refits */
 };
 
 /* Fills row with every column of o (docs/cli.md, `pulsefit batch`). */

@@ -342,6 +342,7 @@ struct item_run {
   char message[1100];           /* row message */
   const char *status;           /* row status */
   int have_res;                 /* 1 when res holds this item's result */
+  int retry;                    /* 1: an output could not be written: not a result */
   int up_to_date_ok;            /* resumed: 1 when the row says ok */
 };
 
@@ -352,6 +353,11 @@ static void item_fit(struct item_run *r, struct pf_fit_result *res) {
   if (st != PF_OK) {
     r->status = "error";
     pf_error_format(&r->err, r->message, sizeof r->message);
+    if (stage == PF_JOB_OUTDIR || stage == PF_JOB_WRITE) {
+      r->retry = 1; /* the disk, not the input: fitted again by --resume */
+      size_t n = strlen(r->message);
+      snprintf(r->message + n, sizeof r->message - n, " (an output could not be written; --resume fits it again)");
+    }
     return;
   }
   r->have_res = 1;
@@ -372,12 +378,18 @@ static enum pf_batch_outcome run_item(struct pf_batch *b, size_t i, struct pf_fi
   enum pf_status st = hash_inputs(it, r->inputs_sha, sizeof r->inputs_sha, &r->err);
   int ok = 0;
   if (st == PF_OK && b->o.resume && up_to_date(dir, row_path, r->inputs_sha, psha, b->settings_sha, &ok)) {
-    if (refresh_match(row_path, it->match) != PF_OK) return PF_BATCH_NO_ROW;
+    if (refresh_match(row_path, it->match) != PF_OK) {
+      snprintf(r->message, sizeof r->message, "%.900s: cannot rewrite the row", row_path);
+      return PF_BATCH_NO_ROW;
+    }
     b->row_path[i] = strdup(row_path);
     r->up_to_date_ok = ok;
     return PF_BATCH_UP_TO_DATE;
   }
-  if (pf_fit_job_ensure_dir(dir, &r->err) != PF_OK) return PF_BATCH_NO_ROW;
+  if (pf_fit_job_ensure_dir(dir, &r->err) != PF_OK) {
+    pf_error_format(&r->err, r->message, sizeof r->message);
+    return PF_BATCH_NO_ROW;
+  }
   pf_out_remove_stale(dir);
   if (st == PF_OK) st = item_job(b, it, dir, &r->job, &r->err);
   if (st == PF_OK) item_fit(r, res);
@@ -388,13 +400,17 @@ static enum pf_batch_outcome run_item(struct pf_batch *b, size_t i, struct pf_fi
   join_paths(it, files, sizeof files);
   struct batch_outcome o = {it->id, files, r->status, r->message, st == PF_OK ? &r->job : NULL,
                             r->have_res ? res : NULL, r->inputs_sha, psha, b->settings_sha,
-                            pf_now_s() - t0, it->match};
+                            pf_now_s() - t0, it->match, r->retry};
   struct batch_row row = {0};
   st = pf_batch_row_from_outcome(&row, &o);
-  if (st == PF_OK) st = pf_batch_row_write(&row, row_path, NULL);
+  struct pf_error werr = {0};
+  if (st == PF_OK) st = pf_batch_row_write(&row, row_path, &werr);
   pf_batch_row_clear(&row);
   pf_fit_file_job_release(&r->job);
-  if (st != PF_OK) return PF_BATCH_NO_ROW;
+  if (st != PF_OK) {
+    pf_error_format(&werr, r->message, sizeof r->message);
+    return PF_BATCH_NO_ROW;
+  }
   b->row_path[i] = strdup(row_path);
   return strcmp(r->status, "ok") == 0 ? PF_BATCH_OK : PF_BATCH_FAILED;
 }
@@ -404,7 +420,8 @@ static void report(struct pf_batch *b, size_t i, enum pf_batch_outcome outcome,
                    const struct item_run *r) {
   if (b->progress == NULL) return;
   struct pf_batch_progress p = {i, b->list.item[i].id, outcome, r->up_to_date_ok,
-                                outcome == PF_BATCH_FAILED ? r->message : "",
+                                outcome == PF_BATCH_FAILED || outcome == PF_BATCH_NO_ROW
+                                    ? r->message : "",
                                 b->done, b->list.n, b->failed, b->skipped, pf_now_s() - b->t_start};
   b->progress(b->progress_user, &p);
 }

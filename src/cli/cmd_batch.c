@@ -107,7 +107,17 @@ static int handle(void *user, int id, const char *arg) {
   return cli_fit_opt(&cmd_batch, &t, id, arg);
 }
 
-/* Progress after one input: a line per input, or a bar on a terminal. */
+/* Copies s to buf on one line: control characters (a newline in a file
+ * name) as '?', as in the error messages. */
+static const char *one_line(const char *s, char *buf, size_t size) {
+  snprintf(buf, size, "%s", s);
+  for (char *c = buf; *c; c++)
+    if ((unsigned char)*c < 0x20 || *c == 0x7f) *c = '?';
+  return buf;
+}
+
+/* Progress after one input: a line per input (with the reason of a
+ * failure), or a bar on a terminal. */
 static void on_progress(void *user, const struct pf_batch_progress *p) {
   const struct batch_args *a = user;
   if (a->quiet) return;
@@ -117,7 +127,9 @@ static void on_progress(void *user, const struct pf_batch_progress *p) {
                        : p->outcome == PF_BATCH_OK       ? "ok"
                        : p->outcome == PF_BATCH_FAILED   ? "failed"
                                                          : "error";
-    fprintf(stderr, "batch: %zu/%zu %s: %s\n", p->done, p->total, p->id, what);
+    char id[1024], why[1200];
+    fprintf(stderr, "batch: %zu/%zu %s: %s%s%s\n", p->done, p->total, one_line(p->id, id, sizeof id),
+            what, p->reason[0] ? ": " : "", one_line(p->reason, why, sizeof why));
     return;
   }
   int width = 30, fill = p->total ? (int)((double)width * (double)p->done / (double)p->total) : width;

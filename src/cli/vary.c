@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "pulsefit/model.h"
+#include "pulsefit/units.h"
 #include "vary.h"
 
 /* The unit written after the number in item ("" when none), into buf. */
@@ -59,17 +60,6 @@ int cli_list_parse(const char *text, enum pf_dim dim, const char *bare_unit,
   return 0;
 }
 
-/* CSV column of a parameter: its name, then its SI unit with '/' and '*'
- * as '_' and '^' dropped ("radial.u_c_m_s", "solitary.b1_Pa_s"). */
-static void column_name(const char *name, const char *si_unit, char *buf, size_t size) {
-  int len = snprintf(buf, size, "%s%s", name, si_unit[0] != '\0' ? "_" : "");
-  for (const char *s = si_unit; *s != '\0' && len > 0 && (size_t)len + 1 < size; s++) {
-    if (*s == '^') continue;
-    buf[len++] = *s == '/' || *s == '*' ? '_' : *s;
-    buf[len] = '\0';
-  }
-}
-
 int cli_vary_parse(const struct cli_command *cmd, const char *spec,
                    struct pf_params *p, struct cli_vary *out) {
   const char *eq = strchr(spec, '=');
@@ -91,7 +81,7 @@ int cli_vary_parse(const struct cli_command *cmd, const char *spec,
     snprintf(out->label[i], sizeof out->label[i], "%s = %s", out->name,
              out->values.text[i]);
   }
-  column_name(out->name, out->key->si_unit, out->column, sizeof out->column);
+  pf_unit_column_name(out->column, sizeof out->column, out->name, out->key->si_unit);
   return 0;
 }
 
