@@ -17,6 +17,10 @@
 #define SLOPE_FRACTION 0.40 /* an upstroke has dP/dt above 40 % of the 98th pct */
 #define SINGLE_MAX_S 3.0    /* a recording without beats up to 3 s is one beat */
 #define MIN_BEAT_S 0.20     /* fewer samples than this is not a beat */
+#define DICROTIC_RISE_S 0.30    /* an upstroke's rise is measured over 300 ms */
+#define DICROTIC_WINDOW_S 2.0    /* ... against the upstrokes within +-2 s */
+#define DICROTIC_RISE_FRAC 0.5   /* a beat rises by >= 50 % of the largest rise */
+#define DICROTIC_START_FRAC 0.5  /* ... from the lower half of the range */
 #define ECTOPIC_LO 0.6      /* beats shorter than 0.6 x median are rejected */
 #define ECTOPIC_HI 1.5      /* beats longer than 1.5 x median are rejected */
 
@@ -131,6 +135,52 @@ static double tangent_foot(const double *p, const double *d, size_t u, size_t lo
   return fmin(fmax(f, (double)imin), (double)u);
 }
 
+/* Drops the upstrokes that are dicrotic (or other secondary) waves, not
+ * beats: a beat's upstroke starts near the diastolic level and rises by
+ * about the pulse pressure, a dicrotic wave starts from the notch, high
+ * in the pulse, and rises by a fraction of it. An upstroke is kept when its
+ * rise (maximum of the next DICROTIC_RISE_S minus the minimum of the
+ * preceding FOOT_SEARCH_S) is at least DICROTIC_RISE_FRAC of the largest
+ * rise within +-DICROTIC_WINDOW_S, and its start lies in the lower half of
+ * the pressure range there. rise[] is work space (n values). Returns the
+ * upstrokes kept (compacted in up[]). */
+static size_t drop_dicrotic(const double *p, size_t n, double rate, size_t *up, size_t nu,
+                            double *rise) {
+  size_t back = (size_t)(FOOT_SEARCH_S * rate), ahead = (size_t)(DICROTIC_RISE_S * rate);
+  size_t win = (size_t)(DICROTIC_WINDOW_S * rate);
+  double *start = rise + nu; /* rise has n >= 2 nu entries: nu upstrokes are >= 0.25 s apart */
+  if (2 * nu > n) return nu;
+  for (size_t k = 0; k < nu; k++) {
+    size_t a = up[k] > back ? up[k] - back : 0, b = up[k] + ahead < n ? up[k] + ahead : n - 1;
+    double lo = p[up[k]], hi = p[up[k]];
+    for (size_t i = a; i <= up[k]; i++) lo = fmin(lo, p[i]);
+    for (size_t i = up[k]; i <= b; i++) hi = fmax(hi, p[i]);
+    rise[k] = hi - lo;
+    start[k] = lo;
+  }
+  size_t m = 0;
+  double near[64];
+  for (size_t k = 0; k < nu; k++) {
+    size_t a = up[k] > win ? up[k] - win : 0, b = up[k] + win < n ? up[k] + win : n - 1;
+    double lo = INFINITY, hi = -INFINITY;
+    size_t nn = 0;
+    for (size_t j = 0; j < nu && nn < 64; j++)
+      if (up[j] >= a && up[j] <= b) near[nn++] = rise[j];
+    qsort(near, nn, sizeof *near, pf_cmp_double);
+    /* the reference rise: the largest of up to 3 upstrokes, else the upper
+     * quartile (robust to a flush artefact, and half the upstrokes may be
+     * dicrotic) */
+    double ref = nn < 4 ? near[nn - 1] : near[(size_t)(0.75 * (double)(nn - 1))];
+    for (size_t i = a; i <= b; i++) {
+      lo = fmin(lo, p[i]);
+      hi = fmax(hi, p[i]);
+    }
+    int low_start = start[k] - lo <= DICROTIC_START_FRAC * (hi - lo);
+    if (rise[k] >= DICROTIC_RISE_FRAC * ref && (low_start || nn >= 4)) up[m++] = up[k];
+  }
+  return m;
+}
+
 /* Finds the beat feet of r (fractional samples, ascending). *feet is
  * malloc'd; returns the count, or -1 when out of memory. */
 static long find_feet(const struct pf_recording *r, double **feet) {
@@ -144,6 +194,7 @@ static long find_feet(const struct pf_recording *r, double **feet) {
     derivative(r->p_mmhg, n, r->rate_hz, d);
     double thr = SLOPE_FRACTION * quantile(d, n, 0.98, tmp);
     size_t nu = thr > 0 ? find_upstrokes(d, n, r->rate_hz, thr, up, cap) : 0;
+    nu = drop_dicrotic(r->p_mmhg, n, r->rate_hz, up, nu, tmp);
     m = 0;
     for (size_t k = 0; k < nu; k++) {
       double ft = tangent_foot(r->p_mmhg, d, up[k], k ? up[k - 1] : 0, r->rate_hz);
