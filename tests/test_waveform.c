@@ -664,7 +664,9 @@ static void test_inspect_prints_table_json_and_beat_out(void **state) {
   assert_non_null(strstr(r.out, "\"hr_per_min\""));
   /* Issue 15 ("print it once"): the warning is in the report, not on
    * stderr too (this assertion was on r.err before). */
-  assert_non_null(strstr(r.out, "\"warnings\":\t[\"4 of 13 beats rejected"));
+  /* (was "4 of 13 beats rejected": the PAP's secondary upstrokes are no longer beats, 11
+   * found at its true 0.63 s, none rejected) */
+  assert_non_null(strstr(r.out, "\"warnings\":\t[\"not a systemic arterial pressure"));
   assert_non_null(strstr(r.out, "not a systemic"));
   assert_null(strstr(r.err, "not a systemic"));
   pf_run_free(&r);
