@@ -6,6 +6,7 @@
 #define PULSEFIT_BATCH_ROWS_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include "pulsefit/fit.h"
 #include "report/fit_job.h"
@@ -57,6 +58,9 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
  * when a cell was missing or differed. PF_ERR_NOMEM. */
 enum pf_status pf_batch_row_set_match(struct batch_row *row, const struct batch_match *m,
                                    int *changed);
+
+/* Writes one CSV line of cells (a row's keys or its values). */
+void pf_batch_put_line(FILE *f, char *const *cells, size_t n);
 
 /* Writes row as PATH (header line and value line), atomically. */
 enum pf_status pf_batch_row_write(const struct batch_row *row, const char *path,
