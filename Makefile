@@ -32,17 +32,48 @@ LIB_OBJ  := $(LIB_SRC:%.c=$(BUILD)/%.o)
 CLI_OBJ  := $(CLI_SRC:%.c=$(BUILD)/%.o)
 TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
+.DEFAULT_GOAL := all
 LIB      := $(BUILD)/libpulsefit.a
 BIN      := $(BUILD)/pulsefit
 
+# The version (include/pulsefit/version.h) and the shared library's soname:
+# libpulsefit.so.MAJOR, or libpulsefit.so.0.MINOR while MAJOR is 0 (then the
+# ABI may change with MINOR).
+vpart    = $(shell sed -n 's/^\#define PF_VERSION_$(1) \([0-9]*\)$$/\1/p' include/pulsefit/version.h)
+VERSION  := $(call vpart,MAJOR).$(call vpart,MINOR).$(call vpart,PATCH)
+SOVER    := $(if $(filter 0,$(call vpart,MAJOR)),0.$(call vpart,MINOR),$(call vpart,MAJOR))
+SONAME   := libpulsefit.so.$(SOVER)
+SO       := $(BUILD)/libpulsefit.so.$(VERSION)
+
+# The library's objects are position independent (they also make the .so)
+# and hide every symbol that its public headers do not mark PF_API
+# (include/pulsefit/export.h, scripts/check-exports.sh).
+# A change of the compiler or its flags rebuilds the library's objects: they
+# depend on a stamp file named by a hash of both.
+$(LIB_OBJ): CFLAGS += -fPIC -fvisibility=hidden
+LIB_STAMP := $(BUILD)/lib-flags-$(shell echo '$(CC) $(CFLAGS) -fPIC -fvisibility=hidden' | md5sum | cut -c1-12)
+$(LIB_OBJ): $(LIB_STAMP)
+$(LIB_STAMP):
+	@mkdir -p $(@D)
+	@rm -f $(BUILD)/lib-flags-*
+	@echo '$(CC) $(CFLAGS)' > $@
+
 .PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer bench-recover clean format lint install uninstall \
         fuzz fuzz-smoke fuzz-cov FORCE
-all: $(BIN)
+all: $(BIN) $(SO)
 
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(@D)
 	rm -f $@
 	$(AR) rcs $@ $^
+
+# libpulsefit.so.VERSION with its soname link and the development link
+# libpulsefit.so. -z defs: every symbol it needs comes from LDLIBS.
+$(SO): $(LIB_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) -shared -Wl,-soname,$(SONAME) -Wl,-z,defs -o $@ $^ $(LDLIBS)
+	ln -sf $(@F) $(BUILD)/$(SONAME)
+	ln -sf $(SONAME) $(BUILD)/libpulsefit.so
 
 $(BIN): $(CLI_OBJ) $(LIB)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
@@ -75,7 +106,7 @@ $(BUILD)/bench/%: tests/bench/%.c $(LIB)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)
 
 # Every test binary, then one closing line "N passed, N failed".
-test: $(BIN) $(TEST_BIN)
+test: $(BIN) $(SO) $(TEST_BIN)
 	@PULSEFIT=$(abspath $(BIN)) scripts/run-tests.sh $(TEST_BIN)
 
 # The whole suite (and the CLI it runs) under ASan+UBSan, in its own tree
@@ -209,7 +240,6 @@ slurm-selftest: $(BIN)
 # the public headers and pulsefit.pc, and the man page generated from the
 # option tables (pulsefit --man). make uninstall removes exactly those.
 PREFIX  ?= /usr/local
-VERSION := $(shell sed -n 's/^\#define PF_VERSION "\(.*\)"/\1/p' src/cli/cli.h)
 HEADERS := $(notdir $(wildcard include/pulsefit/*.h))
 INST_FILES := bin/pulsefit lib/libpulsefit.a lib/pkgconfig/pulsefit.pc \
               share/man/man1/pulsefit.1 $(HEADERS:%=include/pulsefit/%)
@@ -257,8 +287,9 @@ demo: deps
 format:
 	clang-format -i $(LIB_SRC) $(CLI_SRC) $(TEST_SRC) include/pulsefit/*.h src/*/*.h
 
-lint: $(LIB)
+lint: $(LIB) $(SO)
 	scripts/check-layers.sh $(BUILD)
+	scripts/check-exports.sh $(BUILD)
 	cppcheck --quiet --enable=warning,performance,portability --error-exitcode=1 \
 	  -Iinclude -Isrc src include
 	clang-tidy $(LIB_SRC) $(CLI_SRC) -- $(CFLAGS)

@@ -16,7 +16,7 @@ build=${1:-build}
 layers="base io input model fit report batch cli"
 rank() { local i=0 l; for l in $layers; do [ "$l" = "$1" ] && { echo $i; return; }; i=$((i + 1)); done; echo -1; }
 # The layer each public header belongs to.
-declare -A PUBLIC=([status]=base [units]=base [version]=base [waveform]=input
+declare -A PUBLIC=([status]=base [units]=base [version]=base [export]=base [waveform]=input
   [indices]=input [params]=model [model]=model [synth]=model [fit]=fit
   [recover]=fit [clinical]=report [batch]=batch [pulsefit]=batch)
 bad=0

@@ -9,6 +9,11 @@
 #include <stddef.h>
 
 #include "pulsefit/status.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* The limits past which a fitted u_c is flagged poor. A limit of +Inf
  * disables its check. */
@@ -19,7 +24,7 @@ struct pf_uc_limits {
 };
 
 /* Sets the documented default limits. */
-void pf_uc_limits_init(struct pf_uc_limits *l);
+PF_API void pf_uc_limits_init(struct pf_uc_limits *l);
 
 /* The quality of one site's u_c. */
 enum pf_uc_flag {
@@ -41,24 +46,24 @@ struct pf_uc_site {
 
 /* (hi - lo) / |u_c|: the relative width of the interval. NaN when u_c or
  * an end is missing, +Inf when u_c is 0. */
-double pf_uc_ci_rel_width(const struct pf_uc_site *s);
+PF_API double pf_uc_ci_rel_width(const struct pf_uc_site *s);
 
 /* The flag of s under limits l. A value above its limit, a missing
  * RMSE / deviation / interval and a fit that did not converge make it poor
  * (a value equal to its limit passes). why (size bytes, may be NULL)
  * receives the reasons joined by "; " ("" when ok), e.g.
  * "rmse 1.5 mmHg > 1 mmHg; CI width 1.2 x u_c > 1". */
-enum pf_uc_flag pf_uc_flag_site(const struct pf_uc_site *s, const struct pf_uc_limits *l,
-                                char *why, size_t size);
+PF_API enum pf_uc_flag pf_uc_flag_site(const struct pf_uc_site *s, const struct pf_uc_limits *l,
+                                       char *why, size_t size);
 
 /* "ok", "poor" or "failed". */
-const char *pf_uc_flag_name(enum pf_uc_flag f);
+PF_API const char *pf_uc_flag_name(enum pf_uc_flag f);
 
 /* The p-quantile (0 <= p <= 1) of x[0..n-1] sorted ascending: linear
  * interpolation between order statistics at h = (n - 1) p (Hyndman and
  * Fan's type 7, the default of R's quantile() and numpy.quantile). NaN when
  * n is 0. */
-double pf_quantile_sorted(const double *x, size_t n, double p);
+PF_API double pf_quantile_sorted(const double *x, size_t n, double p);
 
 /* Summary statistics of a set of u_c values. */
 struct pf_uc_stats {
@@ -73,6 +78,10 @@ struct pf_uc_stats {
 
 /* The statistics of the finite values among x[0..n-1]. Reorders x (the
  * finite values first, sorted). Never fails. */
-void pf_uc_stats_compute(double *x, size_t n, struct pf_uc_stats *out);
+PF_API void pf_uc_stats_compute(double *x, size_t n, struct pf_uc_stats *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

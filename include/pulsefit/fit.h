@@ -11,6 +11,11 @@
 #include "pulsefit/params.h"
 #include "pulsefit/status.h"
 #include "pulsefit/waveform.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PF_FIT_MAX_FREE 96      /* free parameters of one fit */
 #define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
@@ -64,13 +69,13 @@ struct pf_fit_options {
   int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
 };
 
-void pf_fit_options_init(struct pf_fit_options *o);
+PF_API void pf_fit_options_init(struct pf_fit_options *o);
 
 /* 1 when name is an accepted --algorithm value. */
-int pf_fit_algorithm_known(const char *name);
+PF_API int pf_fit_algorithm_known(const char *name);
 
 /* Names of the accepted --algorithm values, comma separated. */
-const char *pf_fit_algorithm_list(void);
+PF_API const char *pf_fit_algorithm_list(void);
 
 /* Why a converged fit is not plain "ok" (docs/cli.md, "Fit status"):
  * the bits of pf_fit_result.flags. */
@@ -165,17 +170,21 @@ struct pf_fit_result {
   int optimum_confirmed_by;     /* starts of the final stage that reached the best optimum */
 };
 
-struct pf_fit_result *pf_fit_result_alloc(void);
-void pf_fit_result_free(struct pf_fit_result *r);
+PF_API struct pf_fit_result *pf_fit_result_alloc(void);
+PF_API void pf_fit_result_free(struct pf_fit_result *r);
 
 /* Fits the free parameters of start to the data sets. A data set per
  * site; several sites share [solitary] and P_ref (a joint fit). Returns
  * PF_ERR_INVALID for unusable input (no free parameter, bad bounds, a site
  * without data, ...) with err set; otherwise PF_OK with res->status
  * telling whether the fit converged. Reentrant: no global state. */
-enum pf_status pf_fit_run(const struct pf_params *start,
-                          const struct pf_fit_data *data, int n_data,
-                          const struct pf_fit_options *opt,
-                          struct pf_fit_result *res, struct pf_error *err);
+PF_API enum pf_status pf_fit_run(const struct pf_params *start,
+                                 const struct pf_fit_data *data, int n_data,
+                                 const struct pf_fit_options *opt,
+                                 struct pf_fit_result *res, struct pf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

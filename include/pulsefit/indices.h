@@ -8,6 +8,11 @@
 
 #include "pulsefit/status.h"
 #include "pulsefit/waveform.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Identifies one index (the order of the table printed by inspect). */
 enum pf_index_id {
@@ -61,16 +66,20 @@ struct pf_index_info {
 };
 
 /* The descriptor of index id (id < PF_IDX_COUNT), never NULL. */
-const struct pf_index_info *pf_index_info(enum pf_index_id id);
+PF_API const struct pf_index_info *pf_index_info(enum pf_index_id id);
 
 /* The stored value of index id of ix (NaN when missing). */
-double pf_index_value(const struct pf_indices *ix, enum pf_index_id id);
+PF_API double pf_index_value(const struct pf_indices *ix, enum pf_index_id id);
 
 /* Computes the indices of beat (its foot at t = 0, one period long).
  * Always fills out; returns PF_ERR_INVALID (err says why) only when beat
  * has fewer than 8 samples, otherwise PF_OK, with the indices that could
  * not be found NaN and their reasons in out->missing. */
-enum pf_status pf_indices_compute(const struct pf_beat *beat,
-                                  struct pf_indices *out, struct pf_error *err);
+PF_API enum pf_status pf_indices_compute(const struct pf_beat *beat,
+                                         struct pf_indices *out, struct pf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -11,6 +11,11 @@
 
 #include "pulsefit/params.h"
 #include "pulsefit/status.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Derived quantities of one term. All SI. */
 struct pf_term_derived {
@@ -47,27 +52,27 @@ struct pf_term_derived {
 /* Derives the quantities of term t of p. Returns PF_ERR_INVALID (with the
  * term, its value and the equation in err) when eps_b^2 <= 0 (Eq. 24) or
  * J_0(kappa r~_a) = 0 (Eq. 35). */
-enum pf_status pf_term_derive(const struct pf_params *p, int t,
-                              struct pf_term_derived *out, struct pf_error *err);
+PF_API enum pf_status pf_term_derive(const struct pf_params *p, int t,
+                                     struct pf_term_derived *out, struct pf_error *err);
 
 /* Checks that every term of p can be evaluated (pf_term_derive succeeds). */
-enum pf_status pf_model_check(const struct pf_params *p, struct pf_error *err);
+PF_API enum pf_status pf_model_check(const struct pf_params *p, struct pf_error *err);
 
 /* Eq. (59): P_s(t) in Pa, with b1 in Pa*s, b2 in Pa/s, b3 in Pa/s^2. */
-double pf_solitary_Pa(const struct pf_solitary *sol, double t_s);
+PF_API double pf_solitary_Pa(const struct pf_solitary *sol, double t_s);
 
 /* Eq. (29): psi_{q-1}, psi_q and psi_{q+1} at (tau, eta), for q >= 0,
  * eps > 0. psi[] = 0 before and at the front (tau <= eta). Near the front
  * the product form (tau-eta)^nu 2^-nu sum_m ... is used, never 0*inf.
  * Returns PF_ERR_DOMAIN if a Bessel evaluation fails. */
-enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
-                             double eta, double psi[3]);
+PF_API enum pf_status pf_eigen_psi3(double q, double eps, double k, double tau,
+                                    double eta, double psi[3]);
 
 /* The Bessel part of Eq. (29) without its exponential:
  * b[i] = ((tau-eta)/(tau+eta))^(nu/2) J_nu(sqrt(tau^2-eta^2)), nu = q-1+i,
  * so psi_nu = e^((k eta - tau)/eps) b[i]. Same domain and front rule as
  * pf_eigen_psi3. The fitter caches these while t_b and amplitudes move. */
-enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]);
+PF_API enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]);
 
 /* pf_eigen_bessel3 along a grid: b0[m], b1[m], b2[m] = b[0..2] at
  * tau = w t_s[m], eta = w T (Eq. 24), w in rad/s, T and t_s in s, q >= 0.
@@ -78,22 +83,22 @@ enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double b[3]);
  * J_nu is off by up to ~1e-9 relative near nu = 15). Unsorted times only
  * restart the march.
  * Returns PF_ERR_DOMAIN if a Bessel evaluation fails or q < 0. */
-enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
-                                     size_t n, double *b0, double *b1, double *b2);
+PF_API enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
+                                            size_t n, double *b0, double *b1, double *b2);
 
 /* Eq. (30): Psi_q = d psi_q/d tau from psi3 = {psi_{q-1}, psi_q, psi_{q+1}}. */
-double pf_eigen_dtau(const double psi3[3], double eps);
+PF_API double pf_eigen_dtau(const double psi3[3], double eps);
 
 /* Eq. (31): -d psi_q/d eta from psi3. */
-double pf_eigen_minus_deta(const double psi3[3], double eps, double k);
+PF_API double pf_eigen_minus_deta(const double psi3[3], double eps, double k);
 
 /* Eq. (35): alpha(r~) of term d with integer n and kappa. */
-double pf_profile_alpha(const struct pf_term_derived *d, double n, double kappa,
-                        double r);
+PF_API double pf_profile_alpha(const struct pf_term_derived *d, double n, double kappa,
+                               double r);
 
 /* Eq. (37): alpha_z(r~), zero at r~ = r~_a (Eq. 33). */
-double pf_profile_alpha_z(const struct pf_term_derived *d, double n,
-                          double kappa, double r);
+PF_API double pf_profile_alpha_z(const struct pf_term_derived *d, double n,
+                                 double kappa, double r);
 
 /* A plan for evaluating one site: derived quantities of its terms. Plain
  * data, no heap: set up once with pf_model_init, evaluate many times. */
@@ -112,8 +117,8 @@ struct pf_model {
 };
 
 /* Prepares m for site `site` of p. Fails like pf_term_derive. */
-enum pf_status pf_model_init(struct pf_model *m, const struct pf_params *p,
-                             int site, struct pf_error *err);
+PF_API enum pf_status pf_model_init(struct pf_model *m, const struct pf_params *p,
+                                    int site, struct pf_error *err);
 
 /* Output arrays of pf_model_eval; each may be NULL. Caller-owned, n long. */
 struct pf_model_out {
@@ -129,7 +134,11 @@ struct pf_model_out {
 
 /* Evaluates the model at n times t_s into out. Allocates nothing.
  * Returns PF_ERR_DOMAIN if a value is not finite. */
-enum pf_status pf_model_eval(const struct pf_model *m, const double *t_s,
-                             size_t n, const struct pf_model_out *out);
+PF_API enum pf_status pf_model_eval(const struct pf_model *m, const double *t_s,
+                                    size_t n, const struct pf_model_out *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -9,6 +9,11 @@
 
 #include "pulsefit/status.h"
 #include "pulsefit/units.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PF_MAX_SITES 8   /* sites in one parameter file */
 #define PF_MAX_TERMS 16  /* flow terms in one parameter file */
@@ -108,46 +113,50 @@ struct pf_params {
 };
 
 /* Key descriptions of a section kind; *n receives their count. */
-const struct pf_key_info *pf_params_keys(enum pf_section_kind kind, int *n);
+PF_API const struct pf_key_info *pf_params_keys(enum pf_section_kind kind, int *n);
 
 /* Reads and validates an INI parameter file. On failure err names the file,
  * the line and the key. Returns PF_ERR_IO, PF_ERR_PARSE or PF_ERR_INVALID. */
-enum pf_status pf_params_read_file(const char *path, struct pf_params *out,
-                                   struct pf_error *err);
+PF_API enum pf_status pf_params_read_file(const char *path, struct pf_params *out,
+                                          struct pf_error *err);
 
 /* As pf_params_read_file, from a NUL-terminated string; name is used in
  * messages. */
-enum pf_status pf_params_read_string(const char *text, const char *name,
-                                     struct pf_params *out,
-                                     struct pf_error *err);
+PF_API enum pf_status pf_params_read_string(const char *text, const char *name,
+                                            struct pf_params *out,
+                                            struct pf_error *err);
 
 /* Parses one value "NUMBER [UNIT] [fit LO HI]" of the given key into *out.
  * Returns PF_ERR_PARSE or PF_ERR_INVALID with err->msg set (no file/line). */
-enum pf_status pf_param_parse(const struct pf_key_info *key, const char *text,
-                              struct pf_param *out, struct pf_error *err);
+PF_API enum pf_status pf_param_parse(const struct pf_key_info *key, const char *text,
+                                     struct pf_param *out, struct pf_error *err);
 
 /* Checks every value's domain and bounds. Model-level checks (eps_b^2 > 0)
  * are in pf_model_check (model.h). */
-enum pf_status pf_params_validate(const struct pf_params *p,
-                                  struct pf_error *err);
+PF_API enum pf_status pf_params_validate(const struct pf_params *p,
+                                         struct pf_error *err);
 
 /* Finds a parameter by qualified name "SECTION.KEY": a site or term name, or
  * "solitary", then the key (e.g. "radial.u_c", "F.q", "solitary.b2").
  * Returns NULL when there is none; *info (optional) receives its key. */
-struct pf_param *pf_params_find(struct pf_params *p, const char *qname,
-                                const struct pf_key_info **info);
+PF_API struct pf_param *pf_params_find(struct pf_params *p, const char *qname,
+                                       const struct pf_key_info **info);
 
 /* Index of the site called name, or -1. */
-int pf_params_site_index(const struct pf_params *p, const char *name);
+PF_API int pf_params_site_index(const struct pf_params *p, const char *name);
 
 /* Writes p as an INI file that pf_params_read_file reads back to the same
  * values (each in the unit it was written in, with its `fit LO HI`).
  * Returns PF_ERR_IO when writing fails. */
-enum pf_status pf_params_write(const struct pf_params *p, FILE *f);
+PF_API enum pf_status pf_params_write(const struct pf_params *p, FILE *f);
 
 /* Formats the value of param in the unit it was written in (or its bare
  * unit) with the shortest text that reads back to the same double. */
-void pf_param_format(const struct pf_key_info *key, const struct pf_param *param,
-                     char *buf, int size);
+PF_API void pf_param_format(const struct pf_key_info *key, const struct pf_param *param,
+                            char *buf, int size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -5,6 +5,11 @@
 #define PULSEFIT_RECOVER_H
 
 #include "pulsefit/fit.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Settings of a study. */
 struct pf_recover_opts {
@@ -42,9 +47,13 @@ struct pf_recover_result {
 };
 
 /* Runs the study on site `site` of p (a single-site fit). */
-enum pf_status pf_recover_run(const struct pf_params *p, int site,
-                              const struct pf_recover_opts *o,
-                              struct pf_recover_result *res, struct pf_error *err);
+PF_API enum pf_status pf_recover_run(const struct pf_params *p, int site,
+                                     const struct pf_recover_opts *o,
+                                     struct pf_recover_result *res, struct pf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 /* The random recovery benchmark (`pulsefit recover --random`): cases of
  * one class drawn at random in the fitter's shape coordinates

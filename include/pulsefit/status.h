@@ -5,6 +5,11 @@
 #define PULSEFIT_STATUS_H
 
 #include <stddef.h>
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Status of a library call. PF_OK is zero; everything else is a failure. */
 enum pf_status {
@@ -31,18 +36,22 @@ struct pf_error {
 /* Fills err (if non-NULL) with file, line and a printf-style message, and
  * returns status so a caller can write `return pf_error_set(...)`.
  * file may be NULL. */
-enum pf_status pf_error_set(struct pf_error *err, enum pf_status status,
-                            const char *file, long line, const char *fmt, ...)
-    __attribute__((format(printf, 5, 6)));
+PF_API enum pf_status pf_error_set(struct pf_error *err, enum pf_status status,
+                                   const char *file, long line, const char *fmt, ...)
+           __attribute__((format(printf, 5, 6)));
 
 /* Clears err (if non-NULL). */
-void pf_error_clear(struct pf_error *err);
+PF_API void pf_error_clear(struct pf_error *err);
 
 /* Formats err as "FILE:LINE: msg" (omitting what is unknown) into buf.
  * Returns buf. */
-char *pf_error_format(const struct pf_error *err, char *buf, size_t size);
+PF_API char *pf_error_format(const struct pf_error *err, char *buf, size_t size);
 
 /* A short constant name for a status ("ok", "out of memory", ...). */
-const char *pf_status_string(enum pf_status status);
+PF_API const char *pf_status_string(enum pf_status status);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -5,12 +5,21 @@
 
 #include "pulsefit/params.h"
 #include "pulsefit/waveform.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* The pressure of site `site` of p (Eq. 21) sampled at rate_hz from t = 0
  * for duration_s, plus N(0, noise_mmhg^2) noise. The caller frees *out. */
-enum pf_status pf_synth_beat(const struct pf_params *p, int site, double rate_hz,
-                             double duration_s, double noise_mmhg,
-                             unsigned long long seed, struct pf_beat **out,
-                             struct pf_error *err);
+PF_API enum pf_status pf_synth_beat(const struct pf_params *p, int site, double rate_hz,
+                                    double duration_s, double noise_mmhg,
+                                    unsigned long long seed, struct pf_beat **out,
+                                    struct pf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -5,6 +5,12 @@
 
 #include <stddef.h>
 
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Dimension of a quantity. Each has one SI unit. */
 enum pf_dim {
   PF_DIM_NONE = 0,   /* dimensionless */
@@ -28,7 +34,7 @@ struct pf_unit {
 #define PF_PA_PER_MMHG 133.322387415 /* conventional millimetre of mercury */
 
 /* Looks up a unit by exact name. Returns NULL when unknown. */
-const struct pf_unit *pf_unit_find(const char *name);
+PF_API const struct pf_unit *pf_unit_find(const char *name);
 
 /* The column (or key) name of a quantity: name, then "_" and its SI unit
  * written with '/' as '_' (per), '*' as '_x_' (times) and '^' dropped:
@@ -36,12 +42,16 @@ const struct pf_unit *pf_unit_find(const char *name);
  * a dimensionless unit ("" or NULL) adds nothing. One scheme for every
  * table pulsefit writes (docs/formats.md, "Column names"). Writes at most
  * size bytes (NUL included) to buf. */
-void pf_unit_column_name(char *buf, size_t size, const char *name, const char *si_unit);
+PF_API void pf_unit_column_name(char *buf, size_t size, const char *name, const char *si_unit);
 
 /* The SI unit name of a dimension ("" for dimensionless). */
-const char *pf_dim_si_name(enum pf_dim dim);
+PF_API const char *pf_dim_si_name(enum pf_dim dim);
 
 /* A human name of a dimension ("length", "time", ...). */
-const char *pf_dim_name(enum pf_dim dim);
+PF_API const char *pf_dim_name(enum pf_dim dim);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -10,6 +10,11 @@
 #include <stdio.h>
 
 #include "pulsefit/status.h"
+#include "pulsefit/export.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Input formats. PF_FMT_AUTO detects the format from the file. */
 enum pf_input_format {
@@ -43,7 +48,7 @@ struct pf_read_opts {
 #define PF_JITTER_TOL_DEFAULT 0.05 /* 5 % of the sampling step */
 
 /* Sets o to the defaults (same as zero-initialising). */
-void pf_read_opts_init(struct pf_read_opts *o);
+PF_API void pf_read_opts_init(struct pf_read_opts *o);
 
 /* Warning flags (a bit each) of a recording or beat. */
 enum pf_warning {
@@ -107,21 +112,21 @@ struct pf_beat {
 
 /* Allocates a recording / beat of n samples (arrays uninitialised; the
  * beat's t_s is filled from rate_hz). NULL when out of memory or n == 0. */
-struct pf_recording *pf_recording_alloc(size_t n, double rate_hz);
-void pf_recording_free(struct pf_recording *r); /* NULL is harmless */
-struct pf_beat *pf_beat_alloc(size_t n, double rate_hz);
-void pf_beat_free(struct pf_beat *b); /* NULL is harmless */
+PF_API struct pf_recording *pf_recording_alloc(size_t n, double rate_hz);
+PF_API void pf_recording_free(struct pf_recording *r); /* NULL is harmless */
+PF_API struct pf_beat *pf_beat_alloc(size_t n, double rate_hz);
+PF_API void pf_beat_free(struct pf_beat *b); /* NULL is harmless */
 
 /* Reads path as a uniformly sampled recording (validated, jitter
- * resampled, windowed by from_s/to_s, in mmHg). opts may be NULL. rep (may
- * be NULL) receives format, signal, rate, duration and warnings. On failure
- * *out is NULL and err names the file and the line (text formats) or sample
- * (WFDB, 1-based) of the problem: PF_ERR_IO (cannot open), PF_ERR_PARSE
- * (malformed), PF_ERR_INVALID (time not increasing, duplicate time,
- * non-uniform step, too short, unknown signal, ...). The caller frees *out. */
-enum pf_status pf_recording_read(const char *path, const struct pf_read_opts *opts,
-                                 struct pf_recording **out,
-                                 struct pf_input_report *rep, struct pf_error *err);
+        * resampled, windowed by from_s/to_s, in mmHg). opts may be NULL. rep (may
+        * be NULL) receives format, signal, rate, duration and warnings. On failure
+        * *out is NULL and err names the file and the line (text formats) or sample
+        * (WFDB, 1-based) of the problem: PF_ERR_IO (cannot open), PF_ERR_PARSE
+        * (malformed), PF_ERR_INVALID (time not increasing, duplicate time,
+        * non-uniform step, too short, unknown signal, ...). The caller frees *out. */
+PF_API enum pf_status pf_recording_read(const char *path, const struct pf_read_opts *opts,
+                                        struct pf_recording **out,
+                                        struct pf_input_report *rep, struct pf_error *err);
 
 /* From a recording to one beat. A continuous recording (more than ~1.5
  * beats) is split at intersecting-tangent feet, beats with length outside
@@ -129,17 +134,17 @@ enum pf_status pf_recording_read(const char *path, const struct pf_read_opts *op
  * the foot over the median length. A single beat is used as it is, rotated
  * to start at its foot. Fills the beat fields of rep (may be NULL).
  * PF_ERR_INVALID when fewer samples than one beat, or no beat is found. */
-enum pf_status pf_beat_from_recording(const struct pf_recording *rec,
-                                      struct pf_beat **out,
-                                      struct pf_input_report *rep,
-                                      struct pf_error *err);
+PF_API enum pf_status pf_beat_from_recording(const struct pf_recording *rec,
+                                             struct pf_beat **out,
+                                             struct pf_input_report *rep,
+                                             struct pf_error *err);
 
 /* The one call: path -> representative beat (pf_recording_read then
  * pf_beat_from_recording, with the non-systemic check). opts may be NULL.
  * The caller frees *out with pf_beat_free. */
-enum pf_status pf_beat_read(const char *path, const struct pf_read_opts *opts,
-                            struct pf_beat **out, struct pf_input_report *rep,
-                            struct pf_error *err);
+PF_API enum pf_status pf_beat_read(const char *path, const struct pf_read_opts *opts,
+                                   struct pf_beat **out, struct pf_input_report *rep,
+                                   struct pf_error *err);
 
 /* Evaluates the monotone piecewise-cubic Hermite interpolant (PCHIP,
  * Fritsch-Carlson slopes as in Fritsch & Butland 1984 / scipy's
@@ -147,40 +152,40 @@ enum pf_status pf_beat_read(const char *path, const struct pf_read_opts *opts,
  * It passes through every sample, never overshoots the neighbouring
  * samples, and is C1. Times before 0 or after the last sample take the end
  * values. No allocation; O(1) per point. */
-void pf_beat_eval(const struct pf_beat *beat, const double *t_s, size_t n,
-                  double *p_mmhg);
+PF_API void pf_beat_eval(const struct pf_beat *beat, const double *t_s, size_t n,
+                         double *p_mmhg);
 
 /* One point of the same interpolant. */
-double pf_beat_eval1(const struct pf_beat *beat, double t_s);
+PF_API double pf_beat_eval1(const struct pf_beat *beat, double t_s);
 
 /* Resamples beat to rate_hz with the PCHIP interpolant: the new beat has
  * round(period_s * rate_hz) samples at i / rate_hz. *out is NULL on
  * failure: PF_ERR_INVALID (rate_hz not positive and finite, or fewer than 2
  * new samples), PF_ERR_NOMEM. The caller frees *out. */
-enum pf_status pf_beat_resample(const struct pf_beat *beat, double rate_hz,
-                                struct pf_beat **out);
+PF_API enum pf_status pf_beat_resample(const struct pf_beat *beat, double rate_hz,
+                                       struct pf_beat **out);
 
 /* Writes beat to path as CSV `time_s,pressure_mmHg` (atomically: a
  * temporary file renamed into place). PF_ERR_IO on failure, with err
  * filled. */
-enum pf_status pf_beat_write_csv(const struct pf_beat *beat, const char *path,
-                                 struct pf_error *err);
+PF_API enum pf_status pf_beat_write_csv(const struct pf_beat *beat, const char *path,
+                                        struct pf_error *err);
 
 /* The same CSV written to the open stream f (stdout, say); the caller
  * checks ferror(f). */
-void pf_beat_print_csv(const struct pf_beat *beat, FILE *f);
+PF_API void pf_beat_print_csv(const struct pf_beat *beat, FILE *f);
 
 /* Name of a format: "csv", "sphygmocor-pwa", "sphygmocor-summary", "wfdb",
  * "auto". */
-const char *pf_input_format_name(enum pf_input_format f);
+PF_API const char *pf_input_format_name(enum pf_input_format f);
 
 /* Parses a format name (as above) into *f. Returns 0, or -1 when unknown. */
-int pf_input_format_parse(const char *name, enum pf_input_format *f);
+PF_API int pf_input_format_parse(const char *name, enum pf_input_format *f);
 
 /* Detects the format of path from its name and first bytes. PF_ERR_IO when
  * it cannot be opened. */
-enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
-                               struct pf_error *err);
+PF_API enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
+                                      struct pf_error *err);
 
 /* What the header lines of a SphygmoCor waveform export say about the
  * measurement ("" where they say nothing). */
@@ -197,8 +202,8 @@ struct pf_pwa_header {
  * the second field of a two-field line ("Patient<TAB>P001"), the field
  * below it in the next header line, or else the next field of its line.
  * PF_ERR_IO when path cannot be opened, PF_ERR_PARSE on malformed quoting. */
-enum pf_status pf_pwa_header_read(const char *path, struct pf_pwa_header *h,
-                                  struct pf_error *err);
+PF_API enum pf_status pf_pwa_header_read(const char *path, struct pf_pwa_header *h,
+                                         struct pf_error *err);
 
 /* One measurement (row) of a SphygmoCor summary export. Missing numbers
  * are NaN. */
@@ -231,8 +236,12 @@ struct pf_summary {
 /* Reads a SphygmoCor summary export (tab-separated, one header row, one
  * row per measurement). PF_ERR_PARSE with the line on malformed rows or
  * numbers. The caller frees *out with pf_summary_free. */
-enum pf_status pf_summary_read(const char *path, struct pf_summary **out,
-                               struct pf_error *err);
-void pf_summary_free(struct pf_summary *s); /* NULL is harmless */
+PF_API enum pf_status pf_summary_read(const char *path, struct pf_summary **out,
+                                      struct pf_error *err);
+PF_API void pf_summary_free(struct pf_summary *s); /* NULL is harmless */
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -9,9 +9,11 @@
 
 #include "pulsefit/status.h"
 #include "pulsefit/units.h"
+#include "pulsefit/version.h"
 #include "pulsefit/waveform.h"
 
-#define PF_VERSION "0.1.0"
+/* The version printed, written in reports and man pages: the library's. */
+#define PF_VERSION PF_VERSION_STRING
 
 /* Documented exit codes (docs/cli.md). */
 enum cli_exit {
