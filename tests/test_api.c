@@ -43,6 +43,8 @@ static void test_each_public_header_compiles_alone_in_c_and_cpp(void **state) {
            " cc -std=c11 -Wall -Wextra -Wpedantic -Werror -Iinclude -c -o $d/$b.o $d/$b.c;"
            " c++ -std=c++11 -Wall -Wextra -Werror -Iinclude -c -o $d/$b.oo $d/$b.cpp;"
            " ! grep -q '^PF_API' $h || grep -q 'extern \"C\"' $h || { echo \"$h: no extern C guard\"; exit 1; };"
+           " a=$(grep -n '^PF_API' $h | tail -1 | cut -d: -f1); z=$(grep -n '^}$' $h | tail -1 | cut -d: -f1);"
+           " [ -z \"$a\" ] || [ \"${z:-0}\" -gt \"$a\" ] || { echo \"$h:$a: PF_API after the extern C block\"; exit 1; };"
            " n=$((n+1)); done; echo \"headers: $n\"",
            pf_test_temp_dir());
   int rc = run(cmd, &out);

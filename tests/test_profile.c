@@ -79,13 +79,13 @@ static void check_curve(const struct pf_fit_result *r) {
 static void test_verdict_rules(void **state) {
   (void)state;
   const double one[1][2] = {{0.9, 1.3}}, wide[1][2] = {{0.5, 1.6}}, two[2][2] = {{0.2, 0.4}, {2, 3}};
-  assert_int_equal(pg_verdict(one, 1, 1.1, 0, 0), PF_UC_IDENTIFIED);   /* width 36% */
-  assert_int_equal(pg_verdict(wide, 1, 1.1, 0, 0), PF_UC_UNIDENTIFIED); /* width 100% */
-  assert_int_equal(pg_verdict(one, 1, 1.1, 1, 0), PF_UC_BOUNDED_ABOVE);
-  assert_int_equal(pg_verdict(one, 1, 1.1, 0, 1), PF_UC_BOUNDED_BELOW);
-  assert_int_equal(pg_verdict(one, 1, 1.1, 1, 1), PF_UC_UNIDENTIFIED);
-  assert_int_equal(pg_verdict(two, 2, 0.3, 0, 0), PF_UC_MULTIMODAL);
-  assert_int_equal(pg_verdict(one, 0, 1.1, 0, 0), PF_UC_NOT_ASSESSED);
+  assert_int_equal(pf_pg_verdict(one, 1, 1.1, 0, 0), PF_UC_IDENTIFIED);   /* width 36% */
+  assert_int_equal(pf_pg_verdict(wide, 1, 1.1, 0, 0), PF_UC_UNIDENTIFIED); /* width 100% */
+  assert_int_equal(pf_pg_verdict(one, 1, 1.1, 1, 0), PF_UC_BOUNDED_ABOVE);
+  assert_int_equal(pf_pg_verdict(one, 1, 1.1, 0, 1), PF_UC_BOUNDED_BELOW);
+  assert_int_equal(pf_pg_verdict(one, 1, 1.1, 1, 1), PF_UC_UNIDENTIFIED);
+  assert_int_equal(pf_pg_verdict(two, 2, 0.3, 0, 0), PF_UC_MULTIMODAL);
+  assert_int_equal(pf_pg_verdict(one, 0, 1.1, 0, 0), PF_UC_NOT_ASSESSED);
   assert_string_equal(pf_uc_ident_name(PF_UC_BOUNDED_BELOW), "bounded_below");
   assert_string_equal(pf_uc_ident_name(PF_UC_IDENTIFIED), "identified");
 }

@@ -42,7 +42,7 @@ enum pf_uc_ident {
 };
 
 /* "identified", "bounded_below", ... ("not_assessed" for PF_UC_NOT_ASSESSED). */
-const char *pf_uc_ident_name(enum pf_uc_ident v);
+PF_API const char *pf_uc_ident_name(enum pf_uc_ident v);
 
 /* One measured beat and the site of the parameter file it belongs to. */
 struct pf_fit_data {

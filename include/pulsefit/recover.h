@@ -51,9 +51,6 @@ PF_API enum pf_status pf_recover_run(const struct pf_params *p, int site,
                                      const struct pf_recover_opts *o,
                                      struct pf_recover_result *res, struct pf_error *err);
 
-#ifdef __cplusplus
-}
-#endif
 
 /* The random recovery benchmark (`pulsefit recover --random`): cases of
  * one class drawn at random in the fitter's shape coordinates
@@ -70,11 +67,11 @@ struct pf_recover_random_opts {
 };
 
 /* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit). */
-void pf_recover_random_opts_init(struct pf_recover_random_opts *o);
+PF_API void pf_recover_random_opts_init(struct pf_recover_random_opts *o);
 
 /* "aorta, 2 terms", "radial-like, 3 terms", "joint aorta (1 term) + ...". */
-const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *buf,
-                                  size_t size);
+PF_API const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *buf,
+                                         size_t size);
 
 /* One case of the benchmark: what a table needs, copied out of the fit. */
 struct pf_recover_case {
@@ -100,7 +97,11 @@ struct pf_recover_case {
 /* Draws, synthesises and fits case `index` of the class o. Returns PF_OK
  * with *out set, or an error (memory, bad options). About 2 fits' time.
  * Reentrant: no global state; stack use small (heap for the results). */
-enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, int index,
-                                      struct pf_recover_case *out, struct pf_error *err);
+PF_API enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, int index,
+                                             struct pf_recover_case *out, struct pf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -133,7 +133,7 @@ static void local_set(struct pf_fit_site *site, const struct fp_linear *l) {
   double tol = 1e-9 * (l->hi - l->lo);
   site->u_c_set_touches_lo = site->u_c_profile_lo <= l->lo + tol;
   site->u_c_set_touches_hi = site->u_c_profile_hi >= l->hi - tol;
-  site->u_c_ident = pg_verdict((const double(*)[2])site->u_c_set, 1, l->value,
+  site->u_c_ident = pf_pg_verdict((const double(*)[2])site->u_c_set, 1, l->value,
                                site->u_c_set_touches_lo, site->u_c_set_touches_hi);
 }
 
@@ -153,7 +153,7 @@ enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, cons
     if (l->kind != FL_UC || !l->free) continue;
     struct pg_outcome out;
     struct pf_fit_site *site = &res->site[l->data];
-    enum pf_status st = pg_profile_u_c(&R->fp, k, y, ssr, res->dof, R->opt->seed, site, &out);
+    enum pf_status st = pf_pg_profile_u_c(&R->fp, k, y, ssr, res->dof, R->opt->seed, site, &out);
     if (st != PF_OK) return st;
     struct pf_fit_param *e = linear_entry(R, res, l);
     if (e != NULL) {

@@ -241,7 +241,7 @@ const char *pf_uc_ident_name(enum pf_uc_ident v) {
   return "not_assessed";
 }
 
-enum pf_uc_ident pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
+enum pf_uc_ident pf_pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
                             int touch_hi) {
   if (n <= 0) return PF_UC_NOT_ASSESSED;
   if (n > 1) return PF_UC_MULTIMODAL;
@@ -300,7 +300,7 @@ static void build_set(const struct ppt *pt, int n, double thr, double u_hat,
   s->u_c_set_touches_hi = touch_hi;
   s->u_c_profile_lo = m > 0 ? s->u_c_set[0][0] : NAN;
   s->u_c_profile_hi = m > 0 ? s->u_c_set[m - 1][1] : NAN;
-  s->u_c_ident = pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
+  s->u_c_ident = pf_pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
 }
 
 static double now_s(void) {
@@ -309,7 +309,7 @@ static double now_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-enum pf_status pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
+enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
                               int dof, unsigned long seed, struct pf_fit_site *site,
                               struct pg_outcome *out) {
   double t0 = now_s();

@@ -21,14 +21,14 @@ struct pg_outcome {
  * y0/ssr0 are the fit's optimum; the curve, the set and the verdict go to
  * *site; *out tells whether a better point turned up. fp is left at y0
  * with the parameter free again. Returns PF_ERR_NOMEM or PF_OK. */
-enum pf_status pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
+enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
                               int dof, unsigned long seed, struct pf_fit_site *site,
                               struct pg_outcome *out);
 
 /* The verdict of a set of n ascending intervals set[k] = [lo, hi] of an
  * estimate u_hat within bounds [lo, hi]; touch_lo/touch_hi: the set
  * reaches the lower/upper bound (or where the model stops being real). */
-enum pf_uc_ident pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
+enum pf_uc_ident pf_pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
                             int touch_hi);
 
 #endif

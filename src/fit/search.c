@@ -226,7 +226,7 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
         res->param[i].profile_lo = site->u_c_profile_lo;
         res->param[i].profile_hi = site->u_c_profile_hi;
       }
-    site->u_c_ident = pg_verdict((const double(*)[2])site->u_c_set, site->u_c_n_sets, l->value,
+    site->u_c_ident = pf_pg_verdict((const double(*)[2])site->u_c_set, site->u_c_n_sets, l->value,
                                  site->u_c_set_touches_lo, site->u_c_set_touches_hi);
   }
   free(keep);
