@@ -28,12 +28,13 @@ trap 'rm -rf "$tmp"' EXIT
 # The public headers preprocessed together, PF_API kept as a marker (the
 # guard of export.h predefined so that it does not define PF_API), then cut
 # into declarations at ';': a declaration's function is its first
-# "pf_NAME (".
+# "pf_NAME (" (typedefs skipped).
 for h in include/pulsefit/*.h; do echo "#include \"${h#include/}\""; done >"$tmp/all.c"
 "$CC" -E -P -Iinclude -DPULSEFIT_EXPORT_H -DPF_API=PF_API_MARK "$tmp/all.c" >"$tmp/all.i" 2>"$tmp/cc.log" ||
   { cat "$tmp/cc.log"; exit 1; }
 awk 'BEGIN { RS = ";" } {
        gsub(/\n/, " ")
+       if ($0 ~ /^[ ]*typedef/) next   # function-pointer types name no function
        if (match($0, /pf_[A-Za-z0-9_]+[ ]*\(/)) {
          name = substr($0, RSTART, RLENGTH); sub(/[ ]*\($/, "", name)
          print name, (index($0, "PF_API_MARK") ? "api" : "plain")

@@ -35,6 +35,7 @@
 #include "pulsefit/fit.h"
 #include "pulsefit/status.h"
 #include "pulsefit/waveform.h"
+#include "pulsefit/export.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -64,15 +65,15 @@ struct pf_batch_options {
 };
 
 /* Defaults: no files, automatic resampling, PNG, every core. */
-void pf_batch_options_init(struct pf_batch_options *o);
+PF_API void pf_batch_options_init(struct pf_batch_options *o);
 
 struct pf_batch; /* opaque */
 
 /* Reads and hashes the parameter files and keeps a copy of *o. On success
  * *out is a new handle (pf_batch_free); on failure *out is NULL and err
  * says why (PF_ERR_IO, PF_ERR_PARSE, PF_ERR_INVALID, PF_ERR_NOMEM). */
-enum pf_status pf_batch_create(const struct pf_batch_options *o, struct pf_batch **out,
-                               struct pf_error *err);
+PF_API enum pf_status pf_batch_create(const struct pf_batch_options *o, struct pf_batch **out,
+                                      struct pf_error *err);
 
 /* Adds the recordings (.csv .tsv .txt .hea) in dir (below it with
  * o->recursive, each real folder once) whose name matches o->pattern;
@@ -82,18 +83,18 @@ enum pf_status pf_batch_create(const struct pf_batch_options *o, struct pf_batch
  * o->pair_params_path is given. PF_ERR_INVALID when dir is the output
  * folder, when two files give one id or an id clashes with an output of
  * the batch (summary.csv, summary.json); PF_ERR_IO when dir cannot be read. */
-enum pf_status pf_batch_add_folder(struct pf_batch *b, const char *dir, struct pf_error *err);
+PF_API enum pf_status pf_batch_add_folder(struct pf_batch *b, const char *dir, struct pf_error *err);
 
 /* Adds the rows of a manifest CSV (columns id and aorta and/or radial;
  * paths relative to the manifest's folder and inside it). Errors as
  * pf_batch_add_folder, and PF_ERR_PARSE for a malformed manifest. Call
  * either this or pf_batch_add_folder, once. */
-enum pf_status pf_batch_add_manifest(struct pf_batch *b, const char *path,
-                                     struct pf_error *err);
+PF_API enum pf_status pf_batch_add_manifest(struct pf_batch *b, const char *path,
+                                            struct pf_error *err);
 
 /* Adds a SphygmoCor summary export (patient ids, brachial SBP/DBP) read in
  * pf_batch_prepare. PF_ERR_INVALID after 16 of them. */
-enum pf_status pf_batch_add_summary(struct pf_batch *b, const char *path, struct pf_error *err);
+PF_API enum pf_status pf_batch_add_summary(struct pf_batch *b, const char *path, struct pf_error *err);
 
 /* The kinds of note the batch passes to the caller. */
 enum pf_batch_note_kind {
@@ -105,14 +106,14 @@ enum pf_batch_note_kind {
 typedef void (*pf_batch_note_fn)(void *user, enum pf_batch_note_kind kind, const char *text);
 
 /* Where notes go (default: nowhere). */
-void pf_batch_set_notes(struct pf_batch *b, pf_batch_note_fn fn, void *user);
+PF_API void pf_batch_set_notes(struct pf_batch *b, pf_batch_note_fn fn, void *user);
 
 /* Reads the summary exports (those found, unless skipped, then those
  * added), matches every input to its patient's row, then keeps only the
  * inputs of the shard. An export that cannot be read is a note and is
  * counted; an added one that cannot be opened fails (PF_ERR_IO). Called
  * by pf_batch_run when not called before. */
-enum pf_status pf_batch_prepare(struct pf_batch *b, struct pf_error *err);
+PF_API enum pf_status pf_batch_prepare(struct pf_batch *b, struct pf_error *err);
 
 /* How one input ended. */
 enum pf_batch_outcome {
@@ -144,8 +145,8 @@ typedef void (*pf_batch_progress_fn)(void *user, const struct pf_batch_progress 
  * when the summary was written, whatever the fits gave (see
  * pf_batch_get_counts); PF_ERR_IO when the output folder cannot be made or
  * written, PF_ERR_NOMEM, PF_ERR_INTERNAL when no thread could be started. */
-enum pf_status pf_batch_run(struct pf_batch *b, pf_batch_progress_fn progress, void *user,
-                            const volatile sig_atomic_t *stop, struct pf_error *err);
+PF_API enum pf_status pf_batch_run(struct pf_batch *b, pf_batch_progress_fn progress, void *user,
+                                   const volatile sig_atomic_t *stop, struct pf_error *err);
 
 /* What a batch found and did. */
 struct pf_batch_counts {
@@ -160,9 +161,9 @@ struct pf_batch_counts {
   int interrupted;       /* 1 when *stop ended the run */
 };
 
-void pf_batch_get_counts(const struct pf_batch *b, struct pf_batch_counts *c);
+PF_API void pf_batch_get_counts(const struct pf_batch *b, struct pf_batch_counts *c);
 
-void pf_batch_free(struct pf_batch *b); /* NULL is fine */
+PF_API void pf_batch_free(struct pf_batch *b); /* NULL is fine */
 
 /* Joining outputs. */
 struct pf_batch_merge_options {
@@ -186,9 +187,9 @@ struct pf_batch_merge_result {
  * out/summary.csv and summary.json equal to those of one run apart from
  * time_s. PF_ERR_INVALID / PF_ERR_PARSE for inputs that do not go
  * together, PF_ERR_IO for a write failure (r->writing). */
-enum pf_status pf_batch_merge(const char *const *dirs, int n, const char *out,
-                              const struct pf_batch_merge_options *o,
-                              struct pf_batch_merge_result *r, struct pf_error *err);
+PF_API enum pf_status pf_batch_merge(const char *const *dirs, int n, const char *out,
+                                     const struct pf_batch_merge_options *o,
+                                     struct pf_batch_merge_result *r, struct pf_error *err);
 
 /* The clinical u_c table of a batch output (`pulsefit index`,
  * docs/clinical-index.md): one line per input and site, read from
@@ -202,8 +203,8 @@ enum pf_batch_index_col {
 };
 
 /* The name (CSV header, JSON key) of column c, and whether it is text. */
-const char *pf_batch_index_col_name(enum pf_batch_index_col c);
-int pf_batch_index_col_text(enum pf_batch_index_col c);
+PF_API const char *pf_batch_index_col_name(enum pf_batch_index_col c);
+PF_API int pf_batch_index_col_text(enum pf_batch_index_col c);
 
 /* One line of the table. Strings live until the callback returns. */
 struct pf_batch_index_line {
@@ -220,9 +221,9 @@ typedef enum pf_status (*pf_batch_index_fn)(void *user, const struct pf_batch_in
  * the quality limits lim. *n_rows receives the summary rows read (the
  * patients). Stops at the first status fn returns that is not PF_OK.
  * PF_ERR_IO / PF_ERR_PARSE for a missing or malformed summary. */
-enum pf_status pf_batch_index_read(const char *outdir, const struct pf_uc_limits *lim,
-                                   pf_batch_index_fn fn, void *user, long *n_rows,
-                                   struct pf_error *err);
+PF_API enum pf_status pf_batch_index_read(const char *outdir, const struct pf_uc_limits *lim,
+                                          pf_batch_index_fn fn, void *user, long *n_rows,
+                                          struct pf_error *err);
 
 #ifdef __cplusplus
 }
