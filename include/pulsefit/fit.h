@@ -91,7 +91,7 @@ enum pf_fit_flag {
 
 /* "unconfirmed", "degenerate", "at_bound", "dense_grid", "periods_differ"
  * for one bit; "" for another value. */
-const char *pf_fit_flag_name(unsigned bit);
+PF_API const char *pf_fit_flag_name(unsigned bit);
 
 /* Outcome of a fit. */
 enum pf_fit_status {
