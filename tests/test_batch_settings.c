@@ -33,6 +33,7 @@ static char *settings(const char *out, char sha[128]) {
   *b = '\0';
   char *h = strstr(a, "\"settings_sha256\":"), *e = h ? strchr(h, '\n') : NULL;
   assert_non_null(e);
+  if (h == NULL || e == NULL) return NULL; /* not reached; tells GCC -O1 */
   snprintf(sha, 128, "%.*s", (int)(e - h), h);
   memmove(h, e, strlen(e) + 1);
   char *r = strdup(a);
