@@ -68,7 +68,7 @@ static void test_write_failure_is_refitted_by_resume(void **state) {
   assert_null(strstr(r.err, "up to date"));
   pf_run_free(&r);
   row = read_at(out, "g0/row.csv");
-  assert_non_null(strstr(row, ",ok,"));
+  assert_true(strstr(row, ",ok,") || strstr(row, ",flagged,")); /* converged (issue 12 §4) */
   free(row);
 }
 

@@ -47,7 +47,10 @@ static void test_fit_writes_report_ini_residuals_and_plot(void **state) {
                                "--no-profile", NULL);
   if (r.status != 0) print_error("%s%s\n", r.out, r.err);
   assert_int_equal(r.status, 0);
-  assert_non_null(strstr(r.out, "status: ok"));
+  /* Converged; with 2 starts the optimum may be unconfirmed (issue 12 §4:
+   * then "flagged", with the flags listed). */
+  assert_true(strstr(r.out, "status: ok\n") != NULL ||
+              (strstr(r.out, "status: flagged\n") != NULL && strstr(r.out, "flag: ") != NULL));
   assert_non_null(strstr(r.out, "aorta.u_c"));
   const char *ext[] = {"json", "ini", "residuals.csv", "png"};
   for (int i = 0; i < 4; i++) {
@@ -59,7 +62,10 @@ static void test_fit_writes_report_ini_residuals_and_plot(void **state) {
   snprintf(p, sizeof p, "%s/beat.json", out);
   char *json = pf_test_read_file(p);
   squeeze(json);
-  const char *keys[] = {"\"schema_version\":1", "\"status\":\"ok\"", "\"sha256\"",
+  /* "status" is "ok" or, with flags, "flagged" (issue 12 §4), as printed */
+  assert_true(strstr(json, strstr(r.out, "status: ok\n") ? "\"status\":\"ok\"" : "\"status\":\"flagged\"") != NULL);
+  assert_non_null(strstr(json, "\"flags\":["));
+  const char *keys[] = {"\"schema_version\":1", "\"sha256\"",
                         "\"rmse_mmHg\"", "\"dense_max_dev_mmHg\"", "\"aorta.u_c\"",
                         "\"ci95\"", "\"at_bound\"", "\"correlation\"", "\"start_statistics\"",
                         "\"F.q\"", "\"solitary.b2\""};

@@ -93,6 +93,11 @@ enum pf_fit_flag {
  * for one bit; "" for another value. */
 PF_API const char *pf_fit_flag_name(unsigned bit);
 
+/* The status of a result: "ok" (converged, no flag), "flagged" (converged,
+ * some flag set), "not_converged" or "failed". */
+struct pf_fit_result;
+PF_API const char *pf_fit_result_status(const struct pf_fit_result *r);
+
 /* Outcome of a fit. */
 enum pf_fit_status {
   PF_FIT_OK = 0,            /* converged (incl. NLopt ROUNDOFF_LIMITED) */
@@ -110,7 +115,10 @@ struct pf_fit_param {
                                   * parameter (u_c, P_ref); NaN when not computed */
   double lo, hi;                /* bounds */
   int at_bound;                 /* 1 when within 1e-6 of a bound (relative) */
-  int outside_bounds;           /* 1 when the mapped value left its bounds */
+  int outside_bounds;           /* 1 when the mapped value left its bounds (then reported
+                                 * at the bound, flagged at_bound; wanted holds the value) */
+  int at_cap;                   /* u_c: at the kappa-reality cap (Eq. 24), a bound too */
+  double wanted;                /* outside_bounds: the value the fit wanted, else = value */
   const struct pf_key_info *info; /* key description (units) */
 };
 
@@ -127,6 +135,7 @@ struct pf_fit_site {
   double pp_err_mmhg;           /* fitted - measured pulse pressure */
   double u_c_profile_lo;        /* u_c's 95% set, m/s: its hull (lowest lo, highest hi) */
   double u_c_profile_hi;        /*   (NaN when not computed) */
+  double u_c_cap_m_s;           /* the kappa-reality cap on u_c at the fit (Eq. 24), m/s; 0 = none */
   int u_c_profile_mode;         /* enum pf_fit_profile_mode that made the set */
   int u_c_n_sets;               /* disjoint intervals of the set (0: none computed) */
   double u_c_set[PF_FIT_UC_MAX_SETS][2]; /* [lo, hi] each, m/s, ascending */

@@ -79,8 +79,9 @@ static enum pf_status fill_line(struct index_read *r, const struct batch_row *ro
     if (COLS[c].text) l->txt[c] = pf_batch_row_get(row, key) ? pf_batch_row_get(row, key) : "";
     else st = cell_number(r, row, key, &l->num[c]);
   }
-  int fitted = strcmp(status, "ok") == 0 || strcmp(status, "not_converged") == 0;
-  struct pf_uc_site s = {fitted, strcmp(status, "ok") == 0, l->num[PF_IX_UC], l->num[PF_IX_LO],
+  int converged = strcmp(status, "ok") == 0 || strcmp(status, "flagged") == 0;
+  int fitted = converged || strcmp(status, "not_converged") == 0;
+  struct pf_uc_site s = {fitted, converged, l->num[PF_IX_UC], l->num[PF_IX_LO],
                          l->num[PF_IX_HI], l->num[PF_IX_RMSE], l->num[PF_IX_DENSE]};
   l->flag = pf_uc_flag_site(&s, r->lim, l->reason, sizeof l->reason);
   if (!fitted)

@@ -60,7 +60,7 @@ static int up_to_date(const char *dir, const char *row_path, const char *inputs_
     snprintf(p, sizeof p, "%s/%s", dir, f);
     good = stat(p, &st) == 0 && S_ISREG(st.st_mode);
   }
-  *ok = good && strcmp(status, "ok") == 0;
+  *ok = good && (strcmp(status, "ok") == 0 || strcmp(status, "flagged") == 0);
   pf_batch_row_clear(&row);
   return good;
 }
@@ -131,7 +131,7 @@ static void item_fit(struct item_run *r, struct pf_fit_result *res) {
     return;
   }
   r->have_res = 1;
-  r->status = pf_fit_status_name(res->status);
+  r->status = pf_fit_result_status(res);
   snprintf(r->message, sizeof r->message, "%s", res->message);
 }
 
@@ -182,7 +182,8 @@ static enum pf_batch_outcome run_item(struct pf_batch *b, size_t i, struct pf_fi
     return PF_BATCH_NO_ROW;
   }
   b->row_path[i] = strdup(row_path);
-  return strcmp(r->status, "ok") == 0 ? PF_BATCH_OK : PF_BATCH_FAILED;
+  return strcmp(r->status, "ok") == 0 || strcmp(r->status, "flagged") == 0 ? PF_BATCH_OK
+                                                                            : PF_BATCH_FAILED;
 }
 
 /* Progress after one item (the lock is held). */

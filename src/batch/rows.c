@@ -73,7 +73,7 @@ const char *pf_batch_row_get(const struct batch_row *r, const char *key) {
 }
 
 int pf_batch_text_column(const char *key) {
-  static const char *const text[] = {"id", "patient_id", "files", "status", "message",
+  static const char *const text[] = {"id", "patient_id", "files", "status", "message", "flags",
                                      "summary_match", "stem", "outputs"};
   for (size_t i = 0; i < sizeof text / sizeof *text; i++)
     if (strcmp(key, text[i]) == 0) return 1;
@@ -187,6 +187,15 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK) st = pf_batch_row_put(row, "files", o->files);
   if (st == PF_OK) st = pf_batch_row_put(row, "status", o->status);
   if (st == PF_OK) st = pf_batch_row_put(row, "message", o->message);
+  if (st == PF_OK) { /* why a converged fit is not plain ok, ';'-separated (docs/cli.md) */
+    char flags[160] = "";
+    for (int b = 0; o->res && b < PF_FIT_N_FLAGS; b++)
+      if (o->res->flags & (1u << b)) {
+        size_t len = strlen(flags);
+        snprintf(flags + len, sizeof flags - len, "%s%s", len ? ";" : "", pf_fit_flag_name(1u << b));
+      }
+    st = pf_batch_row_put(row, "flags", flags);
+  }
   if (st == PF_OK) st = pf_batch_row_set_match(row, o->match, &changed);
   if (st == PF_OK) st = pf_batch_row_num(row, "rmse_mmHg", q[0]);
   if (st == PF_OK) st = pf_batch_row_num(row, "dense_max_dev_mmHg", q[1]);

@@ -142,7 +142,7 @@ static int load_input(const struct fit_args *a, struct pf_job_input *in) {
 /* The terminal summary: status, quality, parameters with CIs. */
 static void print_summary(FILE *f, const struct pf_fit_result *res, const char *outdir,
                           const char *stem, enum pf_plot_format plot_fmt) {
-  fprintf(f, "status: %s%s%s\n", pf_fit_status_name(res->status), res->message[0] ? " — " : "",
+  fprintf(f, "status: %s%s%s\n", pf_fit_result_status(res), res->message[0] ? " — " : "",
           res->message);
   for (int d = 0; d < res->n_sites; d++) {
     const struct pf_fit_site *s = &res->site[d];
@@ -164,7 +164,7 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   for (int i = 0; i < res->n_free; i++) {
     const struct pf_fit_param *p = &res->param[i];
     fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %s%s\n", p->qname, p->value, p->stderr_,
-            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: see docs/fitting.md)" : p->at_bound ? "  (at bound)" : "");
+            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (at bound: the fit wanted past it)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
   }
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
   for (int b = 0; b < PF_FIT_N_FLAGS; b++)
@@ -175,8 +175,9 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
     for (int k = 0; k < res->tries; k++) fprintf(f, " %.4g", res->try_rmse_mmhg[k]);
     fprintf(f, " mmHg (the best is reported)\n");
   }
-  fprintf(f, "starts %d (%d at the best optimum), %ld evaluations, %.2f s\n", res->starts,
-          res->starts_at_best, res->evaluations, res->time_s);
+  fprintf(f, "starts %d (%d at the best optimum; optimum confirmed by %d), %ld evaluations, "
+             "%.2f s\n", res->starts, res->starts_at_best, res->optimum_confirmed_by,
+          res->evaluations, res->time_s);
   fprintf(f, "wrote %s/%s.{json,ini,residuals.csv%s}\n", outdir, stem,
           res->status == PF_FIT_FAILED ? "" : plot_fmt == PF_PLOT_SVG ? ",svg" : ",png");
 }

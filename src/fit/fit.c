@@ -311,6 +311,11 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   }
   if (bestr != res) memcpy(res, bestr, sizeof *res);
   pf_fit_result_free(tmp);
+  /* Tries that reached the reported optimum (within 0.5%) confirm it too. */
+  int agree = 0;
+  for (int k = 0; k < tries; k++)
+    agree += isfinite(try_rmse[k]) && try_rmse[k] * try_rmse[k] * fmax(rows, 1) <= 1.005 * best;
+  if (agree > res->optimum_confirmed_by) res->optimum_confirmed_by = agree;
   res->evaluations = evals;
   res->time_s = time_s;
   res->tries = tries;
@@ -318,18 +323,92 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   return s;
 }
 
-/* The flags of a converged fit (docs/cli.md, "Fit status"). */
-static void set_flags(struct pf_fit_result *res, const struct pf_params *start,
-                      const struct pf_fit_data *data, double ratio, int lo_d, int hi_d) {
+const char *pf_fit_result_status(const struct pf_fit_result *r) {
+  switch (r->status) {
+    case PF_FIT_OK: return r->flags ? "flagged" : "ok";
+    case PF_FIT_NOT_CONVERGED: return "not_converged";
+    case PF_FIT_FAILED: return "failed";
+  }
+  return "failed";
+}
+
+/* Values the fit mapped past their bounds (c, gamma, kappa come from the
+ * shape coordinates): reported at the bound, never outside it, with the
+ * fit quality of the reported parameters; *n gets their count, detail
+ * what each wanted. */
+static enum pf_status clamp_outside(struct pf_fit_result *res, const struct pf_fit_data *data,
+                                    int n_data, int dense, int *n) {
+  *n = 0;
+  for (int k = 0; k < res->n_free; k++) {
+    struct pf_fit_param *e = &res->param[k];
+    if (!e->outside_bounds) continue;
+    struct pf_param *q = pf_params_find(&res->fitted, e->qname, NULL);
+    double v = fmin(fmax(e->value, e->lo), e->hi);
+    add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s: the fit wanted %.4g, past its bound [%.4g, %.4g]; "
+             "reported at the bound", e->qname, e->wanted, e->lo, e->hi);
+    e->value = v;
+    e->at_bound = 1;
+    e->ci95_lo = fmin(fmax(e->ci95_lo, e->lo), v);
+    e->ci95_hi = fmax(fmin(e->ci95_hi, e->hi), v);
+    if (q) q->value = v;
+    (*n)++;
+  }
+  return *n ? pf_run_all_quality(res, data, n_data, dense) : PF_OK;
+}
+
+/* The flags of a converged fit (docs/cli.md, "Fit status"): the optimum
+ * confirmed by fewer than PF_FIT_CONFIRM starts or tries, degenerate
+ * parameters (|r| >= 0.99 or a flat direction), parameters at a bound
+ * (the kappa cap on u_c, and values the fit wanted past one), the dense
+ * grid, and a joint fit's beat lengths. */
+#define DEGEN_R 0.99
+#define DENSE_EXCESS_MMHG 1.0
+static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_params *start,
+                                const struct pf_fit_data *data, int n_data, int dense,
+                                double ratio, int lo_d, int hi_d) {
   res->flags = 0;
   res->flag_detail[0] = '\0';
-  if (res->status == PF_FIT_FAILED) return;
+  if (res->status == PF_FIT_FAILED) return PF_OK;
+  int n_out;
+  enum pf_status st = clamp_outside(res, data, n_data, dense, &n_out);
+  if (st != PF_OK) return st;
+  if (res->optimum_confirmed_by < PF_FIT_CONFIRM)
+    add_flag(res, PF_FIT_FLAG_UNCONFIRMED, "the best optimum was reached by %d start%s (%d "
+             "needed)", res->optimum_confirmed_by, res->optimum_confirmed_by == 1 ? "" : "s",
+             PF_FIT_CONFIRM);
+  int p = res->n_free;
+  if (res->degeneracy[0]) add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s", res->degeneracy);
+  for (int i = 0; i < p; i++)
+    for (int j = i + 1; j < p; j++) {
+      double r = res->corr[i * p + j];
+      if (fabs(r) >= DEGEN_R)
+        add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s and %s move together (r = %.3f)",
+                 res->param[i].qname, res->param[j].qname, r);
+    }
+  for (int k = 0; k < p; k++) {
+    const struct pf_fit_param *e = &res->param[k];
+    if (!e->at_bound || e->outside_bounds) continue;
+    if (e->at_cap)
+      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at the kappa-reality cap (Eq. 24)",
+               e->qname, e->value);
+    else
+      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at its bound [%.4g, %.4g]", e->qname,
+               e->value, e->lo, e->hi);
+  }
+  for (int d = 0; d < res->n_sites; d++) {
+    const struct pf_fit_site *s = &res->site[d];
+    if (s->dense_max_dev_mmhg > s->max_abs_residual_mmhg + DENSE_EXCESS_MMHG)
+      add_flag(res, PF_FIT_FLAG_DENSE, "site %s: between the samples the model leaves the data "
+               "by %.2f mmHg, %.2f more than its largest residual", start->site[s->site].name,
+               s->dense_max_dev_mmhg, s->dense_max_dev_mmhg - s->max_abs_residual_mmhg);
+  }
   if (ratio > PERIOD_WARN)
     add_flag(res, PF_FIT_FLAG_PERIODS,
              "the beats differ in length by %.0f%% (site %s %.3g s, site %s %.3g s): a joint "
              "fit assumes one heartbeat", 100 * (ratio - 1), start->site[data[lo_d].site].name,
              data[lo_d].beat->period_s, start->site[data[hi_d].site].name,
              data[hi_d].beat->period_s);
+  return PF_OK;
 }
 
 enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
@@ -339,6 +418,10 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
   int lo_d, hi_d;
   enum pf_status s = check_periods(start, data, n_data, &ratio, &lo_d, &hi_d, err);
   if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
-  if (s == PF_OK) set_flags(res, start, data, ratio, lo_d, hi_d);
+  int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
+  if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
+  if (s == PF_ERR_NOMEM) pf_error_set(err, s, NULL, 0, "out of memory");
+  else if (s != PF_OK && err && !err->msg[0])
+    pf_error_set(err, s, NULL, 0, "the fitted parameters cannot be evaluated");
   return s;
 }

@@ -172,6 +172,10 @@ void pf_run_polish_best(struct run *R, struct start *st, int n_starts, double *y
     }
   }
   *f_best = m > 0 ? c[0].f : INFINITY;
+  /* Candidates from distinct starts that ended within 0.1% of the best
+   * sum of squares: independent confirmations of the optimum. */
+  R->cand_at_best = 0;
+  for (int e = 0; e < m; e++) R->cand_at_best += c[e].f <= (1 + 1e-3) * c[0].f;
   if (m > 0) {
     memcpy(y_best, c[0].y, bytes);
     snprintf(res->local_result, sizeof res->local_result, "%s", st[c[0].start].result);

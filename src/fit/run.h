@@ -41,6 +41,7 @@ struct run {
   long eval_cap;                /* evaluations this stage may spend (--maxeval less earlier stages') */
   int cap_hit;                  /* 1 once the search or polish was refused an evaluation */
   int uncapped;                 /* 1: the report's evaluations, not counted against eval_cap */
+  int cand_at_best;             /* polished candidates (distinct starts) that ended at the best optimum */
 };
 
 /* 1 when the search and polish may not evaluate any more (sets cap_hit). */

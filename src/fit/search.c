@@ -275,6 +275,11 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
     R->uncapped = 1; /* from here on the report, not the search */
     if (f < 1e29 || (R->cap_hit && n_starts > 0))
       f = pf_run_ssr(y, R); /* the problem's state is the best point */
+    /* Confirmations of the optimum: starts whose local run ended within 2%
+     * of its sum of squares, or polished candidates that reached it. */
+    int close = 0;
+    for (int k = 0; k < n_starts; k++) close += st[k].f <= 1.02 * f;
+    res->optimum_confirmed_by = close > R->cand_at_best ? close : R->cand_at_best;
     if (!(f < 1e29) || pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) {
       res->status = PF_FIT_FAILED;
       snprintf(res->message, sizeof res->message, "no feasible point was found");

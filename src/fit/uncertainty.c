@@ -172,6 +172,8 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     double tol = 1e-6 * (fpp->hi - fpp->lo);
     fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
     fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
+    fpp->at_cap = 0;
+    fpp->wanted = fpp->value;
     double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
     fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
     /* The Wald interval, clipped to the bounds (the parameter space). */
@@ -185,6 +187,23 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     for (int j = 0; j < p; j++) {
       double c = st == PF_OK ? cov[k * p + j] / sqrt(cov[k * p + k] * cov[j * p + j]) : NAN;
       res->corr[k * p + j] = degen[k] || degen[j] ? NAN : c;
+    }
+  }
+  /* The kappa-reality cap (Eq. 24) is an upper bound of u_c like its own:
+   * at it u_c is at a bound, and its interval ends there. */
+  for (int k = 0; k < fp->n_lin; k++) {
+    const struct fp_linear *l = &fp->lin[k];
+    if (l->kind != FL_UC || !l->free) continue;
+    double cap = pf_fp_u_c_cap(fp, l->data);
+    res->site[l->data].u_c_cap_m_s = cap;
+    char q[PF_NAME_MAX + 16];
+    snprintf(q, sizeof q, "%s.u_c", fp->p.site[fp->data[l->data].site].name);
+    for (int i = 0; i < p; i++) {
+      struct pf_fit_param *e = &res->param[i];
+      if (strcmp(e->qname, q) != 0 || !(cap < e->hi)) continue;
+      e->at_bound |= e->value >= cap - 1e-6 * (e->hi - e->lo);
+      e->at_cap = e->value >= cap - 1e-6 * (e->hi - e->lo);
+      e->ci95_hi = fmin(e->ci95_hi, cap);
     }
   }
   free(work);

@@ -239,6 +239,7 @@ static enum pf_status add_run(struct pf_json *root, const struct pf_fit_result *
   if (st == PF_OK) st = pf_json_add_number(root, "time_s", res->time_s);
   if (st == PF_OK) st = pf_json_add_number(ss, "starts", res->starts);
   if (st == PF_OK) st = pf_json_add_number(ss, "at_best", res->starts_at_best);
+  if (st == PF_OK) st = pf_json_add_number(ss, "optimum_confirmed_by", res->optimum_confirmed_by);
   if (st == PF_OK) st = pf_json_add_number(ss, "rmse_min_mmHg", res->start_rmse_min);
   if (st == PF_OK) st = pf_json_add_number(ss, "rmse_median_mmHg", res->start_rmse_median);
   if (st == PF_OK) st = pf_json_add_number(ss, "rmse_max_mmHg", res->start_rmse_max);
@@ -269,7 +270,7 @@ enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
   enum pf_status st = pf_json_add_number(root, "schema_version", PF_REPORT_SCHEMA_VERSION);
   if (st == PF_OK) st = pf_json_add_string(root, "tool", "pulsefit");
   if (st == PF_OK) st = pf_json_add_string(root, "tool_version", info->tool_version);
-  if (st == PF_OK) st = pf_json_add_string(root, "status", pf_fit_status_name(res->status));
+  if (st == PF_OK) st = pf_json_add_string(root, "status", pf_fit_result_status(res));
   if (st == PF_OK) st = pf_json_add_string(root, "message", res->message);
   if (st == PF_OK) st = add_inputs(root, info, &res->fitted);
   if (st == PF_OK) st = add_run(root, res, info);
@@ -392,7 +393,7 @@ static enum pf_status fit_plot(struct pf_out *out, const char *path, enum pf_plo
     if (st == PF_OK) site_panels(res, &info->input[i], &c[i], &m[i], s[i], pan + 4 * i);
   }
   char title[160];
-  snprintf(title, sizeof title, "pulsefit fit: %s, RMSE %.3g mmHg", pf_fit_status_name(res->status),
+  snprintf(title, sizeof title, "pulsefit fit: %s, RMSE %.3g mmHg", pf_fit_result_status(res),
            res->n_sites > 0 ? res->site[0].rmse_mmhg : NAN);
   if (st == PF_OK)
     st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, 4 * n, err)
