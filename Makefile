@@ -113,7 +113,7 @@ test: $(BIN) $(SO) $(TEST_BIN)
 # (build/sanitize, or $(BUILD)/sanitize with BUILD=build/NAME, so engineers
 # and CI do not share objects). A sanitizer report exits 99 in the test and
 # in the CLI child, so it always fails a test. -Wno-restrict: GCC 12 gives
-# false -Wrestrict positives on snprintf into struct members when the
+# false -Wrestrict and -Wformat-truncation positives on snprintf when the
 # sanitizers instrument at -O1. fontconfig's process cache is suppressed.
 # PF_TEST_LDFLAGS: test_install links a program against the instrumented
 # library.
@@ -124,7 +124,7 @@ sanitize:
 	LSAN_OPTIONS=suppressions=$(abspath tests/sanitizer/lsan.supp):print_suppressions=0 \
 	PF_TEST_LDFLAGS="-fsanitize=address,undefined" \
 	$(MAKE) BUILD=$(SAN_BUILD) OPT="-O1 -g -fno-omit-frame-pointer" \
-	  EXTRA_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=all -Wno-restrict" \
+	  EXTRA_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=all -Wno-restrict -Wno-format-truncation" \
 	  EXTRA_LDFLAGS="-fsanitize=address,undefined" test
 
 valgrind: $(BIN) $(TEST_BIN)
