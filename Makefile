@@ -10,7 +10,8 @@ CC      ?= gcc
 PKGS    := gsl nlopt inih libcjson plplot nettle libpng
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo libpng-dev pkg-config \
-            python3-scipy python3-numpy nettle-dev valgrind clang libclang-rt-14-dev
+            python3-scipy python3-numpy nettle-dev valgrind clang libclang-rt-14-dev \
+            g++ binutils
 
 OPT     ?= -O2 -g
 WARN    := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wstrict-prototypes \
@@ -236,36 +237,66 @@ bench-batch: $(BIN)
 slurm-selftest: $(BIN)
 	PULSEFIT=$(abspath $(BIN)) scripts/slurm/selftest.sh
 
-# make install [PREFIX=/usr/local] [DESTDIR=]: the binary, libpulsefit.a with
-# the public headers and pulsefit.pc, and the man page generated from the
-# option tables (pulsefit --man). make uninstall removes exactly those.
+# make install [PREFIX=/usr/local] [DESTDIR=]: the binary; libpulsefit.a and
+# libpulsefit.so (with its soname link and the development link) with the
+# public headers and pulsefit.pc; the man pages pulsefit(1), generated from
+# the option tables (pulsefit --man), and pulsefit(3), the API
+# (docs/pulsefit.3); the docs in share/doc/pulsefit. It records the folders
+# it had to create in share/doc/pulsefit/installed-dirs; make uninstall
+# removes every installed file and then those folders (when empty).
 PREFIX  ?= /usr/local
 HEADERS := $(notdir $(wildcard include/pulsefit/*.h))
-INST_FILES := bin/pulsefit lib/libpulsefit.a lib/pkgconfig/pulsefit.pc \
-              share/man/man1/pulsefit.1 $(HEADERS:%=include/pulsefit/%)
+DOCS    := README.md $(filter-out %.in,$(wildcard docs/*.md))
+FIGURES := $(notdir $(wildcard docs/figures/*))
+DOCDIR  := share/doc/pulsefit
+INST_DIRS := . bin lib lib/pkgconfig include include/pulsefit share share/man share/man/man1 \
+             share/man/man3 share/doc $(DOCDIR) $(DOCDIR)/figures
+INST_FILES := bin/pulsefit lib/libpulsefit.a lib/$(notdir $(SO)) lib/$(SONAME) lib/libpulsefit.so \
+              lib/pkgconfig/pulsefit.pc share/man/man1/pulsefit.1 share/man/man3/pulsefit.3 \
+              $(HEADERS:%=include/pulsefit/%) $(addprefix $(DOCDIR)/,$(notdir $(DOCS))) \
+              $(FIGURES:%=$(DOCDIR)/figures/%) $(DOCDIR)/installed-dirs
 
 $(BUILD)/pulsefit.1: $(BIN)
 	$(BIN) --man > $@.tmp && mv $@.tmp $@
 
-# pulsefit.pc names PREFIX, so it is written at install time.
+# pulsefit.pc names PREFIX, so it is written at install time. The libraries
+# libpulsefit itself links are private: a shared link needs only -lpulsefit,
+# a static one (pkg-config --static) gets them all.
 PC_LINES := 'prefix=$(PREFIX)' 'libdir=$${prefix}/lib' 'includedir=$${prefix}/include' \
   '' 'Name: pulsefit' 'Description: quasi-lumped arterial pulse model and fitter' \
-  'Version: $(VERSION)' 'Requires: $(PKGS)' 'Cflags: -I$${includedir}' \
-  'Libs: -L$${libdir} -lpulsefit -lcsv -lm -lpthread'
+  'Version: $(VERSION)' 'Requires.private: $(PKGS)' 'Cflags: -I$${includedir}' \
+  'Libs: -L$${libdir} -lpulsefit' 'Libs.private: -lcsv -lm -lpthread'
 
-install: $(BIN) $(LIB) $(BUILD)/pulsefit.1
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/pkgconfig \
-	  $(DESTDIR)$(PREFIX)/include/pulsefit $(DESTDIR)$(PREFIX)/share/man/man1
+install: $(BIN) $(LIB) $(SO) $(BUILD)/pulsefit.1
+	@d='$(DESTDIR)$(PREFIX)'; new=; \
+	for x in $(INST_DIRS); do [ -d "$$d/$$x" ] || new="$$new $$x"; done; \
+	install -d $(addprefix $(DESTDIR)$(PREFIX)/,$(INST_DIRS)); \
+	for x in $$new; do echo "$$x"; done > "$$d/$(DOCDIR)/installed-dirs.new"; \
+	if [ -f "$$d/$(DOCDIR)/installed-dirs" ]; then \
+	  cat "$$d/$(DOCDIR)/installed-dirs" >> "$$d/$(DOCDIR)/installed-dirs.new"; fi; \
+	sort -u "$$d/$(DOCDIR)/installed-dirs.new" > "$$d/$(DOCDIR)/installed-dirs"; \
+	rm -f "$$d/$(DOCDIR)/installed-dirs.new"
 	install -m 755 $(BIN) $(DESTDIR)$(PREFIX)/bin/pulsefit
 	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/libpulsefit.a
+	install -m 755 $(SO) $(DESTDIR)$(PREFIX)/lib/$(notdir $(SO))
+	ln -sf $(notdir $(SO)) $(DESTDIR)$(PREFIX)/lib/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(PREFIX)/lib/libpulsefit.so
 	printf '%s\n' $(PC_LINES) > $(DESTDIR)$(PREFIX)/lib/pkgconfig/pulsefit.pc
 	chmod 644 $(DESTDIR)$(PREFIX)/lib/pkgconfig/pulsefit.pc
 	install -m 644 $(BUILD)/pulsefit.1 $(DESTDIR)$(PREFIX)/share/man/man1/pulsefit.1
+	sed 's/@VERSION@/$(VERSION)/' docs/pulsefit.3 > $(DESTDIR)$(PREFIX)/share/man/man3/pulsefit.3
+	chmod 644 $(DESTDIR)$(PREFIX)/share/man/man3/pulsefit.3
 	install -m 644 include/pulsefit/*.h $(DESTDIR)$(PREFIX)/include/pulsefit/
+	install -m 644 $(DOCS) $(DESTDIR)$(PREFIX)/$(DOCDIR)/
+	install -m 644 $(addprefix docs/figures/,$(FIGURES)) $(DESTDIR)$(PREFIX)/$(DOCDIR)/figures/
 
+# The recorded folders, deepest first, each only when empty.
 uninstall:
-	rm -f $(INST_FILES:%=$(DESTDIR)$(PREFIX)/%)
-	-rmdir $(DESTDIR)$(PREFIX)/include/pulsefit 2>/dev/null
+	@d='$(DESTDIR)$(PREFIX)'; dirs=; \
+	[ -f "$$d/$(DOCDIR)/installed-dirs" ] && dirs=$$(sort -r "$$d/$(DOCDIR)/installed-dirs"); \
+	rm -f $(INST_FILES:%=$(DESTDIR)$(PREFIX)/%); \
+	for x in $$dirs; do [ "$$x" = . ] && x=; rmdir "$$d/$$x" 2>/dev/null || true; done; \
+	for x in $(DOCDIR)/figures $(DOCDIR) include/pulsefit; do rmdir "$$d/$$x" 2>/dev/null || true; done
 
 # Installs only the Debian packages that are missing (apt-get update first).
 deps:

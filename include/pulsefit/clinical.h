@@ -3,6 +3,9 @@
  * limits, and the cohort statistics of u_c (quantiles, median, IQR). u_c is
  * the mean axial velocity constant of the Oseen-type convection of
  * vorticity, Eq. (9), that enters P_c = rho_b u_c u of Eq. (21). */
+/* Contract: plain computations on the caller's values: no allocation, no
+ * global state (reentrant), small stack, nothing resampled.
+ * pf_uc_stats_compute reorders the caller's array. */
 #ifndef PULSEFIT_CLINICAL_H
 #define PULSEFIT_CLINICAL_H
 

@@ -3,6 +3,16 @@
  * standard errors, confidence intervals, correlations, a profile-likelihood
  * interval for u_c, start statistics and the dense-grid check against the
  * aliasing trap (model-notes §4). docs/fitting.md explains the method. */
+/* Contract: the caller owns start, data and res; pf_fit_run reads start and
+ * the beats and writes res, which it does not allocate (pf_fit_result_alloc,
+ * 108 KB: keep it on the heap, never copy it by value). pf_fit_run does not
+ * resample: it fits every sample of each beat as given, so a 1 kHz beat
+ * costs eight times a 125 Hz one; resample first with pf_beat_resample (the
+ * CLI and pf_batch_run do, to their --resample rate). Threads: reentrant,
+ * no global state; fits on distinct results may run in parallel. Stack: a
+ * fit keeps its work arrays on the stack; a thread running it needs
+ * PF_FIT_STACK_BYTES (measured: 3- and 8-term fits ran with a 256 KiB
+ * stack, ulimit -s; glibc's default 8 MiB thread stack is enough). */
 #ifndef PULSEFIT_FIT_H
 #define PULSEFIT_FIT_H
 
@@ -17,6 +27,7 @@
 extern "C" {
 #endif
 
+#define PF_FIT_STACK_BYTES (1u << 20) /* stack a thread running pf_fit_run needs */
 #define PF_FIT_MAX_FREE 96      /* free parameters of one fit */
 #define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
 #define PF_FIT_DENSE_MIN 8      /* dense grid at least 8x the data rate */

@@ -3,6 +3,10 @@
  * HR, dicrotic notch, ejection duration, the inflection points P1 and P2,
  * AP = P2 - P1, AIx = AP/PP and AIx@75. An index that cannot be found is
  * NaN with a reason; it is never made up. docs/formats.md defines each. */
+/* Contract: pf_indices_compute reads the beat and fills the caller's
+ * struct pf_indices (no allocation); pf_index_info returns the library's
+ * const table. It does not resample: it evaluates the beat's interpolant
+ * (PCHIP) where it needs values between samples. Reentrant. Stack: small. */
 #ifndef PULSEFIT_INDICES_H
 #define PULSEFIT_INDICES_H
 

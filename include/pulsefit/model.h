@@ -4,6 +4,11 @@
  * profiles (Eqs. 35, 37, 38) and the evaluation core that gives pressure
  * (Eq. 21), flow (Eq. 60), radius (Eq. 57) and wall shear stress (Eq. 61).
  * Everything is SI; docs/model.md maps each equation to its function. */
+/* Contract: struct pf_model is a plain value filled by pf_model_init (no
+ * allocation, nothing to free; 4 KB); pf_model_eval reads it (const) and
+ * writes only the caller's output arrays, so one model may be evaluated
+ * from several threads at once. No function resamples: the model is
+ * evaluated at the caller's times. Stack: small. */
 #ifndef PULSEFIT_MODEL_H
 #define PULSEFIT_MODEL_H
 

@@ -2,6 +2,10 @@
  * sites, one shared solitary pulse P_s (Eq. 59) and the flow terms of the
  * eigen-expansion (Eq. 60). Values are SI; each may be marked free for a fit
  * with bounds. The INI file format is documented in docs/formats.md. */
+/* Contract: struct pf_params is a plain value (15 KB: keep it static or
+ * on the heap, pass it by pointer); the readers fill the caller's struct
+ * and allocate nothing. pf_params_find returns a pointer into p. pf_params_keys
+ * returns the library's const tables. Reentrant (inih is). Stack: small. */
 #ifndef PULSEFIT_PARAMS_H
 #define PULSEFIT_PARAMS_H
 

@@ -1,6 +1,11 @@
 /* recover.h: the built-in recovery study: synthetic beats from known
  * parameters with seeded noise, fitted from perturbed starts, summarised
  * per parameter as bias, RMSE and 95% CI coverage. */
+/* Contract: pf_recover_run and pf_recover_random_case fill the caller's
+ * result structs and free what they allocate; each runs pf_fit_run, so the
+ * calling thread needs PF_FIT_STACK_BYTES of stack (fit.h). The synthetic
+ * beats are fitted at their own rate (no resampling). Reentrant, seeded:
+ * the same options give the same result. */
 #ifndef PULSEFIT_RECOVER_H
 #define PULSEFIT_RECOVER_H
 

@@ -1,5 +1,9 @@
 /* synth.h: synthetic beats from the forward model with seeded Gaussian
  * noise, for recovery studies (pulsefit synth / pulsefit recover). */
+/* Contract: pf_synth_beat allocates *out (the caller frees it with
+ * pf_beat_free); the noise comes from its own seeded generator (no global
+ * state), so the same seed gives the same beat in any thread. Stack:
+ * small. */
 #ifndef PULSEFIT_SYNTH_H
 #define PULSEFIT_SYNTH_H
 

@@ -1,5 +1,7 @@
 /* units.h: physical dimensions, the unit names accepted in parameter files
  * and on the command line, and their conversion to SI. */
+/* Contract: the tables are the library's, const (never freed); every
+ * function is reentrant. */
 #ifndef PULSEFIT_UNITS_H
 #define PULSEFIT_UNITS_H
 

@@ -3,6 +3,8 @@
  * differ when libpulsefit.so was upgraded under it). Semantic versioning;
  * while MAJOR is 0 the ABI may change with MINOR, and the soname of
  * libpulsefit.so follows it (libpulsefit.so.0.MINOR). */
+/* Contract: pf_version returns a static string (never freed); both
+ * functions are reentrant. */
 #ifndef PULSEFIT_VERSION_H
 #define PULSEFIT_VERSION_H
 

@@ -3,6 +3,14 @@
  * validating them, and turning each into one representative beat: uniform
  * time from 0 s at the pulse foot, pressure in mmHg. Also the interpolant of
  * a beat and its resampling. The indices of a beat are in indices.h. */
+/* Contract: the readers allocate their results (*out), which the caller
+ * frees with pf_recording_free / pf_beat_free / pf_summary_free; a NULL
+ * *out is harmless to free. Resampling: pf_recording_read resamples a
+ * recording with small timing jitter to a uniform grid (and says so in the
+ * report, PF_WARN_RESAMPLED); pf_beat_from_recording samples the averaged
+ * beat on the recording's own grid; only pf_beat_resample changes the
+ * rate. Threads: reentrant, no global state (the readers use libcsv and
+ * their own state). Stack: small. */
 #ifndef PULSEFIT_WAVEFORM_H
 #define PULSEFIT_WAVEFORM_H
 

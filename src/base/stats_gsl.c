@@ -1,11 +1,16 @@
-/* stats_gsl.c: the GSL statistics adapter, the one median and quantile
- * definition of util.h (type 7). */
+/* stats_gsl.c: the base layer's GSL adapter: the one median and quantile
+ * definition of util.h (type 7, GSL statistics) and pf_init (status.h),
+ * which turns GSL's aborting error handler off. */
 #include <math.h>
 #include <stdlib.h>
 
+#include <gsl/gsl_errno.h>
 #include <gsl/gsl_statistics_double.h>
 
 #include "base/util.h"
+#include "pulsefit/status.h"
+
+void pf_init(void) { gsl_set_error_handler_off(); }
 
 double pf_quantile_sorted_type7(const double *x, size_t n, double p) {
   if (n == 0) return NAN;

@@ -3,7 +3,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#include <gsl/gsl_errno.h>
 
 #include "cli.h"
 #include "man.h"
@@ -30,7 +29,7 @@ static void print_help(FILE *f) {
 }
 
 int main(int argc, char **argv) {
-  gsl_set_error_handler_off(); /* the library checks every GSL status */
+  pf_init(); /* GSL's aborting error handler off: the library checks every status */
   if (argc < 2) {
     print_help(stderr);
     return CLI_EXIT_USAGE;
