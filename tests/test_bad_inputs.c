@@ -174,6 +174,44 @@ static void test_each_catalogue_file_fails_cleanly_or_reads(void **state) {
 /* Writes a generated case to a temporary file; returns its path. */
 static const char *generated(const char *text) { return pf_test_write_temp(text, ".csv"); }
 
+/* Issue 15: a flat line longer than a beat (3.2 s) has no beats: exit 3,
+ * saying it is flat (docs/cli.md: a flat beat of up to 3 s is fitted and
+ * reported unfittable, exit 4). */
+static void test_a_long_flat_line_is_exit_3_and_a_short_one_exit_4(void **state) {
+  (void)state;
+  char text[16384] = "time_s,pressure_mmHg\n";
+  size_t k = strlen(text);
+  for (int i = 0; i < 410; i++) k += (size_t)snprintf(text + k, sizeof text - k, "%.6f,80\n", i / 128.0);
+  struct bad_case c = {generated(text), INSPECT, 3, "a flat line: 3.2 s of recording within 0.00 mmHg, no beats"};
+  check_case(&c);
+  struct bad_case f = {c.file, FIT, 3, "a flat line: 3.2 s"};
+  check_case(&f);
+  k = strlen("time_s,pressure_mmHg\n");
+  text[k] = '\0';
+  for (int i = 0; i < 128; i++) k += (size_t)snprintf(text + k, sizeof text - k, "%.6f,80\n", i / 128.0);
+  const char *one = generated(text);
+  struct pf_run r = pf_run_cli("fit", one, "--params", "fits/aorta.ini", "-o", pf_test_temp_dir(),
+                               "--profile", "off", NULL);
+  assert_int_equal(r.status, 4);
+  pf_run_free(&r);
+}
+
+/* Issue 15: a CSV given as a pipe (`<(cat f.csv)`) is read once. */
+static void test_a_piped_csv_is_read_once(void **state) {
+  (void)state;
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "cat datasets/pwdb_subj0244_aortic_root.csv | %s inspect /dev/stdin",
+           getenv("PULSEFIT") ? getenv("PULSEFIT") : "build/pulsefit");
+  FILE *p = popen(cmd, "r");
+  assert_non_null(p);
+  char out[8192];
+  size_t n = fread(out, 1, sizeof out - 1, p);
+  out[n] = '\0';
+  assert_int_equal(pclose(p), 0);
+  assert_non_null(strstr(out, "format         csv"));
+  assert_non_null(strstr(out, "SBP"));
+}
+
 static void test_a_million_character_line_is_one_clear_error(void **state) {
   (void)state;
   size_t n = 1000000;
@@ -343,6 +381,8 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_each_catalogue_file_fails_cleanly_or_reads),
       cmocka_unit_test(test_a_million_character_line_is_one_clear_error),
+      cmocka_unit_test(test_a_long_flat_line_is_exit_3_and_a_short_one_exit_4),
+      cmocka_unit_test(test_a_piped_csv_is_read_once),
       cmocka_unit_test(test_a_million_columns_is_one_clear_error),
       cmocka_unit_test(test_a_2_gb_file_is_refused_with_bounded_memory),
       cmocka_unit_test(test_a_wfdb_data_file_that_is_a_device_is_refused),

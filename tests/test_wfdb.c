@@ -283,6 +283,100 @@ static void test_fifo_is_refused_without_opening(void **state) {
   pf_run_free(&r);
 }
 
+/* A header naming a data file outside its folder is read on its own, and
+ * refused inside a batch folder like a manifest's ../ (issue 15). */
+static void test_a_header_pointing_outside_is_refused_in_a_batch(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *out = pf_test_temp_dir();
+  char sub[512], hea[600], dat[600];
+  snprintf(sub, sizeof sub, "%s/study", dir);
+  assert_int_equal(mkdir(sub, 0700), 0);
+  snprintf(dat, sizeof dat, "%s/outside.dat", dir);
+  FILE *f = fopen(dat, "wb");
+  assert_non_null(f);
+  for (int i = 0; i < 1000; i++) { /* 8 s of a 1 Hz pulse at 125 Hz */
+    double t = i / 125.0, u = fmod(t, 1.0);
+    int v = (int)(20 * (80 + 40 * exp(-0.5 * pow((u - 0.15) / 0.05, 2)) + 15 * exp(-u / 0.5)));
+    fputc(v & 0xff, f);
+    fputc((v >> 8) & 0xff, f);
+  }
+  fclose(f);
+  snprintf(hea, sizeof hea, "%s/r.hea", sub);
+  f = fopen(hea, "w");
+  assert_non_null(f);
+  fputs("r 1 125 1000\n../outside.dat 16 20/mmHg 16 0 0 0 0 ABP\n", f);
+  fclose(f);
+  struct pf_run r = pf_run_cli("inspect", hea, NULL);
+  assert_int_equal(r.status, 0);
+  pf_run_free(&r);
+  r = pf_run_cli("batch", sub, "--params", "fits/aorta.ini", "-o", out, "--profile", "off", NULL);
+  assert_int_equal(r.status, 4);
+  assert_non_null(strstr(r.err, "data file '../outside.dat' is outside the header's folder: "
+                                "refused in a batch folder"));
+  pf_run_free(&r);
+}
+
+/* fit takes what inspect takes (issue 14 §3; batch shares the option list): a record name
+ * without .hea, --signal NUMBER, --from/--to in hh:mm:ss, on the master
+ * header of a multi-segment record. */
+static void test_fit_takes_record_names_numbers_and_times(void **state) {
+  (void)state;
+  char m[1024];
+  snprintf(m, sizeof m, "%s/datasets/raw/physionet-mimicdb/041s", pf_test_shared_dir());
+  char hea[1100];
+  snprintf(hea, sizeof hea, "%s.hea", m);
+  if (!pf_test_exists(hea)) skip();
+  const char *out = pf_test_temp_dir();
+  struct pf_run r = pf_run_cli("fit", m, "--params", "fits/aorta.ini", "-o", out, "--signal", "3",
+                               "--from", "0:02", "--to", "00:00:10", "--profile", "off", NULL);
+  if (r.status != 0) print_error("%s", r.err);
+  assert_int_equal(r.status, 0);
+  pf_run_free(&r);
+  char rep[1200];
+  snprintf(rep, sizeof rep, "%s/041s.json", out);
+  char *j = pf_test_read_file(rep);
+  assert_non_null(j);
+  /* 8 s of the 16 s (24 beats in all): 12 beats */
+  assert_non_null(strstr(j, "\"beats_found\":\t12,"));
+  free(j);
+  r = pf_run_cli("fit", m, "--params", "fits/aorta.ini", "-o", out, "--from", "1:70", NULL);
+  assert_int_equal(r.status, 2);
+  assert_non_null(strstr(r.err, "--from needs a time >= 0 (seconds or hh:mm:ss), got '1:70'"));
+  pf_run_free(&r);
+}
+
+/* The hash of a WFDB input covers its .dat files: a changed sample
+ * changes it (batch --resume refits; issue 14 §3). */
+static void test_a_changed_dat_changes_the_input_hash(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir();
+  char hea[512], dat[512];
+  snprintf(hea, sizeof hea, "%s/h.hea", dir);
+  snprintf(dat, sizeof dat, "%s/h.dat", dir);
+  FILE *f = fopen(hea, "w");
+  assert_non_null(f);
+  fputs("h 1 125 100\nh.dat 16 20/mmHg 16 0 0 0 0 ABP\n", f);
+  fclose(f);
+  f = fopen(dat, "wb");
+  assert_non_null(f);
+  for (int i = 0; i < 200; i++) fputc(i % 7, f);
+  fclose(f);
+  char a[65], b[65], c[65];
+  struct pf_error err = {0};
+  assert_int_equal(pf_recording_sha256(hea, a, &err), PF_OK);
+  assert_int_equal(pf_recording_sha256(dir, b, &err) == PF_OK, 0); /* a folder is no record */
+  snprintf(hea, sizeof hea, "%s/h", dir); /* the record name gives the same hash */
+  assert_int_equal(pf_recording_sha256(hea, b, &err), PF_OK);
+  assert_string_equal(a, b);
+  f = fopen(dat, "r+b");
+  assert_non_null(f);
+  fseek(f, 100, SEEK_SET);
+  fputc(99, f);
+  fclose(f);
+  assert_int_equal(pf_recording_sha256(hea, c, &err), PF_OK);
+  assert_string_not_equal(a, c);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_every_binformats_format_equals_rdsamp),
@@ -292,6 +386,9 @@ int main(void) {
       cmocka_unit_test(test_bad_header_fields_are_named),
       cmocka_unit_test(test_long_lines_and_long_names),
       cmocka_unit_test(test_fifo_is_refused_without_opening),
+      cmocka_unit_test(test_a_header_pointing_outside_is_refused_in_a_batch),
+      cmocka_unit_test(test_fit_takes_record_names_numbers_and_times),
+      cmocka_unit_test(test_a_changed_dat_changes_the_input_hash),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

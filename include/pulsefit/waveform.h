@@ -48,6 +48,9 @@ struct pf_read_opts {
   const char *pressure_col; /* CSV pressure column: name or number; NULL = detect */
   double from_s;            /* window start, s from the start of the record (0) */
   double to_s;              /* window end, s; <= 0 means the end of the record */
+  int same_folder;          /* 1: a WFDB header may name data files only in
+                               its own folder (pulsefit batch sets it, as
+                               it refuses a manifest's ../) */
   double jitter_tol;        /* largest |dt - median dt| / median dt that is
                                resampled; beyond it the file is rejected.
                                0 = default PF_JITTER_TOL_DEFAULT */
@@ -194,6 +197,13 @@ PF_API int pf_input_format_parse(const char *name, enum pf_input_format *f);
  * it cannot be opened. */
 PF_API enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
                                       struct pf_error *err);
+
+/* SHA-256 (64 hex digits) of what the recording at path is read from: the
+ * file itself, or for a WFDB record (X, X.hea, X.dat) its header and every
+ * data file it names, with a multi-segment record's master and segment
+ * headers (an absent segment file counts as absent), so a changed .dat
+ * changes the hash. PF_ERR_IO when a file cannot be read. */
+enum pf_status pf_recording_sha256(const char *path, char hex[65], struct pf_error *err);
 
 /* What the header lines of a SphygmoCor waveform export say about the
  * measurement ("" where they say nothing). */

@@ -37,8 +37,11 @@
   X(INPUT_FORMAT, "input-format", "FMT", "input format: " CLI_INPUT_FORMATS " (default auto)",     \
     "format")                                                                                     \
   X(FORMAT, "format", "FMT", "old name of --input-format (goes in the next version)", NULL)       \
-  X(SIGNAL, "signal", "NAME", "signal to use (WFDB name, or SphygmoCor radial|aortic|...-avg)",    \
-    "signal")                                                                                     \
+  X(SIGNAL, "signal", "NAME", "signal to use (WFDB name or 0-based number, or SphygmoCor "        \
+    "radial-avg|aortic-avg)", "signal")                                                           \
+  X(FROM, "from", "TIME", "start of the window from the record start: seconds or hh:mm:ss",      \
+    "from_s")                                                                                     \
+  X(TO, "to", "TIME", "end of the window: seconds or hh:mm:ss", "to_s")                          \
   X(RATE, "rate", "HZ", "sampling rate of a one-column CSV", "rate_hz")                           \
   X(PLOT_FORMAT, "plot-format", "png|svg", "format of the plots (default png)", "plot_format")
 

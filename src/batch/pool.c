@@ -33,7 +33,7 @@ static enum pf_status hash_inputs(const struct batch_item *it, char *buf, size_t
   buf[0] = '\0';
   for (int k = 0; k < it->n; k++) {
     char h[PF_SHA256_HEX];
-    enum pf_status st = pf_sha256_file(it->path[k], h, err);
+    enum pf_status st = pf_recording_sha256(it->path[k], h, err); /* WFDB: .dat too */
     if (st != PF_OK) return st;
     size_t len = strlen(buf);
     snprintf(buf + len, size - len, "%s%s", k ? ";" : "", h);

@@ -27,6 +27,7 @@ void pf_batch_options_init(struct pf_batch_options *o) {
   *o = (struct pf_batch_options){0};
   pf_fit_options_init(&o->fit);
   pf_read_opts_init(&o->read);
+  o->read.same_folder = 1; /* a WFDB header in the study folder names files beside it */
   o->resample_hz = -1;
   o->tool_version = "unknown";
 }

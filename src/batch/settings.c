@@ -47,6 +47,8 @@ static struct value setting_value(const struct pf_batch_options *a, enum setting
     case S_INPUT_FORMAT: return text(pf_input_format_name(a->read.format));
     case S_FORMAT: return (struct value){V_NONE, 0, NULL}; /* alias of --input-format */
     case S_SIGNAL: return text(a->read.signal);
+    case S_FROM: return num(a->read.from_s);
+    case S_TO: return num(a->read.to_s);
     case S_RATE: return num(a->read.rate_hz);
     case S_PLOT_FORMAT: return text(a->plot_svg ? "svg" : "png");
     case S_LOCAL_MAXEVAL: return num(o->local_maxeval);

@@ -332,6 +332,33 @@ int cli_parse_quantity(const char *text, enum pf_dim dim,
   return 0;
 }
 
+int cli_parse_record_time(const char *text, double *out) {
+  if (strchr(text, ':') == NULL)
+    return cli_parse_quantity(text, PF_DIM_TIME, "s", out) != 0 || !(*out >= 0) ? -1 : 0;
+  double t = 0;
+  int fields = 0;
+  const char *s = text;
+  for (;;) {
+    char *end = NULL;
+    if (!(*s >= '0' && *s <= '9')) return -1;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s || errno == ERANGE || !isfinite(v) || v < 0) return -1;
+    fields++;
+    if (*end == ':') {
+      if (v != floor(v) || fields >= 3 || (fields > 1 && v >= 60)) return -1;
+      t = 60 * (t + v);
+      s = end + 1;
+      continue;
+    }
+    if (*end != '\0' || v >= 60) return -1; /* seconds after a colon: below 60 */
+    t += v;
+    break;
+  }
+  *out = t;
+  return 0;
+}
+
 int cli_parse_count(const char *text, long *out) {
   char *end = NULL;
   errno = 0;

@@ -131,6 +131,11 @@ void cli_warn_renamed(const struct cli_command *cmd, const char *old, const char
 int cli_parse_quantity(const char *text, enum pf_dim dim,
                        const char *default_unit, double *out);
 
+/* Parses a time from the start of a record: seconds with an optional unit
+ * ("90", "1.5 min", "500 ms") or WFDB's [[hh:]mm:]ss[.sss] ("1:30",
+ * "01:02:03.5"). Returns 0 and *out >= 0 s on success. */
+int cli_parse_record_time(const char *text, double *out);
+
 /* Parses a whole non-negative integer. Returns 0 on success. */
 int cli_parse_count(const char *text, long *out);
 

@@ -18,13 +18,13 @@ static const struct cli_opt inspect_opts[] = {
     {IO_FORMAT, "format", 0, "table|json", "output format: a table (default) or json"},
     {IO_INPUT_FORMAT, "input-format", 0, "FMT", "input format: " CLI_INPUT_FORMATS
                                                 " (default auto)"},
-    {IO_SIGNAL, "signal", 0, "NAME", "WFDB signal (ABP) or SphygmoCor radial|aortic|"
+    {IO_SIGNAL, "signal", 0, "NAME", "WFDB signal by name (ABP) or 0-based number, or SphygmoCor radial|aortic|"
                           "radial-avg|aortic-avg"},
     {IO_RATE, "rate", 0, "HZ", "sampling rate of a file without a time column"},
     {IO_TIME_COL, "time-col", 0, "COL", "CSV time column, by name or 1-based number"},
     {IO_PRESSURE_COL, "pressure-col", 0, "COL", "CSV pressure column, by name or number"},
-    {IO_FROM, "from", 0, "S", "start of the window, s from the record start"},
-    {IO_TO, "to", 0, "S", "end of the window, s"},
+    {IO_FROM, "from", 0, "TIME", "start of the window from the record start: seconds or hh:mm:ss"},
+    {IO_TO, "to", 0, "TIME", "end of the window: seconds or hh:mm:ss"},
     {IO_BEAT_OUT, "beat-out", 0, "FILE.csv", "write the representative beat (time_s,pressure_mmHg)"},
 {IO_QUIET, "quiet", 'q', NULL, "nothing on stderr but errors (always so here: the report lists the warnings)"},
     CLI_OPT_END};
@@ -52,8 +52,9 @@ struct inspect_args {
 
 /* Parses a time option ("2", "500ms") into *out seconds. */
 static int time_opt(const char *name, const char *arg, double *out) {
-  if (cli_parse_quantity(arg, PF_DIM_TIME, "s", out) != 0 || *out < 0)
-    return cli_usage_error(&cmd_inspect, "--%s needs a time >= 0, got '%s'", name, arg);
+  if (cli_parse_record_time(arg, out) != 0)
+    return cli_usage_error(&cmd_inspect, "--%s needs a time >= 0 (seconds or hh:mm:ss), got "
+                           "'%s'", name, arg);
   return 0;
 }
 

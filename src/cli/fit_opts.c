@@ -42,6 +42,14 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
       return 0;
     case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
     case CLI_FIT_SIGNAL: t->ro->signal = arg; return 0;
+    case CLI_FIT_FROM:
+    case CLI_FIT_TO:
+      if (cli_parse_record_time(arg, id == CLI_FIT_FROM ? &t->ro->from_s : &t->ro->to_s) != 0)
+        return cli_usage_error(cmd, "--%s needs a time >= 0 (seconds or hh:mm:ss), got '%s'",
+                               id == CLI_FIT_FROM ? "from" : "to", arg);
+      if (t->ro->to_s > 0 && t->ro->to_s <= t->ro->from_s)
+        return cli_usage_error(cmd, "--to must be after --from");
+      return 0;
     case CLI_FIT_FORMAT:
       cli_warn_renamed(cmd, "--format", "--input-format");
       return cli_input_format(cmd, arg, &t->ro->format);

@@ -17,6 +17,7 @@
 #define SLOPE_FRACTION 0.40 /* an upstroke has dP/dt above 40 % of the 98th pct */
 #define SINGLE_MAX_S 3.0    /* a recording without beats up to 3 s is one beat */
 #define MIN_BEAT_S 0.20     /* fewer samples than this is not a beat */
+#define FLAT_PP_MMHG 2.0         /* a range below 2 mmHg is a flat line (as in the fit) */
 #define DICROTIC_RISE_S 0.30    /* an upstroke's rise is measured over 300 ms */
 #define DICROTIC_WINDOW_S 2.0    /* ... against the upstrokes within +-2 s */
 #define DICROTIC_RISE_FRAC 0.5   /* a beat rises by >= 50 % of the largest rise */
@@ -381,10 +382,22 @@ enum pf_status pf_beat_from_recording(const struct pf_recording *rec,
   if (nf < 0) st = PF_ERR_NOMEM;
   else if (nf >= 2) st = ensemble(rec, feet, (size_t)nf, out, rep);
   else if (dur <= SINGLE_MAX_S) st = single(rec, out, rep);
-  else
-    st = pf_error_set(err, PF_ERR_INVALID, NULL, 0,
-                      "no beats found in %.1f s of recording (no pulse upstrokes)",
-                      dur);
+  else {
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < rec->n; i++) {
+      lo = fmin(lo, rec->p_mmhg[i]);
+      hi = fmax(hi, rec->p_mmhg[i]);
+    }
+    /* longer than one beat and no upstroke: nothing to fit, exit 3 (a flat
+     * beat of up to 3 s is read as one beat and reported unfittable, exit 4) */
+    st = hi - lo < FLAT_PP_MMHG
+             ? pf_error_set(err, PF_ERR_INVALID, NULL, 0,
+                            "a flat line: %.1f s of recording within %.2f mmHg, no beats",
+                            dur, hi - lo)
+             : pf_error_set(err, PF_ERR_INVALID, NULL, 0,
+                            "no beats found in %.1f s of recording (no pulse upstrokes)",
+                            dur);
+  }
   free(feet);
   if (st == PF_ERR_NOMEM) pf_error_set(err, st, NULL, 0, "out of memory");
   if (st == PF_OK && (*out)->n < 8) {

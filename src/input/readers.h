@@ -26,6 +26,11 @@ enum pf_status pf_read_wfdb_series(const char *path, const struct pf_read_opts *
 enum pf_status pf_wfdb_read_digital(const char *path, const struct pf_read_opts *o,
                                     struct pf_series *s, struct pf_error *err);
 
+/* SHA-256 (hex) of a WFDB record: its header and every data file it
+ * names; for a multi-segment record the master header and each segment's
+ * header and data files (an absent one counted as absent). */
+enum pf_status pf_wfdb_sha256(const char *path, char hex[65], struct pf_error *err);
+
 /* What a SphygmoCor CvMS text file is, from its first lines
  * (wave_sphygmocor.c; rules in docs/formats.md). */
 enum pf_cvms_kind {

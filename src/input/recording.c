@@ -13,8 +13,10 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "pulsefit/indices.h"
+#include "io/hash.h"
 #include "io/output.h"
 #include "pulsefit/waveform.h"
 #include "input/pchip.h"
@@ -130,6 +132,11 @@ enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
     *f = PF_FMT_WFDB;
     return PF_OK;
   }
+  struct stat sb;
+  if (stat(path, &sb) == 0 && (S_ISFIFO(sb.st_mode) || S_ISCHR(sb.st_mode))) {
+    *f = PF_FMT_CSV; /* a stream is read once, by pf_recording_read, which detects */
+    return PF_OK;
+  }
   enum pf_cvms_kind kind;
   long kline = 0;
   enum pf_status st = pf_cvms_sniff(path, &kind, &kline, err);
@@ -150,6 +157,14 @@ enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
   fclose(fp);
   if (*f == PF_FMT_CSV && ends_with_ci(path, "_pwa.txt")) *f = PF_FMT_SPHYGMOCOR_PWA;
   return PF_OK;
+}
+
+enum pf_status pf_recording_sha256(const char *path, char hex[65], struct pf_error *err) {
+  enum pf_input_format f = PF_FMT_CSV;
+  if (ends_with_ci(path, ".hea") || ends_with_ci(path, ".dat") ||
+      (!ends_with_ci(path, ".csv") && has_hea_sibling(path)))
+    f = PF_FMT_WFDB;
+  return f == PF_FMT_WFDB ? pf_wfdb_sha256(path, hex, err) : pf_sha256_file(path, hex, err);
 }
 
 /* ---- validation: series -> uniform recording ------------------------ */
@@ -320,9 +335,75 @@ static enum pf_status read_series(const char *path, enum pf_input_format f,
   return pf_error_set(err, PF_ERR_INTERNAL, path, 0, "no reader for the format");
 }
 
+#define SPOOL_MAX_BYTES (512L << 20) /* a piped recording is read up to 512 MiB */
+
+/* A text recording given as a pipe (`<(cat f.csv)`, /dev/stdin) can be
+ * read only once, but detection and the readers each open it: its bytes
+ * are copied once into a private temporary file (tmp, unlinked by the
+ * caller) that the readers then read. */
+static enum pf_status spool(const char *path, char *tmp, size_t size, struct pf_error *err) {
+  FILE *in = fopen(path, "rb");
+  if (in == NULL)
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
+  const char *dir = getenv("TMPDIR");
+  snprintf(tmp, size, "%s/pulsefit-in-XXXXXX", dir && *dir ? dir : "/tmp");
+  int fd = mkstemp(tmp);
+  FILE *out = fd >= 0 ? fdopen(fd, "wb") : NULL;
+  if (out == NULL) {
+    if (fd >= 0) close(fd);
+    fclose(in);
+    tmp[0] = '\0';
+    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot make a temporary copy of the "
+                        "stream: %s", strerror(errno));
+  }
+  char buf[65536];
+  size_t got;
+  long total = 0;
+  enum pf_status st = PF_OK;
+  while (st == PF_OK && (got = fread(buf, 1, sizeof buf, in)) > 0) {
+    if (total == 0 && memchr(buf, '\0', got) != NULL)
+      st = pf_error_set(err, PF_ERR_PARSE, path, 1, "binary data (a NUL byte): not a text "
+                        "file");
+    total += (long)got;
+    if (st == PF_OK && total > SPOOL_MAX_BYTES)
+      st = pf_error_set(err, PF_ERR_INVALID, path, 0, "the stream is longer than %ld MiB",
+                        SPOOL_MAX_BYTES >> 20);
+    if (st == PF_OK && fwrite(buf, 1, got, out) != got)
+      st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot copy the stream: %s", strerror(errno));
+  }
+  if (st == PF_OK && ferror(in)) st = pf_error_set(err, PF_ERR_IO, path, 0, "read error");
+  fclose(in);
+  if (fclose(out) != 0 && st == PF_OK)
+    st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot copy the stream: %s", strerror(errno));
+  return st;
+}
+
+static enum pf_status recording_read(const char *path, const struct pf_read_opts *opts,
+                                     struct pf_recording **out,
+                                     struct pf_input_report *rep, struct pf_error *err);
+
 enum pf_status pf_recording_read(const char *path, const struct pf_read_opts *opts,
                                  struct pf_recording **out,
                                  struct pf_input_report *rep, struct pf_error *err) {
+  struct stat sb;
+  int pipe_like = stat(path, &sb) == 0 && (S_ISFIFO(sb.st_mode) || S_ISCHR(sb.st_mode)) &&
+                  !ends_with_ci(path, ".hea") && !ends_with_ci(path, ".dat");
+  if (!pipe_like) return recording_read(path, opts, out, rep, err);
+  *out = NULL;
+  char tmp[4096];
+  enum pf_status st = spool(path, tmp, sizeof tmp, err);
+  if (st == PF_OK) {
+    st = recording_read(tmp, opts, out, rep, err);
+    if (st != PF_OK && err != NULL && strcmp(err->file, tmp) == 0)
+      snprintf(err->file, sizeof err->file, "%s", path); /* messages name the input */
+  }
+  if (tmp[0] != '\0') unlink(tmp);
+  return st;
+}
+
+static enum pf_status recording_read(const char *path, const struct pf_read_opts *opts,
+                                     struct pf_recording **out,
+                                     struct pf_input_report *rep, struct pf_error *err) {
   struct pf_read_opts o0;
   pf_read_opts_init(&o0);
   const struct pf_read_opts *o = opts ? opts : &o0;

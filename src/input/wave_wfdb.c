@@ -17,6 +17,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "io/hash.h"
 #include "pulsefit/units.h"
 #include "input/readers.h"
 #include "input/series.h"
@@ -554,8 +555,12 @@ static void list_names(const struct wfdb_header *h, char *buf, size_t size) {
 /* Checks signal k of h for reading: a pressure (unless digital) in a
  * supported format. */
 static enum pf_status check_signal(const char *hp, const struct wfdb_header *h, int k,
-                                   int digital, struct pf_error *err) {
+                                   int digital, int same_folder, struct pf_error *err) {
   const struct wfdb_signal *g = &h->sig[k];
+  if (same_folder && strchr(g->file, '/') != NULL)
+    return pf_error_set(err, PF_ERR_INVALID, hp, g->line, "data file '%s' is outside the "
+                        "header's folder: refused in a batch folder, as a manifest's ../ is "
+                        "(inspect or fit the record on its own)", g->file);
   if (g->format == 508 || g->format == 516 || g->format == 524)
     return pf_error_set(err, PF_ERR_INVALID, hp, g->line, "signal '%s': WFDB format %d "
                         "is FLAC-compressed, which pulsefit does not read; convert the "
@@ -639,7 +644,7 @@ static enum pf_status read_multi(const char *hp, const struct pf_read_opts *o,
                         name, seg->name, ta, te);
       break;
     }
-    st = check_signal(sp, h, k, digital, err);
+    st = check_signal(sp, h, k, digital, o->same_folder, err);
     double r = h->fs_hz * (double)h->sig[k].spf;
     if (st == PF_OK && rate > 0 && fabs(r - rate) > 1e-9 * rate)
       st = pf_error_set(err, PF_ERR_INVALID, sp, 0, "signal '%s' is sampled at %g Hz "
@@ -686,7 +691,7 @@ static enum pf_status read_record(const char *path, const struct pf_read_opts *o
                       "choose one with --signal NAME or NUMBER)", o->signal ? "'" : "an arterial "
                       "pressure", o->signal ? o->signal : "", o->signal ? "'" : "", names);
   }
-  if (st == PF_OK) st = check_signal(hp, h, k, digital, err);
+  if (st == PF_OK) st = check_signal(hp, h, k, digital, o->same_folder, err);
   if (st == PF_OK) {
     s->rate_hz = h->fs_hz * (double)h->sig[k].spf;
     snprintf(s->signal, sizeof s->signal, "%s", h->sig[k].name);
@@ -707,4 +712,70 @@ enum pf_status pf_read_wfdb_series(const char *path, const struct pf_read_opts *
 enum pf_status pf_wfdb_read_digital(const char *path, const struct pf_read_opts *o,
                                     struct pf_series *s, struct pf_error *err) {
   return read_record(path, o, 1, s, err);
+}
+
+/* Appends "NAME SHA\n" (or "NAME absent\n") of file path to the text. */
+static enum pf_status hash_line(const char *path, const char *name, char **text, size_t *len,
+                                struct pf_error *err) {
+  char h[PF_SHA256_HEX] = "absent";
+  struct stat sb;
+  if (stat(path, &sb) == 0) {
+    enum pf_status st = regular_file(path, err);
+    if (st == PF_OK) st = pf_sha256_file(path, h, err);
+    if (st != PF_OK) return st;
+  }
+  size_t add = strlen(name) + strlen(h) + 2;
+  char *t = realloc(*text, *len + add + 1);
+  if (t == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  snprintf(t + *len, add + 1, "%s %s\n", name, h);
+  *text = t;
+  *len += add;
+  return PF_OK;
+}
+
+/* Adds the header at hp and each distinct data file it names. */
+static enum pf_status hash_single(const char *hp, const char *name, char **text, size_t *len,
+                                  struct pf_error *err) {
+  enum pf_status st = hash_line(hp, name, text, len, err);
+  struct wfdb_header *h = calloc(1, sizeof *h);
+  if (h == NULL) return pf_error_set(err, PF_ERR_NOMEM, hp, 0, "out of memory");
+  if (st == PF_OK) st = read_header_file(hp, h, err);
+  for (int k = 0; st == PF_OK && k < h->nsig; k++) {
+    int seen = 0;
+    for (int i = 0; i < k; i++) seen |= strcmp(h->sig[i].file, h->sig[k].file) == 0;
+    if (seen) continue;
+    char dp[4096 + WFDB_NAME_MAX + 2];
+    snprintf(dp, sizeof dp, "%s%s", h->dir, h->sig[k].file);
+    st = hash_line(dp, h->sig[k].file, text, len, err);
+  }
+  free_header(h);
+  return st;
+}
+
+enum pf_status pf_wfdb_sha256(const char *path, char hex[65], struct pf_error *err) {
+  char hp[4096];
+  if (strlen(path) + 5 > sizeof hp)
+    return pf_error_set(err, PF_ERR_INVALID, path, 0, "path too long");
+  header_path(path, hp, sizeof hp);
+  struct wfdb_header *m = calloc(1, sizeof *m);
+  if (m == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  char *text = NULL;
+  size_t len = 0;
+  enum pf_status st = read_header_file(hp, m, err);
+  if (st == PF_OK && m->nseg == 0) st = hash_single(hp, "record", &text, &len, err);
+  if (st == PF_OK && m->nseg) {
+    st = hash_line(hp, "master", &text, &len, err);
+    for (long g = 0; st == PF_OK && g < m->nseg; g++) {
+      if (strcmp(m->seg[g].name, "~") == 0) continue;
+      char sp[4096 + WFDB_NAME_MAX + 8];
+      snprintf(sp, sizeof sp, "%s%s.hea", m->dir, m->seg[g].name);
+      struct stat sb;
+      st = stat(sp, &sb) == 0 ? hash_single(sp, m->seg[g].name, &text, &len, err)
+                              : hash_line(sp, m->seg[g].name, &text, &len, err);
+    }
+  }
+  if (st == PF_OK) pf_sha256_buffer(text ? text : "", len, hex);
+  free(text);
+  free_header(m);
+  return st;
 }

@@ -91,7 +91,7 @@ static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result 
     struct pf_job_input *in = &job->input[i];
     data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep};
     info->input[i] = (struct pf_fit_input){in->path, "", in->site, in->beat, &in->rep};
-    st = pf_sha256_file(in->path, info->input[i].sha256, err);
+    st = pf_recording_sha256(in->path, info->input[i].sha256, err); /* .dat files too */
   }
   if (st == PF_OK) st = pf_fit_run(job->params, data, job->n_inputs, job->fo, res, err);
   return st;
