@@ -203,7 +203,7 @@ PF_API enum pf_status pf_input_detect(const char *path, enum pf_input_format *f,
  * data file it names, with a multi-segment record's master and segment
  * headers (an absent segment file counts as absent), so a changed .dat
  * changes the hash. PF_ERR_IO when a file cannot be read. */
-enum pf_status pf_recording_sha256(const char *path, char hex[65], struct pf_error *err);
+PF_API enum pf_status pf_recording_sha256(const char *path, char hex[65], struct pf_error *err);
 
 /* What the header lines of a SphygmoCor waveform export say about the
  * measurement ("" where they say nothing). */
