@@ -8,8 +8,8 @@
  * - #12 --recursive visits each real folder once: a link back up fits the
  *   recording once, not 33 times;
  * - a newline in a file name does not split a progress line;
- * - column names: Pa*s is Pa_x_s and Pa/s is Pa_s, in summary.csv and in
- *   `model --vary`. */
+ * - column names: Pa*s is Pa_x_s and Pa/s is Pa_s, in summary.csv, in
+ *   `model --vary` and in `derive`'s keys (mu_b_Pa_x_s). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -169,6 +169,10 @@ static void test_column_names_keep_times_and_per_apart(void **state) {
   r = pf_run_cli("model", "fits/aorta.ini", "--vary", "solitary.b1=0,1", NULL);
   assert_int_equal(r.status, 0);
   assert_true(strncmp(r.out, "solitary.b1_Pa_x_s,", 19) == 0);
+  pf_run_free(&r);
+  r = pf_run_cli("derive", "fits/paper-aorta.ini", "--format", "json", NULL);
+  assert_int_equal(r.status, 0);
+  assert_non_null(strstr(r.out, "\"mu_b_Pa_x_s\":")); /* viscosity, Pa*s */
   pf_run_free(&r);
 }
 

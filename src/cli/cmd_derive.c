@@ -37,12 +37,15 @@ struct quantity {
   double scale;        /* table value = SI value * scale */
   size_t offset;       /* field in struct pf_term_derived */
   const char *eq;      /* equation */
+  const char *old_key; /* the key before the column-name scheme (docs/formats.md), also
+                          written for one version; NULL when it did not change */
 };
 
 #define Q(label, key, unit, scale, field, eq) \
-  {label, key, unit, scale, offsetof(struct pf_term_derived, field), eq}
+  {label, key, unit, scale, offsetof(struct pf_term_derived, field), eq, NULL}
 static const struct quantity quantities[] = {
-    Q("mu_b", "mu_b_Pa_s", "Pa s", 1, mu_b_Pa_s, "58"),
+    {"mu_b", "mu_b_Pa_x_s", "Pa s", 1, offsetof(struct pf_term_derived, mu_b_Pa_s), "58",
+     "mu_b_Pa_s"},
     Q("C_1", "C1_N_m", "N/m", 1, C1_N_m, "40"),
     Q("C_0", "C0_Pa_m", "Pa/m", 1, C0_Pa_m, "40"),
     Q("E", "E_Pa", "Pa", 1, E_Pa, "40"),
@@ -127,8 +130,11 @@ static enum pf_status build_json(const struct pf_params *p,
       break;
     }
     st = pf_json_add_string(o, "site", p->site[p->term[t].site].name);
-    for (size_t i = 0; i < N_QUANTITIES && st == PF_OK; i++)
+    for (size_t i = 0; i < N_QUANTITIES && st == PF_OK; i++) {
       st = pf_json_add_number(o, quantities[i].key, get(&d[t], &quantities[i]));
+      if (st == PF_OK && quantities[i].old_key)
+        st = pf_json_add_number(o, quantities[i].old_key, get(&d[t], &quantities[i]));
+    }
   }
   if (st == PF_OK) st = pf_json_add(root, "terms", terms);
   else pf_json_free(terms);
