@@ -199,12 +199,36 @@ static void fresh_starts(struct pg *G, struct ppt *p, int fresh) {
   }
 }
 
-/* Re-fits point p from the starts given, the library and fresh starts. */
-static void solve_point(struct pg *G, struct ppt *p, const double *const *warm, int n_warm,
-                        int fresh) {
+/* y0, a point fitted at u_c = u0, as a start at u_c = G->v with every
+ * peak flow of the profiled site scaled by u0/v: P_c = rho u_c u (Eq. 21)
+ * dominates the flow's share of the pressure, so this keeps it while u_c
+ * moves (the scale kept within 1/4..4). */
+static void try_scaled(struct pg *G, struct ppt *p, const double *y0, double u0) {
+  if (!(fabs(u0) > 0) || !(fabs(G->v) > 0)) return;
+  double k = fmin(fmax(u0 / G->v, 0.25), 4.0), y[PF_FIT_MAX_FREE];
+  if (fabs(k - 1) < 1e-3) return;
+  const struct fit_problem *fp = G->fp;
+  memcpy(y, y0, sizeof(double) * (size_t)G->n);
+  for (int i = 0; i < G->n; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (c->kind != FP_AMP || fp->term[c->term].data != G->d) continue;
+    double a = pf_fp_from_unit(fp, i, y[i]) * k;
+    y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
+  }
+  try_start(G, p, y, POINT_ITER);
+}
+
+/* Re-fits point p from the starts given (each also with its peak flows
+ * rescaled, try_scaled; warm_u[k] the u_c warm[k] was fitted at), the
+ * library and fresh starts. */
+static void solve_point(struct pg *G, struct ppt *p, const double *const *warm,
+                        const double *warm_u, int n_warm, int fresh) {
   G->v = p->u;
   for (int k = 0; k < n_warm; k++)
-    if (warm[k] != NULL) try_start(G, p, warm[k], POINT_ITER);
+    if (warm[k] != NULL) {
+      try_start(G, p, warm[k], POINT_ITER);
+      try_scaled(G, p, warm[k], warm_u[k]);
+    }
   for (int k = 0; k < G->n_lib; k++) try_start(G, p, G->lib[k].y, POINT_ITER);
   fresh_starts(G, p, fresh);
   remember(G, p->y, p->f);
@@ -357,21 +381,23 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
 
   /* Outward from the optimum, each point warm from the last, plus fresh. */
   for (int i = i0 + 1; i < n && !G->nomem; i++) {
-    const double *w[2] = {pt[i - 1].y, y0};
-    solve_point(G, &pt[i], w, 2, FRESH_STARTS);
+    const double *w[2] = {pt[i - 1].y, y0}, wu[2] = {pt[i - 1].u, u_hat};
+    solve_point(G, &pt[i], w, wu, 2, FRESH_STARTS);
   }
   for (int i = i0 - 1; i >= 0 && !G->nomem; i--) {
-    const double *w[2] = {pt[i + 1].y, y0};
-    solve_point(G, &pt[i], w, 2, FRESH_STARTS);
+    const double *w[2] = {pt[i + 1].y, y0}, wu[2] = {pt[i + 1].u, u_hat};
+    solve_point(G, &pt[i], w, wu, 2, FRESH_STARTS);
   }
   /* Two sweeps pass each point's optimum on to its neighbours. */
   for (int i = 1; i < n && !G->nomem; i++) {
     G->v = pt[i].u;
     try_start(G, &pt[i], pt[i - 1].y, POINT_ITER);
+    try_scaled(G, &pt[i], pt[i - 1].y, pt[i - 1].u);
   }
   for (int i = n - 2; i >= 0 && !G->nomem; i--) {
     G->v = pt[i].u;
     try_start(G, &pt[i], pt[i + 1].y, POINT_ITER);
+    try_scaled(G, &pt[i], pt[i + 1].y, pt[i + 1].u);
   }
 
   /* Threshold (F form), then bisect every crossing. */
@@ -391,8 +417,8 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
     for (int k = 0; k < nm; k++) {
       int i = insert(pt, &n, mids[k]);
       if (i < 0) break;
-      const double *w[2] = {pt[i - 1].y, pt[i + 1].y};
-      solve_point(G, &pt[i], w, 2, 1);
+      const double *w[2] = {pt[i - 1].y, pt[i + 1].y}, wu[2] = {pt[i - 1].u, pt[i + 1].u};
+      solve_point(G, &pt[i], w, wu, 2, 1);
     }
   }
   fmin_ = INFINITY;
