@@ -178,8 +178,13 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   fprintf(f, "starts %d (%d at the best optimum; optimum confirmed by %d), %ld evaluations, "
              "%.2f s\n", res->starts, res->starts_at_best, res->optimum_confirmed_by,
           res->evaluations, res->time_s);
-  fprintf(f, "wrote %s/%s.{json,ini,residuals.csv%s}\n", outdir, stem,
-          res->status == PF_FIT_FAILED ? "" : plot_fmt == PF_PLOT_SVG ? ",svg" : ",png");
+  int prof = 0;
+  for (int d = 0; d < res->n_sites; d++) prof |= res->site[d].u_c_n_profile > 0;
+  const char *ext = plot_fmt == PF_PLOT_SVG ? "svg" : "png";
+  fprintf(f, "wrote %s/%s.{json,ini,residuals.csv%s%s%s%s}\n", outdir, stem,
+          res->status == PF_FIT_FAILED ? "" : ",", res->status == PF_FIT_FAILED ? "" : ext,
+          res->status != PF_FIT_FAILED && prof ? ",u_c_profile." : "",
+          res->status != PF_FIT_FAILED && prof ? ext : "");
 }
 
 /* Fits and writes (pf_fit_job_fit_write); the inputs are loaded. Returns

@@ -356,18 +356,22 @@ static void site_panels(const struct pf_fit_result *res, const struct pf_fit_inp
                         struct pf_plot_series *s, struct pf_plot_panel *pan) {
   const char *site = res->fitted.site[in->site].name;
   const struct pf_beat *b = in->beat;
+  /* Legends in words; docs/formats.md ("The plot") gives each one's
+   * equation: fitted pressure P (Eq. 21), solitary pulse P_s + P_ref
+   * (Eq. 59), Bernoulli -P_b and convective P_c (Eq. 21), mean flow <u>
+   * and its terms (Eq. 60). */
   snprintf(c->title[0], sizeof c->title[0], "%s measured", site);
-  snprintf(c->title[1], sizeof c->title[1], "fitted P (Eq. 21)");
-  snprintf(c->title[2], sizeof c->title[2], "P_s + P_ref (Eq. 59)");
+  snprintf(c->title[1], sizeof c->title[1], "fitted pressure");
+  snprintf(c->title[2], sizeof c->title[2], "solitary pulse + reference");
   s[0] = (struct pf_plot_series){c->title[0], b->t_s, b->p_mmhg, b->n, PF_PLOT_POINTS, -1};
   s[1] = (struct pf_plot_series){c->title[1], c->td, c->P, c->nd, PF_PLOT_LINE, 1};
   s[2] = (struct pf_plot_series){c->title[2], c->td, c->base, c->nd, PF_PLOT_DASHED, 2};
-  s[3] = (struct pf_plot_series){"-P_b (Bernoulli)", c->td, c->mPb, c->nd, PF_PLOT_LINE, 3};
-  s[4] = (struct pf_plot_series){"P_c (convective)", c->td, c->Pc, c->nd, PF_PLOT_LINE, 4};
-  s[5] = (struct pf_plot_series){"<u> total (Eq. 60)", c->td, c->u, c->nd, PF_PLOT_LINE, -1};
+  s[3] = (struct pf_plot_series){"Bernoulli (negative)", c->td, c->mPb, c->nd, PF_PLOT_LINE, 3};
+  s[4] = (struct pf_plot_series){"convective", c->td, c->Pc, c->nd, PF_PLOT_LINE, 4};
+  s[5] = (struct pf_plot_series){"mean flow velocity", c->td, c->u, c->nd, PF_PLOT_LINE, -1};
   int ns = 6;
   for (int i = 0; i < m->n_terms && ns < PF_PLOT_MAX_SERIES - 1; i++) {
-    snprintf(c->label[i], sizeof c->label[i], "term %s", res->fitted.term[m->term[i]].name);
+    snprintf(c->label[i], sizeof c->label[i], "flow of term %s", res->fitted.term[m->term[i]].name);
     s[ns++] = (struct pf_plot_series){c->label[i], c->td, c->uterm[i], c->nd, PF_PLOT_DASHED, 5 + i};
   }
   s[ns] = (struct pf_plot_series){"residual", b->t_s, c->res, b->n, PF_PLOT_POINTS, 1};
@@ -375,6 +379,117 @@ static void site_panels(const struct pf_fit_result *res, const struct pf_fit_inp
   pan[1] = (struct pf_plot_panel){NULL, "parts (mmHg)", s + 3, 2, 1.4, 0};
   pan[2] = (struct pf_plot_panel){NULL, "flow (m/s)", s + 5, ns - 5, 1.4, 0};
   pan[3] = (struct pf_plot_panel){"time (s)", "residual (mmHg)", s + ns, 1, 1.0, 0};
+}
+
+/* The last part of a path. */
+static const char *base_name(const char *path) {
+  const char *b = strrchr(path, '/');
+  return b ? b + 1 : path;
+}
+
+/* "[a, b] u [c, d] m/s, verdict" of a site's u_c set into buf. */
+static void uc_set_text(char *buf, size_t size, const struct pf_fit_site *s) {
+  size_t len = 0;
+  buf[0] = '\0';
+  for (int k = 0; k < s->u_c_n_sets && len < size; k++)
+    len += (size_t)snprintf(buf + len, size - len, "%s[%.3g, %.3g]", k ? " u " : "",
+                            s->u_c_set[k][0], s->u_c_set[k][1]);
+  if (len < size)
+    snprintf(buf + len, size - len, "%s%s", s->u_c_n_sets ? " m/s, " : "no 95% set, ",
+             pf_uc_ident_name(s->u_c_ident));
+}
+
+/* The plot's title: the file, the status, and per site u_c with its 95%
+ * set and verdict. */
+static void fit_title(char *title, size_t size, const struct pf_fit_result *res,
+                      const struct pf_fit_run_info *info) {
+  size_t len = (size_t)snprintf(title, size, "%s: %s, RMSE %.3g mmHg",
+                                info->n_inputs > 0 ? base_name(info->input[0].path) : "pulsefit fit",
+                                pf_fit_result_status(res),
+                                res->n_sites > 0 ? res->site[0].rmse_mmhg : NAN);
+  for (int d = 0; d < res->n_sites && len < size; d++) {
+    const struct pf_fit_site *s = &res->site[d];
+    const struct pf_param *uc = &res->fitted.site[s->site].p[PF_SITE_U_C];
+    if (!uc->is_free) continue;
+    char set[200];
+    uc_set_text(set, sizeof set, s);
+    len += (size_t)snprintf(title + len, size - len, "; %s%su_c %.3g m/s, %s",
+                            res->n_sites > 1 ? res->fitted.site[s->site].name : "",
+                            res->n_sites > 1 ? " " : "", uc->value, set);
+  }
+}
+
+/* 1 when some site has a global u_c profile (and so a profile plot). */
+static int has_profile(const struct pf_fit_result *res) {
+  int any = 0;
+  for (int d = 0; d < res->n_sites; d++)
+    any |= res->site[d].u_c_n_profile > 0 && res->site[d].u_c_profile_ssr_min > 0 && res->dof > 0;
+  return any;
+}
+
+/* The u_c profile plot into out (staged), or in place when out is NULL. */
+static enum pf_status profile_plot(struct pf_out *out, const char *path, enum pf_plot_format fmt,
+                                   const struct pf_fit_result *res,
+                                   const struct pf_fit_run_info *info, struct pf_error *err) {
+  /* Per site: the profile as the F statistic (SSR - SSR_min)/(SSR_min/dof),
+   * its threshold F(0.95; 1, dof), and the set drawn along the axis. */
+  struct pf_plot_series s[PF_FIT_MAX_DATA][3];
+  struct pf_plot_panel pan[PF_FIT_MAX_DATA];
+  if (!has_profile(res)) return PF_OK;
+  double *buf = malloc(sizeof(double) * PF_FIT_MAX_DATA * (2 * PF_FIT_PROFILE_MAX + 2 + 6 * PF_FIT_UC_MAX_SETS));
+  char ylab[PF_FIT_MAX_DATA][96], lab[PF_FIT_MAX_DATA][300];
+  if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+  int n = 0;
+  double *q = buf;
+  for (int d = 0; d < res->n_sites; d++) {
+    const struct pf_fit_site *si = &res->site[d];
+    if (si->u_c_n_profile == 0 || !(si->u_c_profile_ssr_min > 0) || res->dof <= 0) continue;
+    double scale = si->u_c_profile_ssr_min / res->dof, *F = q, *tx = F + si->u_c_n_profile,
+           *ty = tx + 2, *sx = ty + 2, *sy = sx + 3 * PF_FIT_UC_MAX_SETS;
+    q = sy + 3 * PF_FIT_UC_MAX_SETS;
+    double cap = 25.0 * (si->u_c_profile_threshold - si->u_c_profile_ssr_min) / scale;
+    for (int i = 0; i < si->u_c_n_profile; i++) /* capped: the threshold region stays legible */
+      F[i] = fmin((si->u_c_profile_ssr[i] - si->u_c_profile_ssr_min) / scale, cap);
+    tx[0] = si->u_c_profile_u[0];
+    tx[1] = si->u_c_profile_u[si->u_c_n_profile - 1];
+    ty[0] = ty[1] = (si->u_c_profile_threshold - si->u_c_profile_ssr_min) / scale;
+    int m = 0;
+    for (int k = 0; k < si->u_c_n_sets; k++) { /* segments at 0, broken by NaN */
+      sx[m] = si->u_c_set[k][0];
+      sx[m + 1] = si->u_c_set[k][1];
+      sx[m + 2] = NAN;
+      sy[m] = sy[m + 1] = 0;
+      sy[m + 2] = NAN;
+      m += 3;
+    }
+    char set[200];
+    uc_set_text(set, sizeof set, si);
+    snprintf(lab[n], sizeof lab[n], "95%% set %s", set);
+    snprintf(ylab[n], sizeof ylab[n], "%s: SSR rise / residual variance (capped)",
+             res->fitted.site[si->site].name);
+    s[n][0] = (struct pf_plot_series){"profile (everything else re-fitted)", si->u_c_profile_u, F,
+                                      (size_t)si->u_c_n_profile, PF_PLOT_LINE, 1};
+    s[n][1] = (struct pf_plot_series){"95% threshold", tx, ty, 2, PF_PLOT_DASHED, -1};
+    s[n][2] = (struct pf_plot_series){lab[n], sx, sy, (size_t)m, PF_PLOT_LINE, 3};
+    pan[n] = (struct pf_plot_panel){"u_c (m/s)", ylab[n], s[n], 3, 1.0, 1};
+    n++;
+  }
+  enum pf_status st = PF_OK;
+  char title[300];
+  snprintf(title, sizeof title, "%s: profile likelihood of u_c",
+           info->n_inputs > 0 ? base_name(info->input[0].path) : "pulsefit fit");
+  if (n > 0)
+    st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, n, err)
+                     : pf_plot_write(path, fmt, title, pan, n, err);
+  free(buf);
+  return st;
+}
+
+enum pf_status pf_fit_write_profile_plot(const char *path, enum pf_plot_format fmt,
+                                         const struct pf_fit_result *res,
+                                         const struct pf_fit_run_info *info,
+                                         struct pf_error *err) {
+  return profile_plot(NULL, path, fmt, res, info, err);
 }
 
 /* The picture of the fit into out (staged: pf_plot_write_staged), or
@@ -392,9 +507,8 @@ static enum pf_status fit_plot(struct pf_out *out, const char *path, enum pf_plo
     st = site_curves(res, &info->input[i], &c[i], &m[i]);
     if (st == PF_OK) site_panels(res, &info->input[i], &c[i], &m[i], s[i], pan + 4 * i);
   }
-  char title[160];
-  snprintf(title, sizeof title, "pulsefit fit: %s, RMSE %.3g mmHg", pf_fit_result_status(res),
-           res->n_sites > 0 ? res->site[0].rmse_mmhg : NAN);
+  char title[400];
+  fit_title(title, sizeof title, res, info);
   if (st == PF_OK)
     st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, 4 * n, err)
                      : pf_plot_write(path, fmt, title, pan, 4 * n, err);
@@ -461,10 +575,11 @@ enum pf_status pf_fit_write_set(const char *outdir, const char *stem, enum pf_pl
                                 const struct pf_fit_run_info *info,
                                 const volatile sig_atomic_t *stop,
                                 volatile sig_atomic_t *writing, struct pf_error *err) {
-  const char *ext[4] = {".json", ".ini", ".residuals.csv",
-                        fmt == PF_PLOT_SVG ? ".svg" : ".png"};
-  char path[4][4096];
-  for (int k = 0; k < 4; k++) {
+  const char *ext[5] = {".json", ".ini", ".residuals.csv",
+                        fmt == PF_PLOT_SVG ? ".svg" : ".png",
+                        fmt == PF_PLOT_SVG ? ".u_c_profile.svg" : ".u_c_profile.png"};
+  char path[5][4096];
+  for (int k = 0; k < 5; k++) {
     snprintf(path[k], sizeof path[k], "%s/%s%s", outdir, stem, ext[k]);
     int clash = pf_same_file(path[k], info->params_path);
     for (int i = 0; i < info->n_inputs; i++) clash |= pf_same_file(path[k], info->input[i].path);
@@ -475,14 +590,15 @@ enum pf_status pf_fit_write_set(const char *outdir, const char *stem, enum pf_pl
   /* All four into temporary files first, then renamed into place together:
    * a failure (a plot that cannot be drawn, a full disk) or a stop request
    * leaves no part of a new set. */
-  struct pf_out o[4];
-  int published[4] = {0};
+  struct pf_out o[5];
+  int published[5] = {0};
   memset(o, 0, sizeof o);
-  int n = res->status != PF_FIT_FAILED ? 4 : 3;
+  int n = res->status == PF_FIT_FAILED ? 3 : has_profile(res) ? 5 : 4;
   if (writing) *writing = 1;
   enum pf_status st = PF_OK;
   for (int k = 0; k < 3 && st == PF_OK; k++) st = write_one(&o[k], path[k], res, info, k, err);
-  if (st == PF_OK && n == 4) st = fit_plot(&o[3], path[3], fmt, res, info, err);
+  if (st == PF_OK && n >= 4) st = fit_plot(&o[3], path[3], fmt, res, info, err);
+  if (st == PF_OK && n == 5) st = profile_plot(&o[4], path[4], fmt, res, info, err);
   if (st == PF_OK && stop != NULL && *stop)
     st = pf_error_set(err, PF_ERR_IO, outdir, 0, "interrupted: no output written");
   for (int k = 0; k < n && st == PF_OK; k++)

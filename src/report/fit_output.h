@@ -50,7 +50,15 @@ enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
                                  const struct pf_fit_run_info *info,
                                  struct pf_error *err);
 
-/* Writes all four files as OUTDIR/STEM.{json,ini,residuals.csv,png|svg}
+/* The u_c profile of every site with a global profile, one panel each
+ * (nothing is written when no site has one). */
+enum pf_status pf_fit_write_profile_plot(const char *path, enum pf_plot_format fmt,
+                                         const struct pf_fit_result *res,
+                                         const struct pf_fit_run_info *info,
+                                         struct pf_error *err);
+
+/* Writes all four files as OUTDIR/STEM.{json,ini,residuals.csv,png|svg},
+ * and STEM.u_c_profile.png|svg with a global u_c profile
  * (the plot is skipped for a failed fit), all or none (pf_fit_write_set). Refuses (PF_ERR_INVALID) to
  * write over an input or the parameter file. */
 enum pf_status pf_fit_write_all(const char *outdir, const char *stem,

@@ -270,6 +270,15 @@ static void draw_legend(const struct pf_plot_panel *pa) {
            NULL, NULL, NULL, col, sty, wid, col, sscale, snum, sym);
 }
 
+#define Y_TICK_PX 35.0 /* least height of a numbered y tick, px or pt */
+
+/* A tick interval of 1, 2 or 5 x 10^k giving at most n ticks over range. */
+static double tick_step(double range, int n) {
+  if (!(range > 0) || n < 1) return 0;
+  double raw = range / n, mag = pow(10.0, floor(log10(raw))), f = raw / mag;
+  return (f <= 1 ? 1 : f <= 2 ? 2 : f <= 5 ? 5 : 10) * mag;
+}
+
 /* Draws panel p of the figure. */
 static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layout *lay,
                        const char *title) {
@@ -278,10 +287,14 @@ static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layou
   plwind(lay->x[p].lo, lay->x[p].hi, lay->y[p].lo, lay->y[p].hi);
   plsxax(AXIS_DIGITS, 0); /* numbers like 0.0005 in full, no "(x10^-4)" */
   plsyax(AXIS_DIGITS, 0);
+  /* At most one numbered y tick per Y_TICK_PX of panel height: a thin
+   * strip (a residual panel) gets two or three, not a crowded column. */
+  int max_ticks = (int)((lay->y1[p] - lay->y0[p]) * lay->height / Y_TICK_PX);
+  double ytick = tick_step(lay->y[p].hi - lay->y[p].lo, max_ticks < 3 ? 3 : max_ticks);
   plcol0(COL_GRID);
-  plbox("g", 0, 0, "g", 0, 0);
+  plbox("g", 0, 0, "g", ytick, 0);
   plcol0(COL_AXES);
-  plbox(lay->numbered_x[p] ? "bcnst" : "bcst", 0, 0, "bcnstv", 0, 0);
+  plbox(lay->numbered_x[p] ? "bcnst" : "bcst", 0, 0, "bcnstv", ytick, 0);
   if (pa->xlabel != NULL && lay->numbered_x[p])
     plmtex("b", 2.8, 0.5, 0.5, plain(pa->xlabel, buf, sizeof buf));
   if (pa->ylabel != NULL) plmtex("l", 5.2, 0.5, 0.5, plain(pa->ylabel, buf, sizeof buf));
