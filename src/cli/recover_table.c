@@ -100,6 +100,49 @@ static void col_uc_profile(const struct pf_recover_case *c, int n, char *buf, si
   share(hit, of, buf, size);
 }
 
+/* Coverage of u_c's 95% set (any of its intervals holds the truth); a
+ * site without a set counts as not covered. */
+static void col_uc_set(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int d = 0; d < c[i].n_sites; d++) {
+      const struct pf_fit_site *s = &c[i].site[d];
+      int in = 0;
+      for (int k = 0; k < s->u_c_n_sets; k++)
+        in |= s->u_c_set[k][0] <= c[i].u_c_truth[d] && c[i].u_c_truth[d] <= s->u_c_set[k][1];
+      of++;
+      hit += in;
+    }
+  share(hit, of, buf, size);
+}
+
+/* The verdicts: identified / bounded_below / bounded_above / multimodal /
+ * unidentified / not assessed. */
+static void col_uc_verdicts(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int k[6] = {0};
+  for (int i = 0; i < n; i++)
+    for (int d = 0; d < c[i].n_sites; d++) {
+      enum pf_uc_ident v = c[i].site[d].u_c_ident;
+      k[v == PF_UC_IDENTIFIED ? 0 : v == PF_UC_BOUNDED_BELOW ? 1 : v == PF_UC_BOUNDED_ABOVE ? 2
+        : v == PF_UC_MULTIMODAL ? 3 : v == PF_UC_UNIDENTIFIED ? 4 : 5]++;
+    }
+  snprintf(buf, size, "%d/%d/%d/%d/%d/%d", k[0], k[1], k[2], k[3], k[4], k[5]);
+}
+
+/* Coverage of u_c's 95% set among the sites judged identified. */
+static void col_uc_set_identified(const struct pf_recover_case *c, int n, char *buf,
+                                  size_t size) {
+  int hit = 0, of = 0;
+  for (int i = 0; i < n; i++)
+    for (int d = 0; d < c[i].n_sites; d++) {
+      const struct pf_fit_site *s = &c[i].site[d];
+      if (s->u_c_ident != PF_UC_IDENTIFIED) continue;
+      of++;
+      hit += s->u_c_set[0][0] <= c[i].u_c_truth[d] && c[i].u_c_truth[d] <= s->u_c_set[0][1];
+    }
+  share(hit, of, buf, size);
+}
+
 static void col_uc_within5(const struct pf_recover_case *c, int n, char *buf, size_t size) {
   int hit = 0, of = 0;
   for (int i = 0; i < n; i++)
@@ -133,6 +176,9 @@ static const struct class_col CLASS_COLS[] = {
     {"wald95_all", 10, col_wald_all},
     {"u_c_wald95", 13, col_uc_wald},
     {"u_c_profile95", 13, col_uc_profile},
+    {"u_c_set95", 13, col_uc_set},
+    {"u_c_verdicts(I/Bb/Ba/M/U/-)", 27, col_uc_verdicts},
+    {"set95_if_identified", 19, col_uc_set_identified},
     {"u_c_within5%", 13, col_uc_within5},
     {"time_s_median/max", 17, col_time},
 };
