@@ -10,7 +10,7 @@
 
 /* A converged site well inside the default limits. */
 static struct pf_uc_site good_site(void) {
-  return (struct pf_uc_site){1, 1, 0.5, 0.4, 0.6, 0.5, 1.0};
+  return (struct pf_uc_site){1, 1, 0.5, 0.4, 0.6, 0.5, 1.0, PF_UC_IDENTIFIED};
 }
 
 static void test_clinical_defaults_are_the_documented_limits(void **state) {
@@ -80,7 +80,7 @@ static void test_clinical_unfitted_or_fixed_u_c_is_failed(void **state) {
   struct pf_uc_limits l;
   pf_uc_limits_init(&l);
   char why[256];
-  struct pf_uc_site s = {0, 0, NAN, NAN, NAN, NAN, NAN};
+  struct pf_uc_site s = {0, 0, NAN, NAN, NAN, NAN, NAN, PF_UC_NOT_ASSESSED};
   assert_int_equal(pf_uc_flag_site(&s, &l, why, sizeof why), PF_UC_FAILED);
   assert_string_equal(why, "not fitted");
   s = good_site();
@@ -88,6 +88,29 @@ static void test_clinical_unfitted_or_fixed_u_c_is_failed(void **state) {
   assert_int_equal(pf_uc_flag_site(&s, &l, why, sizeof why), PF_UC_FAILED);
   assert_string_equal(why, "u_c was not a free parameter");
   assert_string_equal(pf_uc_flag_name(PF_UC_FAILED), "failed");
+}
+
+/* Only an identified u_c is ok, whatever its width (issue 13: the demo
+ * beat, u_c at its bound with [0, 10], was graded ok by width alone). */
+static void test_clinical_only_identified_is_ok(void **state) {
+  (void)state;
+  struct pf_uc_limits l;
+  pf_uc_limits_init(&l);
+  char why[256];
+  const enum pf_uc_ident other[] = {PF_UC_BOUNDED_BELOW, PF_UC_BOUNDED_ABOVE, PF_UC_MULTIMODAL,
+                                    PF_UC_UNIDENTIFIED, PF_UC_NOT_ASSESSED};
+  for (size_t k = 0; k < sizeof other / sizeof *other; k++) {
+    struct pf_uc_site s = good_site();
+    s.ident = other[k];
+    assert_int_equal(pf_uc_flag_site(&s, &l, why, sizeof why), PF_UC_POOR);
+    assert_non_null(strstr(why, pf_uc_ident_name(other[k])));
+  }
+  struct pf_uc_site s = good_site();
+  assert_int_equal(pf_uc_flag_site(&s, &l, why, sizeof why), PF_UC_OK);
+  assert_int_equal(pf_uc_ident_parse("bounded_above"), PF_UC_BOUNDED_ABOVE);
+  assert_int_equal(pf_uc_ident_parse("identified"), PF_UC_IDENTIFIED);
+  assert_int_equal(pf_uc_ident_parse(""), PF_UC_NOT_ASSESSED);
+  assert_int_equal(pf_uc_ident_parse(NULL), PF_UC_NOT_ASSESSED);
 }
 
 static void test_clinical_quantiles_match_numpy_type7(void **state) {
@@ -129,6 +152,7 @@ int main(void) {
       cmocka_unit_test(test_clinical_each_limit_makes_poor_and_equality_passes),
       cmocka_unit_test(test_clinical_reasons_accumulate_and_missing_is_poor),
       cmocka_unit_test(test_clinical_unfitted_or_fixed_u_c_is_failed),
+      cmocka_unit_test(test_clinical_only_identified_is_ok),
       cmocka_unit_test(test_clinical_quantiles_match_numpy_type7),
       cmocka_unit_test(test_clinical_stats_sort_and_skip_nan),
   };

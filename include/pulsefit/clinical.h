@@ -11,6 +11,7 @@
 
 #include <stddef.h>
 
+#include "pulsefit/fit.h"
 #include "pulsefit/status.h"
 #include "pulsefit/export.h"
 
@@ -45,14 +46,21 @@ struct pf_uc_site {
   double ci95_hi_m_s;        /* upper end, m/s (NaN = none) */
   double rmse_mmhg;          /* RMSE of the site at the samples, mmHg */
   double dense_max_dev_mmhg; /* dense-grid deviation of the site, mmHg */
+  enum pf_uc_ident ident;    /* the verdict on u_c's 95% set (PF_UC_NOT_ASSESSED: none) */
 };
+
+/* The verdict named name ("identified", ...; pf_uc_ident_name), or
+ * PF_UC_NOT_ASSESSED for any other text (an empty cell, an old summary). */
+enum pf_uc_ident pf_uc_ident_parse(const char *name);
 
 /* (hi - lo) / |u_c|: the relative width of the interval. NaN when u_c or
  * an end is missing, +Inf when u_c is 0. */
 PF_API double pf_uc_ci_rel_width(const struct pf_uc_site *s);
 
-/* The flag of s under limits l. A value above its limit, a missing
- * RMSE / deviation / interval and a fit that did not converge make it poor
+/* The flag of s under limits l. Only an identified u_c can be ok: any
+ * other verdict makes it poor (docs/clinical-index.md). A value above its
+ * limit, a missing RMSE / deviation / interval and a fit that did not
+ * converge make it poor
  * (a value equal to its limit passes). why (size bytes, may be NULL)
  * receives the reasons joined by "; " ("" when ok), e.g.
  * "rmse 1.5 mmHg > 1 mmHg; CI width 1.2 x u_c > 1". */

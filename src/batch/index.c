@@ -31,7 +31,8 @@ static const struct col COLS[PF_IX_N_COLS] = {
     {"pp_mmHg", 0, "pp_mmHg"}, {"map_mmHg", 0, "map_mmHg"},
     {"hr_per_min", 0, "hr_per_min"}, {"aix_pct", 0, "aix_pct"}, {"aix75_pct", 0, "aix75_pct"},
     {"rmse_mmHg", 0, "rmse_mmHg"}, {"dense_max_dev_mmHg", 0, "dense_max_dev_mmHg"},
-    {"r2", 0, "r2"}, {"u_c_ci95_rel_width", 0, NULL}, {"fit_status", 1, NULL}};
+    {"r2", 0, "r2"}, {"u_c_ci95_rel_width", 0, NULL}, {"fit_status", 1, NULL},
+    {"u_c_ci95_set_m_s", 1, "u_c_ci95_set_m_s"}, {"u_c_identifiability", 1, "u_c_identifiability"}};
 
 const char *pf_batch_index_col_name(enum pf_batch_index_col c) { return COLS[c].key; }
 int pf_batch_index_col_text(enum pf_batch_index_col c) { return COLS[c].text; }
@@ -82,8 +83,16 @@ static enum pf_status fill_line(struct index_read *r, const struct batch_row *ro
   int converged = strcmp(status, "ok") == 0 || strcmp(status, "flagged") == 0;
   int fitted = converged || strcmp(status, "not_converged") == 0;
   struct pf_uc_site s = {fitted, converged, l->num[PF_IX_UC], l->num[PF_IX_LO],
-                         l->num[PF_IX_HI], l->num[PF_IX_RMSE], l->num[PF_IX_DENSE]};
+                         l->num[PF_IX_HI], l->num[PF_IX_RMSE], l->num[PF_IX_DENSE],
+                         pf_uc_ident_parse(l->txt[PF_IX_IDENT])};
   l->flag = pf_uc_flag_site(&s, r->lim, l->reason, sizeof l->reason);
+  if (strcmp(status, "flagged") == 0 && l->flag != PF_UC_FAILED) {
+    /* the fit's own status flags (docs/fitting.md) make the row poor too */
+    size_t len = strlen(l->reason);
+    snprintf(l->reason + len, sizeof l->reason - len, "%sfit flagged%s%s", len ? "; " : "",
+             msg && msg[0] ? ": " : "", msg ? msg : "");
+    l->flag = PF_UC_POOR;
+  }
   if (!fitted)
     snprintf(l->reason, sizeof l->reason, "%s%s%s", status, msg && msg[0] ? ": " : "", msg ? msg : "");
   const char *pid = pf_batch_row_get(row, "patient_id");

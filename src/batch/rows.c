@@ -143,7 +143,21 @@ static enum pf_status put_site(struct batch_row *row, const struct pf_fit_result
   snprintf(key, sizeof key, "%s.u_c_ci95_hi_m_s", name);
   if (st == PF_OK) st = pf_batch_row_num(row, key, hi);
   snprintf(key, sizeof key, "%s.u_c_ci95_method", name);
-  if (st == PF_OK) st = pf_batch_row_put(row, key, uc == NULL ? "" : prof ? "profile" : "wald");
+  if (st == PF_OK)
+    st = pf_batch_row_put(row, key, uc == NULL ? "" : !prof ? "wald"
+                       : s->u_c_profile_mode == PF_FIT_PROFILE_GLOBAL ? "profile_global"
+                                                                       : "profile_local");
+  /* u_c's 95% set, "lo..hi" pieces joined by " | " (no comma, so a cut
+   * of the CSV keeps its columns), and its verdict */
+  char set[PF_FIT_UC_MAX_SETS * 64] = "";
+  size_t len = 0;
+  for (int k = 0; k < s->u_c_n_sets && len < sizeof set; k++)
+    len += (size_t)snprintf(set + len, sizeof set - len, "%s%.6g..%.6g", k ? " | " : "",
+                            s->u_c_set[k][0], s->u_c_set[k][1]);
+  snprintf(key, sizeof key, "%s.u_c_ci95_set_m_s", name);
+  if (st == PF_OK) st = pf_batch_row_put(row, key, set);
+  snprintf(key, sizeof key, "%s.u_c_identifiability", name);
+  if (st == PF_OK) st = pf_batch_row_put(row, key, uc == NULL ? "" : pf_uc_ident_name(s->u_c_ident));
   struct pf_indices ix;
   int have = beat != NULL && pf_indices_compute(beat, &ix, NULL) == PF_OK;
   const enum pf_index_id ids[] = {PF_IDX_SBP, PF_IDX_DBP, PF_IDX_PP, PF_IDX_MAP,

@@ -97,12 +97,24 @@ static int bin_count(size_t n) {
   return (int)fmin(40, fmax(5, k));
 }
 
+/* Rows of site s with flag f whose u_c is finite but AIx is not (they
+ * cannot be placed in the scatter; the legend says how many). */
+static size_t without_aix(const struct index_points *p, int s, enum pf_uc_flag f) {
+  size_t k = 0;
+  for (size_t i = 0; i < p->n; i++)
+    k += p->pt[i].site == s && p->pt[i].flag == f && isfinite(p->pt[i].u_c_m_s) &&
+         !isfinite(p->pt[i].aix_pct);
+  return k;
+}
+
+#define MAX_SITE_PANELS (PF_PLOT_MAX_PANELS / 2) /* a histogram and a scatter each */
+
 enum pf_status index_plot_write(const char *path, const struct index_points *p,
                                 int include_poor, struct pf_error *err) {
   enum { MAXB = 40 };
-  int ns = p->n_sites < PF_PLOT_MAX_SERIES / 2 ? p->n_sites : PF_PLOT_MAX_SERIES / 2;
+  int ns = p->n_sites < MAX_SITE_PANELS ? p->n_sites : MAX_SITE_PANELS;
   size_t n = p->n ? p->n : 1, hsize = 3 * MAXB + 4;
-  double *buf = malloc(sizeof(double) * (size_t)ns * (2 * hsize + 4 * n) + 1);
+  double *buf = malloc(sizeof(double) * (size_t)(ns > 0 ? ns : 1) * (2 * hsize + 4 * n + 6) + 1);
   if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   double lo, hi;
   counted_range(p, include_poor, &lo, &hi);
@@ -113,35 +125,46 @@ enum pf_status index_plot_write(const char *path, const struct index_points *p,
     hi += w;
   }
   int bins = bin_count(p->n);
-  struct pf_plot_series hs[PF_PLOT_MAX_SERIES], ss[PF_PLOT_MAX_SERIES];
-  char hl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48], sl[PF_PLOT_MAX_SERIES][PF_NAME_MAX + 48];
-  int n_ss = 0;
+  /* Per site: its histogram panel and its scatter panel (ok and poor as
+   * their own series; a class without points has no legend entry). */
+  struct pf_plot_series hs[MAX_SITE_PANELS][1], ss[MAX_SITE_PANELS][3];
+  struct pf_plot_panel pan[PF_PLOT_MAX_PANELS];
+  char hl[MAX_SITE_PANELS][PF_NAME_MAX + 64], sl[MAX_SITE_PANELS][2][PF_NAME_MAX + 96];
+  char hy_lab[MAX_SITE_PANELS][PF_NAME_MAX + 32];
+  size_t counted = 0;
+  int np = 0;
   for (int s = 0; s < ns; s++) {
-    double *hx = buf + (size_t)s * (2 * hsize + 4 * n), *hy = hx + hsize;
+    double *hx = buf + (size_t)s * (2 * hsize + 4 * n + 6), *hy = hx + hsize;
     double *ox = hy + hsize, *oy = ox + n, *px = oy + n, *py = px + n;
+    double *fx = py + n, *fy = fx + 3;
     size_t used = histogram(p, s, include_poor, lo, hi, bins, hx, hy);
-    snprintf(hl[s], sizeof hl[s], "%s (%zu %s)", p->site[s], used, include_poor ? "ok or poor" : "ok");
-    hs[s] = (struct pf_plot_series){hl[s], hx, hy, (size_t)(2 * bins + 4), PF_PLOT_LINE, s + 1};
+    counted += used;
+    snprintf(hl[s], sizeof hl[s], "%zu %s", used, include_poor ? "ok or poor" : "ok");
+    hs[s][0] = (struct pf_plot_series){hl[s], hx, hy, (size_t)(2 * bins + 4), PF_PLOT_LINE, s + 1};
+    snprintf(hy_lab[s], sizeof hy_lab[s], "%s: recordings", p->site[s]);
+    pan[np++] = (struct pf_plot_panel){"u_c (m/s)", hy_lab[s], hs[s], 1, 1, 0};
     size_t k_ok = scatter(p, s, PF_UC_OK, ox, oy), k_poor = scatter(p, s, PF_UC_POOR, px, py);
-    snprintf(sl[n_ss], sizeof sl[n_ss], "%s ok", p->site[s]);
-    ss[n_ss] = (struct pf_plot_series){sl[n_ss], ox, oy, k_ok, PF_PLOT_POINTS, s + 1};
-    n_ss++;
-    snprintf(sl[n_ss], sizeof sl[n_ss], "%s poor", p->site[s]);
-    ss[n_ss] = (struct pf_plot_series){sl[n_ss], px, py, k_poor, PF_PLOT_POINTS,
-                                       (ns + s) % PF_PLOT_N_COLORS + 1};
-    n_ss++;
+    size_t m_ok = without_aix(p, s, PF_UC_OK), m_poor = without_aix(p, s, PF_UC_POOR);
+    int m = 0;
+    const size_t kk[2] = {k_ok, k_poor}, mm[2] = {m_ok, m_poor};
+    double *xs[2] = {ox, px}, *ys[2] = {oy, py};
+    for (int c = 0; c < 2; c++) {
+      if (kk[c] + mm[c] == 0) continue; /* no points: no legend entry */
+      int len = snprintf(sl[s][c], sizeof sl[s][c], "%s (%zu)", c ? "poor" : "ok", kk[c] - mm[c]);
+      if (mm[c] > 0 && len > 0)
+        snprintf(sl[s][c] + len - 1, sizeof sl[s][c] - (size_t)len + 1, "; %zu without AIx not shown)", mm[c]);
+      ss[s][m++] = (struct pf_plot_series){sl[s][c], xs[c], ys[c], kk[c], PF_PLOT_POINTS,
+                                           c ? (ns + s) % PF_PLOT_N_COLORS + 1 : s + 1};
+    }
+    frame_series(ss[s], m, fx, fy, &ss[s][m]);
+    m++;
+    pan[np++] = (struct pf_plot_panel){"AIx (%)", "u_c (m/s)", ss[s], m, 1, 1};
   }
-  double fx[3], fy[3];
-  if (n_ss < PF_PLOT_MAX_SERIES) {
-    frame_series(ss, n_ss, fx, fy, &ss[n_ss]);
-    n_ss++;
-  }
-  struct pf_plot_panel panels[2] = {
-      {"u_c (m/s)", "recordings", hs, ns, 1, 1},
-      {"AIx (%)", "u_c (m/s)", ss, n_ss, 1, 1}};
-  char title[96];
-  snprintf(title, sizeof title, "u_c across the cohort (%zu rows)", p->n);
-  enum pf_status st = pf_plot_write(path, pf_plot_format_from_path(path), title, panels, 2, err);
+  char title[200];
+  snprintf(title, sizeof title, "u_c across the cohort: n = %zu rows, %zu %s%s", p->n, counted,
+           include_poor ? "ok or poor" : "ok", p->n_sites > ns ? " (first 4 sites)" : "");
+  if (np == 0) pan[np++] = (struct pf_plot_panel){"u_c (m/s)", "recordings", NULL, 0, 1, 1};
+  enum pf_status st = pf_plot_write(path, pf_plot_format_from_path(path), title, pan, np, err);
   free(buf);
   return st;
 }

@@ -54,7 +54,22 @@ enum pf_uc_flag pf_uc_flag_site(const struct pf_uc_site *s, const struct pf_uc_l
   poor |= check(s->dense_max_dev_mmhg, l->max_dense_dev_mmhg, "dense-grid deviation", " mmHg",
                 why, size);
   poor |= check(pf_uc_ci_rel_width(s), l->max_ci_rel_width, "CI width/u_c", "", why, size);
+  if (s->ident != PF_UC_IDENTIFIED) {
+    char text[96];
+    snprintf(text, sizeof text, "u_c %s%s", pf_uc_ident_name(s->ident),
+             s->ident == PF_UC_NOT_ASSESSED ? " (no global profile)" : ", not identified");
+    add_reason(why, size, text);
+    poor = 1;
+  }
   return poor ? PF_UC_POOR : PF_UC_OK;
+}
+
+enum pf_uc_ident pf_uc_ident_parse(const char *name) {
+  const enum pf_uc_ident all[] = {PF_UC_IDENTIFIED, PF_UC_BOUNDED_BELOW, PF_UC_BOUNDED_ABOVE,
+                                  PF_UC_MULTIMODAL, PF_UC_UNIDENTIFIED};
+  for (size_t k = 0; name != NULL && k < sizeof all / sizeof *all; k++)
+    if (strcmp(name, pf_uc_ident_name(all[k])) == 0) return all[k];
+  return PF_UC_NOT_ASSESSED;
 }
 
 const char *pf_uc_flag_name(enum pf_uc_flag f) {

@@ -272,6 +272,19 @@ static void draw_legend(const struct pf_plot_panel *pa) {
 
 #define Y_TICK_PX 35.0 /* least height of a numbered y tick, px or pt */
 
+/* 1 when every finite y of the panel is a whole number (counts). */
+static int whole_numbers(const struct pf_plot_panel *pa) {
+  int any = 0;
+  for (int s = 0; s < pa->n_series; s++)
+    for (size_t i = 0; i < pa->series[s].n; i++) {
+      double y = pa->series[s].y[i];
+      if (!isfinite(y)) continue;
+      if (y != floor(y)) return 0;
+      any = 1;
+    }
+  return any;
+}
+
 /* A tick interval of 1, 2 or 5 x 10^k giving at most n ticks over range. */
 static double tick_step(double range, int n) {
   if (!(range > 0) || n < 1) return 0;
@@ -291,6 +304,7 @@ static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layou
    * strip (a residual panel) gets two or three, not a crowded column. */
   int max_ticks = (int)((lay->y1[p] - lay->y0[p]) * lay->height / Y_TICK_PX);
   double ytick = tick_step(lay->y[p].hi - lay->y[p].lo, max_ticks < 3 ? 3 : max_ticks);
+  if (whole_numbers(pa) && ytick < 1) ytick = 1; /* counts: no tick between two of them */
   plcol0(COL_GRID);
   plbox("g", 0, 0, "g", ytick, 0);
   plcol0(COL_AXES);
