@@ -51,7 +51,7 @@ struct pf_uc_site {
 
 /* The verdict named name ("identified", ...; pf_uc_ident_name), or
  * PF_UC_NOT_ASSESSED for any other text (an empty cell, an old summary). */
-enum pf_uc_ident pf_uc_ident_parse(const char *name);
+PF_API enum pf_uc_ident pf_uc_ident_parse(const char *name);
 
 /* (hi - lo) / |u_c|: the relative width of the interval. NaN when u_c or
  * an end is missing, +Inf when u_c is 0. */
