@@ -25,7 +25,7 @@ static const char HEADER[] =
     "radial.u_c_ci95_hi_m_s,radial.u_c_ci95_method,radial.sbp_mmHg,radial.dbp_mmHg,"
     "radial.pp_mmHg,radial.map_mmHg,radial.hr_per_min,radial.aix_pct,radial.aix75_pct,"
     "evaluations,time_s,stem,outputs,aorta.u_c_ci95_set_m_s,aorta.u_c_identifiability,"
-    "radial.u_c_ci95_set_m_s,radial.u_c_identifiability\n";
+    "radial.u_c_ci95_set_m_s,radial.u_c_identifiability,flags\n";
 
 /* The rows: P01 ok; P02 poor (RMSE); P03 failed (report names aorta); P04
  * error (no report); P05 joint: aorta ok, radial poor (deviation and CI);
@@ -33,18 +33,18 @@ static const char HEADER[] =
 #define NO_SITE ",,,,,,,,,,,,,"
 static const char ROWS[] =
     "P01,p01.csv,ok,,0.4,1.2,0.998,0.5,0.05,,,0.4,1.2,0.998,0.4,0.6,profile,120,80,40,95,60,20,12.8"
-    NO_SITE ",900,0.2,p01,x,0.4..0.6,identified,,\n"
+    NO_SITE ",900,0.2,p01,x,0.4..0.6,identified,,,\n"
     "P02,p02.csv,ok,,1.5,0.9,0.97,0.3,0.03,,,1.5,0.9,0.97,0.25,0.36,wald,110,70,40,85,72,10,8.56"
-    NO_SITE ",900,0.2,p02,x,0.25..0.36,identified,,\n"
-    "P03,p03.csv,failed,\"site aorta: flat line\",,,,,,,,,,,,,,,,,,,," NO_SITE ",0,0.01,p03,x,,,,\n"
-    "P04,p04.csv,error,p04.csv:3: bad cell,,,,,,,,,,,,,,,,,,,," NO_SITE ",,0.001,,,,,,\n"
+    NO_SITE ",900,0.2,p02,x,0.25..0.36,identified,,,\n"
+    "P03,p03.csv,failed,\"site aorta: flat line\",,,,,,,,,,,,,,,,,,,," NO_SITE ",0,0.01,p03,x,,,,,\n"
+    "P04,p04.csv,error,p04.csv:3: bad cell,,,,,,,,,,,,,,,,,,,," NO_SITE ",,0.001,,,,,,,\n"
     "P05,a.csv;r.csv,ok,,0.7,2.5,0.99,0.7,0.07,0.9,0.2,0.6,1.9,0.995,0.6,0.85,profile,"
     "100,70,30,82,75,15,15,0.8,2.5,0.985,0.5,1.5,profile,125,68,57,83,75,-5,-5,"
-    "1200,0.5,a+r,x,0.6..0.85,identified,0.5..1.5,identified\n"
+    "1200,0.5,a+r,x,0.6..0.85,identified,0.5..1.5,identified,\n"
     "P06,p06.csv,not_converged,evaluation limit,0.5,1,0.99,0.4,0.02,,,0.5,1,0.99,0.35,0.45,profile,"
-    "130,85,45,100,80,25,27.4" NO_SITE ",3000,0.9,p06,x,0.35..0.45,identified,,\n"
+    "130,85,45,100,80,25,27.4" NO_SITE ",3000,0.9,p06,x,0.35..0.45,identified,,,\n"
     "P07,p07.csv,ok,,0.9,1.5,0.99,0.6,0.03,,,0.9,1.5,0.99,0.55,0.66,profile,115,75,40,90,65,18,13.2"
-    NO_SITE ",900,0.2,p07,x,0.55..0.66,identified,,\n";
+    NO_SITE ",900,0.2,p07,x,0.55..0.66,identified,,,\n";
 
 /* A hand-built OUTDIR: summary.csv and the failed row's report. */
 static const char *make_outdir(const char *rows) {
@@ -275,13 +275,40 @@ static void test_index_stdout_table_and_plot(void **state) {
   pf_run_free(&r);
 }
 
+/* The fit's status flags: dense_grid (or periods_differ) makes a row poor
+ * whatever the verdict; degenerate, unconfirmed and at_bound do not (the
+ * global profile examines them for u_c); an unidentified u_c is poor. */
+static void test_index_status_flags_and_verdict(void **state) {
+  (void)state;
+  const char *dir = make_outdir(
+      "F01,f01.csv,flagged,,0.4,1.2,0.998,0.5,0.05,,,0.4,1.2,0.998,0.4,0.6,profile_global,120,80,40,95,60,20,12.8"
+      NO_SITE ",900,0.2,f01,x,0.4..0.6,identified,,,dense_grid\n"
+      "F02,f02.csv,flagged,,0.4,1.2,0.998,0.5,0.05,,,0.4,1.2,0.998,0.4,0.6,profile_global,120,80,40,95,60,20,12.8"
+      NO_SITE ",900,0.2,f02,x,0.4..0.6,identified,,,degenerate;unconfirmed\n"
+      "F03,f03.csv,ok,,0.4,1.2,0.998,9.9,0.05,,,0.4,1.2,0.998,0.9,10,profile_global,120,80,40,95,60,20,12.8"
+      NO_SITE ",900,0.2,f03,x,0.9..10,bounded_below,,,\n");
+  struct pf_run r = pf_run_cli("index", dir, NULL);
+  assert_int_equal(r.status, 0);
+  char p[512];
+  snprintf(p, sizeof p, "%s/index.csv", dir);
+  struct table t = {0};
+  assert_int_equal(pf_csv_read(p, ',', 0, keep, &t, NULL), PF_OK);
+  assert_string_equal(cell(&t, "F01", "aorta", "quality"), "poor");
+  assert_string_equal(cell(&t, "F01", "aorta", "quality_reason"), "fit flagged dense_grid");
+  assert_string_equal(cell(&t, "F02", "aorta", "quality"), "ok");
+  assert_string_equal(cell(&t, "F03", "aorta", "quality"), "poor");
+  assert_string_equal(cell(&t, "F03", "aorta", "quality_reason"), "u_c bounded_below, not identified");
+  table_free(&t);
+  pf_run_free(&r);
+}
+
 static void test_index_bad_input_writes_nothing(void **state) {
   (void)state;
   char p[512];
   /* a number cell that is not a number: the file and line are named */
   const char *dir = make_outdir(
       "P01,p01.csv,ok,,0.4,1.2,0.998,abc,0.05,,,0.4,1.2,0.998,0.4,0.6,profile,120,80,40,95,60,20,12.8"
-      NO_SITE ",900,0.2,p01,x,,,,\n");
+      NO_SITE ",900,0.2,p01,x,,,,,\n");
   struct pf_run a = pf_run_cli("index", dir, NULL);
   assert_int_equal(a.status, 3);
   assert_non_null(strstr(a.err, "summary.csv:2: column aorta.u_c_m_s: 'abc' is not a number"));
@@ -392,6 +419,7 @@ int main(void) {
       cmocka_unit_test(test_index_table_has_every_value_flag_and_reason),
       cmocka_unit_test(test_index_json_form_and_limits_from_options),
       cmocka_unit_test(test_index_stdout_table_and_plot),
+      cmocka_unit_test(test_index_status_flags_and_verdict),
       cmocka_unit_test(test_index_bad_input_writes_nothing),
       cmocka_unit_test(test_index_carries_patient_id_and_brachial_pressures),
       cmocka_unit_test(test_index_bad_command_lines_exit_2),

@@ -86,13 +86,20 @@ static enum pf_status fill_line(struct index_read *r, const struct batch_row *ro
                          l->num[PF_IX_HI], l->num[PF_IX_RMSE], l->num[PF_IX_DENSE],
                          pf_uc_ident_parse(l->txt[PF_IX_IDENT])};
   l->flag = pf_uc_flag_site(&s, r->lim, l->reason, sizeof l->reason);
-  if (strcmp(status, "flagged") == 0 && l->flag != PF_UC_FAILED) {
-    /* the fit's own status flags (docs/fitting.md) make the row poor too */
-    size_t len = strlen(l->reason);
-    snprintf(l->reason + len, sizeof l->reason - len, "%sfit flagged%s%s", len ? "; " : "",
-             msg && msg[0] ? ": " : "", msg ? msg : "");
-    l->flag = PF_UC_POOR;
-  }
+  /* The fit's status flags (docs/fitting.md) that make its u_c untrustworthy
+   * whatever the profile says: a model that strays between the samples, or
+   * a joint fit of beats of different lengths. The others (unconfirmed,
+   * degenerate, at_bound) are what the global profile itself examines for
+   * u_c: it re-fits everything else across u_c's bounds and its verdict
+   * says whether the set reaches a bound. docs/clinical-index.md. */
+  const char *flags = pf_batch_row_get(row, "flags");
+  const char *bad[2] = {"dense_grid", "periods_differ"};
+  for (int k = 0; k < 2 && flags != NULL && l->flag != PF_UC_FAILED; k++)
+    if (strstr(flags, bad[k]) != NULL) {
+      size_t len = strlen(l->reason);
+      snprintf(l->reason + len, sizeof l->reason - len, "%sfit flagged %s", len ? "; " : "", bad[k]);
+      l->flag = PF_UC_POOR;
+    }
   if (!fitted)
     snprintf(l->reason, sizeof l->reason, "%s%s%s", status, msg && msg[0] ? ": " : "", msg ? msg : "");
   const char *pid = pf_batch_row_get(row, "patient_id");
