@@ -135,6 +135,33 @@ static void test_shared_radial_averages_tiled(void **state) {
   }
 }
 
+/* A joint fit of beats more than 10 % apart in length is refused (exit 3)
+ * before fitting, with nothing written: not one heartbeat at two sites. */
+static void test_joint_fit_refuses_beats_of_different_periods(void **state) {
+  (void)state;
+  char text[2][65536];
+  const double period[2] = {1.0, 0.8};
+  const char *path[2];
+  for (int k = 0; k < 2; k++) {
+    size_t m = (size_t)snprintf(text[k], sizeof text[k], "time_s,pressure_mmHg\n");
+    for (int i = 0; i < (int)(period[k] * 128); i++)
+      m += (size_t)snprintf(text[k] + m, sizeof text[k] - m, "%.6f,%.4f\n", i / 128.0,
+                            dicrotic(i / 128.0));
+    path[k] = pf_test_write_temp(text[k], ".csv");
+  }
+  char a[600], r[600];
+  snprintf(a, sizeof a, "aorta=%s", path[0]);
+  snprintf(r, sizeof r, "radial=%s", path[1]);
+  char out[600];
+  snprintf(out, sizeof out, "%s/o", pf_test_temp_dir());
+  struct pf_run run = pf_run_cli("fit", a, r, "--params", "fits/pair.ini", "-o", out, NULL);
+  assert_int_equal(run.status, 3);
+  assert_non_null(strstr(run.err, "its beat lasts 0.797 s (HR 75/min)"));
+  assert_non_null(strstr(run.err, "1.000 s (HR 60/min): more than 10 % apart"));
+  assert_false(pf_test_exists(out));
+  pf_run_free(&run);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_steep_dicrotic_wave_one_cycle_99_hz),
@@ -142,6 +169,7 @@ int main(void) {
       cmocka_unit_test(test_steep_dicrotic_wave_five_cycles_128_hz),
       cmocka_unit_test(test_forward_model_radial_strong_reflection),
       cmocka_unit_test(test_shared_radial_averages_tiled),
+      cmocka_unit_test(test_joint_fit_refuses_beats_of_different_periods),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

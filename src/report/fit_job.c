@@ -8,6 +8,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#define PF_JOINT_PERIOD_TOL 1.10 /* the beats of a joint fit may differ by 10 % in length */
+
 #include "io/hash.h"
 
 double pf_fit_job_target_rate(double resample_hz, double rate_hz) {
@@ -97,10 +99,30 @@ static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result 
   return st;
 }
 
+/* A joint fit is of one heartbeat at two sites: beat periods more than
+ * 10 % apart mean a beat was misread (a dicrotic wave taken for a beat) or
+ * the files are not of one recording. */
+static enum pf_status check_joint_periods(struct pf_fit_job *job, struct pf_error *err) {
+  for (int i = 1; i < job->n_inputs; i++) {
+    double a = job->input[0].beat->period_s, b = job->input[i].beat->period_s;
+    if (fmax(a, b) > PF_JOINT_PERIOD_TOL * fmin(a, b))
+      return pf_error_set(err, PF_ERR_INVALID, job->input[i].path, 0,
+                          "its beat lasts %.3f s (HR %.0f/min), the beat of %s %.3f s (HR "
+                          "%.0f/min): more than 10 %% apart, so not one heartbeat at two "
+                          "sites; check both recordings with `pulsefit inspect`",
+                          b, 60 / b, job->input[0].path, a, 60 / a);
+  }
+  return PF_OK;
+}
+
 enum pf_status pf_fit_job_fit_write(struct pf_fit_job *job, struct pf_fit_result *res,
                                     enum pf_job_stage *stage, struct pf_error *err) {
-  enum pf_job_stage where = PF_JOB_FIT;
-  enum pf_status st = hash_and_fit(job, res, err);
+  enum pf_job_stage where = PF_JOB_READ;
+  enum pf_status st = check_joint_periods(job, err);
+  if (st == PF_OK) {
+    where = PF_JOB_FIT;
+    st = hash_and_fit(job, res, err);
+  }
   pf_fit_job_make_stem(job->input, job->n_inputs, job->stem, sizeof job->stem);
   if (st == PF_OK) {
     where = PF_JOB_OUTDIR;
