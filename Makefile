@@ -49,15 +49,17 @@ SO       := $(BUILD)/libpulsefit.so.$(VERSION)
 # The library's objects are position independent (they also make the .so)
 # and hide every symbol that its public headers do not mark PF_API
 # (include/pulsefit/export.h, scripts/check-exports.sh).
-# A change of the compiler or its flags rebuilds the library's objects: they
-# depend on a stamp file named by a hash of both.
+# Objects built before the library was position independent and hidden
+# are rebuilt once: they depend on this stamp. (Not on a hash of all flags:
+# `make BUILD=build/sanitize install`, which test_install runs, must not
+# rebuild a tree made with other OPT/EXTRA_CFLAGS.)
 $(LIB_OBJ): CFLAGS += -fPIC -fvisibility=hidden
-LIB_STAMP := $(BUILD)/lib-flags-$(shell echo '$(CC) $(CFLAGS) -fPIC -fvisibility=hidden' | md5sum | cut -c1-12)
+LIB_STAMP := $(BUILD)/lib-objects-fpic-hidden
 $(LIB_OBJ): $(LIB_STAMP)
 $(LIB_STAMP):
 	@mkdir -p $(@D)
 	@rm -f $(BUILD)/lib-flags-*
-	@echo '$(CC) $(CFLAGS)' > $@
+	@touch $@
 
 .PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer bench-recover clean format lint install uninstall \
         fuzz fuzz-smoke fuzz-cov FORCE
