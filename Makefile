@@ -11,7 +11,7 @@ PKGS    := gsl nlopt inih libcjson plplot nettle libpng
 DEB_PKGS := libgsl-dev libnlopt-dev libcsv-dev libcmocka-dev libinih-dev \
             libcjson-dev libplplot-dev plplot-driver-cairo libpng-dev pkg-config \
             python3-scipy python3-numpy nettle-dev valgrind clang libclang-rt-14-dev \
-            g++ binutils
+            g++ binutils universal-ctags
 
 OPT     ?= -O2 -g
 WARN    := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wstrict-prototypes \
