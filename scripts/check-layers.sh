@@ -22,6 +22,12 @@ declare -A PUBLIC=([status]=base [units]=base [version]=base [export]=base [wave
 bad=0
 fail() { echo "$1"; bad=1; }
 
+# 0. The table and include/pulsefit/ match: no entry without its header
+# (a header without an entry is caught below).
+for h in "${!PUBLIC[@]}"; do
+  [ -f "include/pulsefit/$h.h" ] || fail "scripts/check-layers.sh: PUBLIC lists $h, but include/pulsefit/$h.h does not exist"
+done
+
 # 1. Includes.
 for f in $(ls src/*/*.[ch] include/pulsefit/*.h 2>/dev/null); do
   case $f in
