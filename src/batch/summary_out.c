@@ -128,14 +128,25 @@ enum pf_status pf_batch_summary_write(const char *outdir, char *const *row_path,
   snprintf(path, sizeof path, "%s/summary.json", outdir);
   if (st == PF_OK && (st = pf_out_open(&json, path, err)) != PF_OK) pf_out_abort(&csv);
   if (st == PF_OK) {
+    errno = 0;
     st = write_tables(&csv, &json, &header, row_path, n, info, err);
     if (st != PF_OK) {
+      int e = errno;
+      if (err != NULL && err->msg[0] == '\0')
+        pf_error_set(err, st, ferror(csv.f) ? csv.path : json.path, 0, "cannot write output: %s",
+                     e ? strerror(e) : pf_status_string(st));
       pf_out_abort(&csv);
       pf_out_abort(&json);
-    } else if ((st = pf_out_commit(&csv, err)) != PF_OK) {
+    } else if ((st = pf_out_finish(&csv, err)) != PF_OK) {
       pf_out_abort(&json);
+    } else if ((st = pf_out_finish(&json, err)) != PF_OK) {
+      pf_out_abort(&csv);
+    } else if ((st = pf_out_publish(&csv, err)) == PF_OK) {
+      /* both are complete before either is published: a full disk leaves
+       * the old pair (or none), never a new summary.csv with an old .json */
+      st = pf_out_publish(&json, err);
     } else {
-      st = pf_out_commit(&json, err);
+      pf_out_abort(&json);
     }
   }
   pf_batch_row_clear(&header);

@@ -77,10 +77,15 @@ enum pf_status pf_out_open(struct pf_out *o, const char *path,
 enum pf_status pf_out_finish(struct pf_out *o, struct pf_error *err) {
   if (o->f == NULL) return pf_error_set(err, PF_ERR_IO, o->path, 0, "not open");
   if (o->direct) {
+    errno = 0;
     int bad = fflush(o->f) != 0 || ferror(o->f);
+    int e = errno;
     if (o->direct != 2) bad |= fclose(o->f) != 0; /* stdout stays open */
+    if (e == 0) e = errno;
     o->f = NULL;
-    return bad ? pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output") : PF_OK;
+    if (!bad) return PF_OK;
+    return e ? pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output: %s", strerror(e))
+             : pf_error_set(err, PF_ERR_IO, o->path, 0, "cannot write output");
   }
   int bad = fflush(o->f) != 0 || ferror(o->f) || fsync(fileno(o->f)) != 0;
   int e = errno;

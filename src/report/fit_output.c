@@ -1,5 +1,6 @@
 /* fit_output.c: writing the outputs of a fit (fit_output.h): the JSON
  * report, the fitted INI file, the residuals CSV and the plot. */
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -554,12 +555,15 @@ static enum pf_status write_one(struct pf_out *o, const char *path,
                                 struct pf_error *err) {
   enum pf_status st = pf_out_open(o, path, err);
   if (st != PF_OK) return st;
+  errno = 0;
   if (kind == 0) st = pf_fit_write_report(o->f, res, info);
   else if (kind == 1) st = write_fitted_ini(o->f, res);
   else st = pf_fit_write_residuals(o->f, res, info);
   if (st != PF_OK) {
+    int e = errno; /* the failed write's reason (ENOSPC, EIO), 0 if none */
     pf_out_abort(o);
-    return pf_error_set(err, st, path, 0, "cannot write %s", pf_status_string(st));
+    return pf_error_set(err, st, path, 0, "cannot write output: %s",
+                        st == PF_ERR_IO && e != 0 ? strerror(e) : pf_status_string(st));
   }
   return pf_out_finish(o, err);
 }

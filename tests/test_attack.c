@@ -1,0 +1,68 @@
+/* test_attack.c: failures found by attacking the hardened main (issue 15,
+ * verification round; docs/reliability.md), each failing before its fix:
+ * - a full disk (/dev/full) under a fit output names the file and the
+ *   reason (was "cannot write input/output error"), and under summary.json
+ *   names summary.json (was a bare "pulsefit: error: input/output error"),
+ *   with no summary.csv published without its summary.json. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "helpers.h"
+
+#define FAST "--starts", "2", "--profile", "off", "--maxeval", "3000", "-j", "2"
+
+static void synth(const char *path) {
+  struct pf_run r = pf_run_cli("synth", "fits/aorta.ini", "-o", path, NULL);
+  assert_int_equal(r.status, 0);
+  pf_run_free(&r);
+}
+
+static int have_dev_full(void) {
+  struct stat st;
+  return stat("/dev/full", &st) == 0 && S_ISCHR(st.st_mode);
+}
+
+static void test_full_disk_names_the_file_and_the_reason(void **state) {
+  (void)state;
+  if (!have_dev_full()) skip();
+  const char *tmp = pf_test_temp_dir();
+  char in[512], out[512], path[1200];
+  snprintf(in, sizeof in, "%s/in", tmp);
+  snprintf(out, sizeof out, "%s/out", tmp);
+  assert_int_equal(mkdir(in, 0755), 0);
+  snprintf(path, sizeof path, "%s/g0.csv", in);
+  synth(path);
+  assert_int_equal(mkdir(out, 0755), 0);
+  snprintf(path, sizeof path, "%s/g0", out);
+  assert_int_equal(mkdir(path, 0755), 0);
+  snprintf(path, sizeof path, "%s/g0/g0.ini", out); /* the fitted INI: a full disk */
+  assert_int_equal(symlink("/dev/full", path), 0);
+  struct pf_run r = pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", out, FAST, NULL);
+  assert_int_equal(r.status, 4);
+  if (strstr(r.err, "g0.ini: cannot write output: No space left on device") == NULL)
+    fail_msg("no file and reason in: %s", r.err);
+  pf_run_free(&r);
+  assert_int_equal(unlink(path), 0);
+
+  snprintf(path, sizeof path, "%s/summary.csv", out);
+  unlink(path);
+  snprintf(path, sizeof path, "%s/summary.json", out);
+  unlink(path);
+  assert_int_equal(symlink("/dev/full", path), 0);
+  r = pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", out, FAST, "--resume", NULL);
+  assert_int_equal(r.status, 1);
+  if (strstr(r.err, "summary.json: cannot write output: No space left on device") == NULL)
+    fail_msg("summary.json not named in: %s", r.err);
+  pf_run_free(&r);
+  snprintf(path, sizeof path, "%s/summary.csv", out);
+  assert_int_not_equal(access(path, F_OK), 0); /* no summary.csv without its .json */
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_full_disk_names_the_file_and_the_reason)};
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
