@@ -3,7 +3,10 @@
  * - a full disk (/dev/full) under a fit output names the file and the
  *   reason (was "cannot write input/output error"), and under summary.json
  *   names summary.json (was a bare "pulsefit: error: input/output error"),
- *   with no summary.csv published without its summary.json. */
+ *   with no summary.csv published without its summary.json;
+ * - '-' where batch or merge needs a folder or a named file (batch -o -
+ *   made a folder named '-'; batch - and --manifest - said "-: read
+ *   error"): exit 2 naming the option, nothing made. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,8 +64,42 @@ static void test_full_disk_names_the_file_and_the_reason(void **state) {
   assert_int_not_equal(access(path, F_OK), 0); /* no summary.csv without its .json */
 }
 
+static void expect_usage(struct pf_run r, const char *what) {
+  if (r.status != 2 || strstr(r.err, what) == NULL)
+    fail_msg("exit %d, wanted 2 with '%s': %s", r.status, what, r.err);
+  pf_run_free(&r);
+}
+
+static void test_dash_is_refused_where_a_folder_is_needed(void **state) {
+  (void)state;
+  const char *tmp = pf_test_temp_dir();
+  char in[512], path[1200];
+  snprintf(in, sizeof in, "%s/in", tmp);
+  assert_int_equal(mkdir(in, 0755), 0);
+  snprintf(path, sizeof path, "%s/g.csv", in);
+  synth(path);
+  assert_int_not_equal(access("-", F_OK), 0);
+  expect_usage(pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", "-", FAST, NULL),
+               "-o takes a folder");
+  assert_int_not_equal(access("-", F_OK), 0); /* no folder named '-' */
+  snprintf(path, sizeof path, "%s/out", tmp);
+  expect_usage(pf_run_cli("batch", "-", "--params", "fits/aorta.ini", "-o", path, NULL),
+               "DIR is a folder of recordings");
+  expect_usage(pf_run_cli("batch", "--manifest", "-", "--params", "fits/aorta.ini", "-o", path, NULL),
+               "--manifest takes a file name");
+  expect_usage(pf_run_cli("batch", in, "--params", "-", "-o", path, NULL), "--params takes a file name");
+  expect_usage(pf_run_cli("batch", in, "--params", "fits/aorta.ini", "--summary", "-", "-o", path, NULL),
+               "--summary takes a file name");
+  assert_int_not_equal(access(path, F_OK), 0);
+  expect_usage(pf_run_cli("merge", in, "-o", "-", NULL), "-o takes a folder");
+  expect_usage(pf_run_cli("merge", "-", "-o", path, NULL), "'-' (stdin) is not one");
+  assert_int_not_equal(access("-", F_OK), 0);
+  assert_int_not_equal(access(path, F_OK), 0);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_full_disk_names_the_file_and_the_reason)};
+      cmocka_unit_test(test_full_disk_names_the_file_and_the_reason),
+      cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -166,12 +166,39 @@ static void install_signals(void) {
   sigaction(SIGTERM, &sa, NULL);
 }
 
+/* 1 when arg is "-" (standard input or output). */
+static int is_dash(const char *arg) { return arg != NULL && strcmp(arg, "-") == 0; }
+
+/* '-' where batch needs a folder or a named file: refused (a batch reads
+ * its files by name, more than once, and hashes them for --resume).
+ * Returns -1 to go on, or an exit code. */
+static int check_dashes(const struct batch_args *a, char **pos, int n_pos) {
+  if (is_dash(a->o.outdir))
+    return cli_usage_error(&cmd_batch, "-o takes a folder (one subfolder per input and "
+                           "summary.csv); '-' (stdout) cannot hold them");
+  for (int i = 0; i < n_pos; i++)
+    if (is_dash(pos[i]))
+      return cli_usage_error(&cmd_batch, "DIR is a folder of recordings; '-' (stdin) is not one "
+                             "(fit one recording from stdin with 'pulsefit fit -')");
+  const char *what = is_dash(a->manifest) ? "--manifest" : is_dash(a->o.params_path) ? "--params"
+                   : is_dash(a->o.pair_params_path) ? "--pair-params" : NULL;
+  for (int k = 0; k < a->n_summary && what == NULL; k++)
+    if (is_dash(a->summary[k])) what = "--summary";
+  if (what != NULL)
+    return cli_usage_error(&cmd_batch, "%s takes a file name: batch reads its files by name "
+                           "(and hashes them for --resume), so '-' (stdin) is not accepted; "
+                           "save it to a file first", what);
+  return -1;
+}
+
 /* Checks the command line. Returns -1 to go on, or an exit code. */
-static int check_args(const struct batch_args *a, int n_pos) {
+static int check_args(const struct batch_args *a, char **pos, int n_pos) {
   if (a->o.params_path == NULL) return cli_usage_error(&cmd_batch, "--params FILE is required");
   if (a->o.outdir == NULL) return cli_usage_error(&cmd_batch, "-o OUTDIR is required");
   if (a->manifest ? n_pos > 1 : n_pos != 1)
     return cli_usage_error(&cmd_batch, "expected one DIR (or --manifest FILE), got %d arguments", n_pos);
+  int r = check_dashes(a, pos, n_pos);
+  if (r >= 0) return r;
   if (a->manifest && (a->o.pattern || a->o.recursive))
     return cli_usage_error(&cmd_batch, "--pattern and --recursive select files of DIR, not of a manifest");
   return -1;
@@ -217,7 +244,7 @@ static int run_batch(int argc, char **argv) {
   a.plot_fmt = PF_PLOT_PNG;
   int first, r = cli_parse(&cmd_batch, argc, argv, &a, &first);
   if (r >= 0) return r;
-  if ((r = check_args(&a, argc - first)) >= 0) return r;
+  if ((r = check_args(&a, argv + first, argc - first)) >= 0) return r;
   a.o.plot_svg = a.plot_fmt == PF_PLOT_SVG;
   struct pf_error err = {0};
   struct pf_batch *b = NULL;

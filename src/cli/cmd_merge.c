@@ -76,6 +76,12 @@ static int run_merge(int argc, char **argv) {
   if (rc >= 0) return rc;
   if (a.out == NULL) return cli_usage_error(&cmd_merge, "-o OUT is required");
   if (argc - first < 1) return cli_usage_error(&cmd_merge, "expected one or more batch outputs");
+  if (strcmp(a.out, "-") == 0)
+    return cli_usage_error(&cmd_merge, "-o takes a folder (the merged outputs and summary.csv); "
+                           "'-' (stdout) cannot hold them");
+  for (int i = first; i < argc; i++)
+    if (strcmp(argv[i], "-") == 0)
+      return cli_usage_error(&cmd_merge, "each input is a batch output folder; '-' (stdin) is not one");
   for (int i = first; i < argc; i++)
     if (pf_same_file(argv[i], a.out))
       return cli_usage_error(&cmd_merge, "-o %s is one of the inputs", a.out);
