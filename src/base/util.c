@@ -38,12 +38,13 @@ double pf_rng_normal(struct pf_rng *r) {
 
 int pf_grow(void *pp, size_t *cap, size_t need, size_t elem) {
   if (need <= *cap) return 0;
+  if (elem == 0) return -1;
   size_t nc = *cap ? *cap : 16;
   while (nc < need) {
     if (nc > SIZE_MAX / 2) return -1;
     nc *= 2;
   }
-  if (elem != 0 && nc > SIZE_MAX / elem) return -1;
+  if (nc > SIZE_MAX / elem) return -1;
   void *p;
   memcpy(&p, pp, sizeof p);
   void *np = realloc(p, nc * elem);

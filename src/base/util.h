@@ -39,7 +39,7 @@ double pf_rng_normal(struct pf_rng *r);   /* standard normal (one Box-Muller dra
 /* Grows the array *pp (a pointer to a T *, elem = sizeof(T)) so that it
  * holds at least `need` elements: the capacity *cap doubles from 16 until
  * it is enough. *pp and *cap change only on success. Returns 0, or -1 when
- * out of memory or the size would overflow (then *pp is unchanged and
+ * out of memory, elem is 0 or the size would overflow (then *pp is unchanged and
  * still owned by the caller). */
 int pf_grow(void *pp, size_t *cap, size_t need, size_t elem);
 
