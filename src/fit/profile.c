@@ -137,8 +137,28 @@ static void local_set(struct pf_fit_site *site, const struct fp_linear *l) {
                                site->u_c_set_touches_lo, site->u_c_set_touches_hi);
 }
 
+/* Up to MAX_SEEDS distinct start points of the search (sorted best first)
+ * into seeds (PF_FIT_MAX_FREE apart); returns how many. */
+#define MAX_SEEDS 6
+static int distinct_seeds(const struct run *R, const struct start *st, int n_starts,
+                          double *seeds) {
+  int m = 0, n = R->fp.n_coord;
+  for (int k = 0; k < n_starts && m < MAX_SEEDS; k++) {
+    if (!(st[k].f < 1e29)) continue;
+    int same = 0;
+    for (int j = 0; j < m && !same; j++) {
+      double dmax = 0;
+      for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(st[k].y[i] - seeds[j * PF_FIT_MAX_FREE + i]));
+      same = dmax < 0.02;
+    }
+    if (!same) memcpy(seeds + (size_t)m++ * PF_FIT_MAX_FREE, st[k].y, sizeof(double) * (size_t)n);
+  }
+  return m;
+}
+
 enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, const double *y,
-                                  double ssr, struct pg_outcome *better) {
+                                  double ssr, const struct start *st, int n_starts,
+                                  struct pg_outcome *better) {
   better->found_lower = 0;
   if (R->opt->profile_u_c == PF_FIT_PROFILE_LOCAL) {
     pf_run_profile_linear(R, res, y, ssr);
@@ -153,8 +173,11 @@ enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, cons
     if (l->kind != FL_UC || !l->free) continue;
     struct pg_outcome out;
     struct pf_fit_site *site = &res->site[l->data];
-    enum pf_status st = pf_pg_profile_u_c(&R->fp, k, y, ssr, res->dof, R->opt->seed, site, &out);
-    if (st != PF_OK) return st;
+    double seeds[MAX_SEEDS * PF_FIT_MAX_FREE];
+    int n_seeds = distinct_seeds(R, st, n_starts, seeds);
+    enum pf_status ps = pf_pg_profile_u_c(&R->fp, k, y, ssr, seeds, n_seeds, res->dof,
+                                          R->opt->seed, site, &out);
+    if (ps != PF_OK) return ps;
     struct pf_fit_param *e = linear_entry(R, res, l);
     if (e != NULL) {
       e->profile_lo = site->u_c_profile_lo;

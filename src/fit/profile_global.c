@@ -33,7 +33,8 @@
 #define FRESH_SCREEN 48    /* random points screened per fresh start */
 #define REFINE_ROUNDS 4    /* bisections of each threshold crossing */
 #define REFINE_REL 0.01    /* stop bisecting below this width (of s + |v|) */
-#define N_LIB 4            /* distinct optima kept and tried at every grid point */
+#define N_LIB 8            /* distinct optima kept and screened at every grid point */
+#define N_POLISH 2         /* best screened starts polished at a grid point */
 
 /* One profile point. */
 struct ppt {
@@ -200,13 +201,14 @@ static void fresh_starts(struct pg *G, struct ppt *p, int fresh) {
 }
 
 /* y0, a point fitted at u_c = u0, as a start at u_c = G->v with every
- * peak flow of the profiled site scaled by u0/v: P_c = rho u_c u (Eq. 21)
- * dominates the flow's share of the pressure, so this keeps it while u_c
- * moves (the scale kept within 1/4..4). */
-static void try_scaled(struct pg *G, struct ppt *p, const double *y0, double u0) {
-  if (!(fabs(u0) > 0) || !(fabs(G->v) > 0)) return;
-  double k = fmin(fmax(u0 / G->v, 0.25), 4.0), y[PF_FIT_MAX_FREE];
-  if (fabs(k - 1) < 1e-3) return;
+ * peak flow of the profiled site scaled by u0/v into y: P_c = rho u_c u
+ * (Eq. 21) dominates the flow's share of the pressure, so this keeps it
+ * while u_c moves (the scale kept within 1/4..4). Returns 0 when there is
+ * nothing to scale. */
+static int scaled(const struct pg *G, const double *y0, double u0, double *y) {
+  if (!(fabs(u0) > 0) || !(fabs(G->v) > 0)) return 0;
+  double k = fmin(fmax(u0 / G->v, 0.25), 4.0);
+  if (fabs(k - 1) < 1e-3) return 0;
   const struct fit_problem *fp = G->fp;
   memcpy(y, y0, sizeof(double) * (size_t)G->n);
   for (int i = 0; i < G->n; i++) {
@@ -215,23 +217,75 @@ static void try_scaled(struct pg *G, struct ppt *p, const double *y0, double u0)
     double a = pf_fp_from_unit(fp, i, y[i]) * k;
     y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
   }
-  try_start(G, p, y, POINT_ITER);
+  return 1;
 }
 
-/* Re-fits point p from the starts given (each also with its peak flows
- * rescaled, try_scaled; warm_u[k] the u_c warm[k] was fitted at), the
- * library and fresh starts. */
+/* A start screened at a grid point. */
+struct cand {
+  double f;
+  double y[PF_FIT_MAX_FREE];
+};
+
+static int cmp_cand(const void *a, const void *b) {
+  double x = ((const struct cand *)a)->f, y = ((const struct cand *)b)->f;
+  return (x > y) - (x < y);
+}
+
+/* Adds y (projected) and its sum of squares at G->v to the candidates. */
+static void add_cand(struct pg *G, struct cand *c, int *n, const double *y) {
+  memcpy(c[*n].y, y, sizeof(double) * (size_t)G->n);
+  project(G, c[*n].y);
+  c[*n].f = ssr(c[*n].y, G);
+  (*n)++;
+}
+
+/* Re-fits point p: every start given (warm[k], fitted at warm_u[k]), each
+ * also with its peak flows rescaled (scaled), and every optimum of the
+ * library is screened by its sum of squares at p->u (one evaluation
+ * each); the best N_POLISH distinct ones get an LM run; then fresh
+ * starts. */
 static void solve_point(struct pg *G, struct ppt *p, const double *const *warm,
                         const double *warm_u, int n_warm, int fresh) {
   G->v = p->u;
-  for (int k = 0; k < n_warm; k++)
-    if (warm[k] != NULL) {
-      try_start(G, p, warm[k], POINT_ITER);
-      try_scaled(G, p, warm[k], warm_u[k]);
+  struct cand c[2 * 4 + N_LIB];
+  int n = 0;
+  double y[PF_FIT_MAX_FREE];
+  for (int k = 0; k < n_warm && k < 4; k++) {
+    if (warm[k] == NULL) continue;
+    add_cand(G, c, &n, warm[k]);
+    if (scaled(G, warm[k], warm_u[k], y)) add_cand(G, c, &n, y);
+  }
+  for (int k = 0; k < G->n_lib; k++) add_cand(G, c, &n, G->lib[k].y);
+  qsort(c, (size_t)n, sizeof *c, cmp_cand);
+  for (int k = 0, done = 0; k < n && done < N_POLISH; k++) {
+    if (!(c[k].f < 1e29)) break;
+    int same = 0;
+    for (int j = 0; j < k && !same; j++) {
+      double dmax = 0;
+      for (int i = 0; i < G->n; i++) dmax = fmax(dmax, fabs(c[k].y[i] - c[j].y[i]));
+      same = dmax < 0.02;
     }
-  for (int k = 0; k < G->n_lib; k++) try_start(G, p, G->lib[k].y, POINT_ITER);
+    if (same) continue;
+    try_start(G, p, c[k].y, POINT_ITER);
+    done++;
+  }
   fresh_starts(G, p, fresh);
   remember(G, p->y, p->f);
+}
+
+/* The sweeps' step: point p from its neighbour q's optimum (and rescaled),
+ * polished only when its sum of squares there is within SWEEP_SCREEN of
+ * p's own. */
+#define SWEEP_SCREEN 1.5
+static void sweep_from(struct pg *G, struct ppt *p, const struct ppt *q) {
+  G->v = p->u;
+  struct cand c[2];
+  int n = 0;
+  double y[PF_FIT_MAX_FREE];
+  add_cand(G, c, &n, q->y);
+  if (scaled(G, q->y, q->u, y)) add_cand(G, c, &n, y);
+  qsort(c, (size_t)n, sizeof *c, cmp_cand);
+  if (c[0].f < SWEEP_SCREEN * p->f) try_start(G, p, c[0].y, POINT_ITER);
 }
 
 static int cmp_ppt(const void *a, const void *b) {
@@ -334,8 +388,8 @@ static double now_s(void) {
 }
 
 enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
-                              int dof, unsigned long seed, struct pf_fit_site *site,
-                              struct pg_outcome *out) {
+                                 const double *seeds, int n_seeds, int dof, unsigned long seed,
+                                 struct pf_fit_site *site, struct pg_outcome *out) {
   double t0 = now_s();
   long e0 = fp->evals;
   memset(out, 0, sizeof *out);
@@ -378,6 +432,15 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
   pt[i0].f = ssr0;
   memcpy(pt[i0].y, y0, bytes);
   remember(G, y0, ssr0);
+  /* The search's own local optima (other basins, at other u_c) seed the
+   * library. */
+  l->free = 1;
+  for (int k = 0; k < n_seeds; k++) {
+    double f = pf_fp_residuals(fp, seeds + (size_t)k * PF_FIT_MAX_FREE, r) == PF_OK ? 0 : 1e30;
+    for (size_t j = 0; f < 1e29 && j < fp->n_rows; j++) f += r[j] * r[j];
+    remember(G, seeds + (size_t)k * PF_FIT_MAX_FREE, f);
+  }
+  l->free = 0;
 
   /* Outward from the optimum, each point warm from the last, plus fresh. */
   for (int i = i0 + 1; i < n && !G->nomem; i++) {
@@ -389,16 +452,8 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
     solve_point(G, &pt[i], w, wu, 2, FRESH_STARTS);
   }
   /* Two sweeps pass each point's optimum on to its neighbours. */
-  for (int i = 1; i < n && !G->nomem; i++) {
-    G->v = pt[i].u;
-    try_start(G, &pt[i], pt[i - 1].y, POINT_ITER);
-    try_scaled(G, &pt[i], pt[i - 1].y, pt[i - 1].u);
-  }
-  for (int i = n - 2; i >= 0 && !G->nomem; i--) {
-    G->v = pt[i].u;
-    try_start(G, &pt[i], pt[i + 1].y, POINT_ITER);
-    try_scaled(G, &pt[i], pt[i + 1].y, pt[i + 1].u);
-  }
+  for (int i = 1; i < n && !G->nomem; i++) sweep_from(G, &pt[i], &pt[i - 1]);
+  for (int i = n - 2; i >= 0 && !G->nomem; i--) sweep_from(G, &pt[i], &pt[i + 1]);
 
   /* Threshold (F form), then bisect every crossing. */
   double F = pf_lsq_f1_quantile(0.95, dof), fmin_ = INFINITY, thr = 0;

@@ -18,12 +18,13 @@ struct pg_outcome {
  * u_c every other free parameter re-fitted from the neighbours' optima and
  * from fresh starts, the lower envelope kept; the 95% set is where the
  * profile sum of squares stays below SSR_min (1 + F(0.95; 1, dof)/dof).
- * y0/ssr0 are the fit's optimum; the curve, the set and the verdict go to
+ * y0/ssr0 are the fit's optimum; seeds (n_seeds points, PF_FIT_MAX_FREE
+ * apart) other optima of the search, tried along the curve; the curve, the set and the verdict go to
  * *site; *out tells whether a better point turned up. fp is left at y0
  * with the parameter free again. Returns PF_ERR_NOMEM or PF_OK. */
 enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
-                              int dof, unsigned long seed, struct pf_fit_site *site,
-                              struct pg_outcome *out);
+                                 const double *seeds, int n_seeds, int dof, unsigned long seed,
+                                 struct pf_fit_site *site, struct pg_outcome *out);
 
 /* The verdict of a set of n ascending intervals set[k] = [lo, hi] of an
  * estimate u_hat within bounds [lo, hi]; touch_lo/touch_hi: the set

@@ -96,11 +96,13 @@ void pf_run_profile_linear(struct run *R, struct pf_fit_result *res, const doubl
 
 /* profile.c. u_c's 95% set of each free u_c as opt->profile_u_c asks
  * (local: pf_run_profile_linear; global: profile_global.c), with the
- * verdict, into res->site; *better tells whether the global profile met a
+ * verdict, into res->site (st: the search's n_starts starts, whose
+ * distinct optima seed the global profile); *better tells whether the global profile met a
  * point that fits better than y (search.c then moves the fit there). */
 struct pg_outcome;
 enum pf_status pf_run_profile_u_c(struct run *R, struct pf_fit_result *res, const double *y,
-                                  double ssr, struct pg_outcome *better);
+                                  double ssr, const struct start *st, int n_starts,
+                                  struct pg_outcome *better);
 
 /* polish.c. One LM polish of y (maxiter iterations, with the fit's
  * retry); returns the sum of squares at the new y. */

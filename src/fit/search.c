@@ -189,19 +189,50 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
     return PF_OK;
   }
   struct pf_fit_site *keep = malloc(sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
-  if (keep == NULL) return PF_ERR_NOMEM;
-  memcpy(keep, res->site, sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
-  pf_run_ssr(yb, R);
-  if (pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) { /* not a real model: stay */
-    pf_run_ssr(y, R);
-    pf_fp_write_params(&R->fp, &res->fitted);
+  struct pf_fit_result *old = pf_fit_result_alloc();
+  if (keep == NULL || old == NULL) {
     free(keep);
-    return PF_OK;
+    pf_fit_result_free(old);
+    return PF_ERR_NOMEM;
   }
+  memcpy(keep, res->site, sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
+  *old = *res;
+  pf_run_ssr(yb, R);
   double rmse_old = sqrt(*f / (double)R->fp.n_rows), rmse_new = sqrt(fb / (double)R->fp.n_rows);
   int dense = R->opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : R->opt->dense_factor;
-  enum pf_status s = pf_run_all_quality(res, data, n_data, dense);
+  enum pf_status s = pf_fp_write_params(&R->fp, &res->fitted) == PF_OK ? PF_OK : PF_ERR_DOMAIN;
+  if (s == PF_OK) s = pf_run_all_quality(res, data, n_data, dense);
+  /* The forward model must agree with the problem's sum of squares there
+   * (the reported fit is the forward model's): otherwise stay. */
+  double fwd = 0;
+  for (int d = 0; d < res->n_sites && s == PF_OK; d++)
+    fwd += res->site[d].rmse_mmhg * res->site[d].rmse_mmhg * (double)res->site[d].n;
+  if (s != PF_OK || !(fwd <= 1.01 * fb) || !(fwd < *f)) {
+    if (s == PF_ERR_NOMEM) {
+      free(keep);
+      pf_fit_result_free(old);
+      return s;
+    }
+    *res = *old;
+    pf_run_ssr(y, R);
+    free(keep);
+    pf_fit_result_free(old);
+    return PF_OK;
+  }
   if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, fb);
+  /* Nor may it map more parameters past their bounds than the search's
+   * optimum (they would be reported clamped, with another fit quality). */
+  int out_new = 0, out_old = 0;
+  for (int k = 0; k < res->n_free; k++) out_new += res->param[k].outside_bounds;
+  for (int k = 0; k < old->n_free; k++) out_old += old->param[k].outside_bounds;
+  if (s == PF_OK && out_new > out_old) {
+    *res = *old;
+    pf_run_ssr(y, R);
+    free(keep);
+    pf_fit_result_free(old);
+    return PF_OK;
+  }
+  pf_fit_result_free(old);
   for (int d = 0; d < res->n_sites && s == PF_OK; d++) { /* the new quality, the profile kept */
     struct pf_fit_site q = res->site[d];
     res->site[d] = keep[d];
@@ -295,7 +326,7 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
     if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, f);
     if (s == PF_OK && opt->profile_u_c && !R->cap_hit) {
       struct pg_outcome better;
-      s = pf_run_profile_u_c(R, res, y, f, &better);
+      s = pf_run_profile_u_c(R, res, y, f, st, n_starts, &better);
       if (s == PF_OK && better.found_lower) s = adopt_better(R, res, data, n_data, y, &f, &better);
     }
     if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
