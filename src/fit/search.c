@@ -189,10 +189,10 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
     return PF_OK;
   }
   struct pf_fit_site *keep = malloc(sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
-  struct pf_fit_result *old = pf_fit_result_alloc();
+  struct pf_fit_result *old = malloc(sizeof *old); /* not pf_fit_result_alloc: fit.c is above */
   if (keep == NULL || old == NULL) {
     free(keep);
-    pf_fit_result_free(old);
+    free(old);
     return PF_ERR_NOMEM;
   }
   memcpy(keep, res->site, sizeof(struct pf_fit_site) * PF_FIT_MAX_DATA);
@@ -210,13 +210,13 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
   if (s != PF_OK || !(fwd <= 1.01 * fb) || !(fwd < *f)) {
     if (s == PF_ERR_NOMEM) {
       free(keep);
-      pf_fit_result_free(old);
+      free(old);
       return s;
     }
     *res = *old;
     pf_run_ssr(y, R);
     free(keep);
-    pf_fit_result_free(old);
+    free(old);
     return PF_OK;
   }
   if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, fb);
@@ -229,10 +229,10 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
     *res = *old;
     pf_run_ssr(y, R);
     free(keep);
-    pf_fit_result_free(old);
+    free(old);
     return PF_OK;
   }
-  pf_fit_result_free(old);
+  free(old);
   for (int d = 0; d < res->n_sites && s == PF_OK; d++) { /* the new quality, the profile kept */
     struct pf_fit_site q = res->site[d];
     res->site[d] = keep[d];
@@ -327,7 +327,14 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
     if (s == PF_OK && opt->profile_u_c && !R->cap_hit) {
       struct pg_outcome better;
       s = pf_run_profile_u_c(R, res, y, f, st, n_starts, &better);
-      if (s == PF_OK && better.found_lower) s = adopt_better(R, res, data, n_data, y, &f, &better);
+      /* A better point moves the fit; the profile is then run again from
+       * there (its threshold and the estimate change), once. */
+      for (int round = 0; round < 2 && s == PF_OK && better.found_lower; round++) {
+        double f_was = f;
+        s = adopt_better(R, res, data, n_data, y, &f, &better);
+        if (s != PF_OK || !(f < f_was) || round == 1) break;
+        s = pf_run_profile_u_c(R, res, y, f, st, n_starts, &better);
+      }
     }
     if (s == PF_OK && R->nomem) s = PF_ERR_NOMEM;
     if (s == PF_ERR_NOMEM) {
