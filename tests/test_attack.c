@@ -6,7 +6,13 @@
  *   with no summary.csv published without its summary.json;
  * - '-' where batch or merge needs a folder or a named file (batch -o -
  *   made a folder named '-'; batch - and --manifest - said "-: read
- *   error"): exit 2 naming the option, nothing made. */
+ *   error"): exit 2 naming the option, nothing made;
+ * - WFDB multi-segment headers that contradict themselves were read
+ *   silently: a segment whose header has another length than the master
+ *   gives it (read short), another frame rate (times off by the ratio), a
+ *   record line whose count is not the segments' sum, segment lengths
+ *   whose sum overflows a long (signed overflow), and a segment that is a
+ *   multi-segment record itself (a loop: "signal not recorded"). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -97,9 +103,68 @@ static void test_dash_is_refused_where_a_folder_is_needed(void **state) {
   assert_int_not_equal(access(path, F_OK), 0);
 }
 
+/* dir/NAME.hea with text. */
+static void put(const char *dir, const char *name, const char *text) {
+  char p[1200];
+  snprintf(p, sizeof p, "%s/%s.hea", dir, name);
+  FILE *f = fopen(p, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  assert_int_equal(fclose(f), 0);
+}
+
+/* inspect dir/NAME.hea: exit 3 with want in the message. */
+static void refused(const char *dir, const char *name, const char *want) {
+  char p[1200];
+  snprintf(p, sizeof p, "%s/%s.hea", dir, name);
+  struct pf_run r = pf_run_cli("inspect", p, NULL);
+  if (r.status != 3 || strstr(r.err, want) == NULL)
+    fail_msg("%s: exit %d, wanted 3 with '%s': %s", name, r.status, want, r.err);
+  pf_run_free(&r);
+}
+
+static void test_multi_segment_headers_that_disagree_are_refused(void **state) {
+  (void)state;
+  const char *d = pf_test_temp_dir();
+  char p[1200];
+  snprintf(p, sizeof p, "%s/r.dat", d);
+  FILE *f = fopen(p, "wb");
+  assert_non_null(f);
+  for (int i = 0; i < 300; i++) { /* 3 s at 100 Hz of a 1 Hz pulse, 10 units/mmHg */
+    int ph = i % 100;
+    short v = (short)(10 * (80 + (ph < 20 ? 2 * ph : 40 - (ph - 20) / 2)));
+    fputc(v & 0xff, f);
+    fputc((v >> 8) & 0xff, f);
+  }
+  assert_int_equal(fclose(f), 0);
+  put(d, "seg1", "seg1 1 100 300\nr.dat 16 10(0)/mmHg 16 0 0 0 0 ABP\n");
+  put(d, "seg2", "seg2 1 100 300\nr.dat 16 10(0)/mmHg 16 0 0 0 0 ABP\n");
+  put(d, "ok", "ok/2 1 100 600\nseg1 300\nseg2 300\n");
+  snprintf(p, sizeof p, "%s/ok.hea", d);
+  struct pf_run r = pf_run_cli("inspect", p, NULL); /* the consistent record reads */
+  if (r.status != 0) fail_msg("ok.hea: exit %d: %s", r.status, r.err);
+  assert_non_null(strstr(r.out, "600 samples"));
+  pf_run_free(&r);
+  put(d, "longer", "longer/2 1 100 600\nseg1 500\nseg2 100\n");
+  refused(d, "longer", "segment seg1 has 300 samples, its record");
+  put(d, "rate", "rate/2 1 250 600\nseg1 300\nseg2 300\n");
+  refused(d, "rate", "segment seg1 is sampled at 100 Hz, its record");
+  put(d, "sum", "sum/2 1 100 10\nseg1 300\nseg2 300\n");
+  refused(d, "sum", "the record line gives 10 samples, its segment lines add up to 600");
+  put(d, "ovf", "ovf/2 1 100\nseg1 9000000000000000000\nseg2 9000000000000000000\n");
+  refused(d, "ovf", "the segment lengths add up to more than");
+  put(d, "loopa", "loopa/2 1 100 600\nseg1 300\nloopb 300\n");
+  put(d, "loopb", "loopb/2 1 100 600\nseg1 300\nloopa 300\n");
+  refused(d, "loopa", "segment loopb of");
+  refused(d, "loopa", "is itself a multi-segment record");
+  put(d, "self", "self/1 1 100 300\nself 300\n");
+  refused(d, "self", "is itself a multi-segment record");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_full_disk_names_the_file_and_the_reason),
-      cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed)};
+      cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed),
+      cmocka_unit_test(test_multi_segment_headers_that_disagree_are_refused)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -280,10 +280,18 @@ static enum pf_status read_header_file(const char *hp, struct wfdb_header *h,
   if (st == PF_OK && got < want)
     st = pf_error_set(err, PF_ERR_PARSE, hp, ln, "header lists %ld %s lines, found %ld",
                       want, h->nseg ? "segment" : "signal", got);
-  for (long g = 0, t = 0; st == PF_OK && g < h->nseg; g++) {
+  long t = 0;
+  for (long g = 0; st == PF_OK && g < h->nseg; g++) {
     h->seg[g].start = t;
-    t += h->seg[g].nsamp;
+    if (h->seg[g].nsamp > LONG_MAX - t)
+      st = pf_error_set(err, PF_ERR_INVALID, hp, 0, "the segment lengths add up to more "
+                        "than %ld samples", LONG_MAX);
+    else t += h->seg[g].nsamp;
   }
+  /* the record line's count is the sum of the segments' (0 or none: not given) */
+  if (st == PF_OK && h->nseg && h->nsamp > 0 && h->nsamp != t)
+    st = pf_error_set(err, PF_ERR_INVALID, hp, 1, "the record line gives %ld samples, its "
+                      "segment lines add up to %ld", h->nsamp, t);
   return st;
 }
 
@@ -581,6 +589,25 @@ static void window_frames(const struct pf_read_opts *o, double fs, long *f0, lon
   *f1 = o->to_s > 0 ? (long)floor(o->to_s * fs + 1e-6) + 1 : -1;
 }
 
+/* A segment's header h (at sp) agrees with the master header m (at hp):
+ * not a multi-segment record itself (nested, or a loop back to m), the
+ * master's frame rate, and the length the master gives it. */
+static enum pf_status check_segment(const char *hp, const char *sp,
+                                    const struct wfdb_header *m,
+                                    const struct wfdb_segment *seg,
+                                    const struct wfdb_header *h, struct pf_error *err) {
+  if (h->nseg)
+    return pf_error_set(err, PF_ERR_INVALID, sp, 0, "segment %s of %s is itself a "
+                        "multi-segment record (nested records are not read)", seg->name, hp);
+  if (fabs(h->fs_hz - m->fs_hz) > 1e-9 * m->fs_hz)
+    return pf_error_set(err, PF_ERR_INVALID, sp, 0, "segment %s is sampled at %g Hz, its "
+                        "record %s at %g Hz", seg->name, h->fs_hz, hp, m->fs_hz);
+  if (h->nsamp > 0 && h->nsamp != seg->nsamp)
+    return pf_error_set(err, PF_ERR_INVALID, sp, 0, "segment %s has %ld samples, its "
+                        "record %s gives it %ld", seg->name, h->nsamp, hp, seg->nsamp);
+  return PF_OK;
+}
+
 /* Reads a multi-segment record (master header m) into s. */
 static enum pf_status read_multi(const char *hp, const struct pf_read_opts *o,
                                  const struct wfdb_header *m, int digital,
@@ -605,6 +632,8 @@ static enum pf_status read_multi(const char *hp, const struct pf_read_opts *o,
     if (m->seg[g].nsamp != 0 && g > 0 && m->seg[0].nsamp == 0) continue;
     snprintf(sp, sizeof sp, "%s%s.hea", m->dir, m->seg[g].name);
     st = read_header_file(sp, h, err);
+    if (st == PF_OK && h->nseg)
+      st = check_segment(hp, sp, m, &m->seg[g], h, err);
     int k = st == PF_OK ? pick_signal(h, o->signal) : -1;
     if (st == PF_OK && k < 0) {
       char names[512];
@@ -634,6 +663,7 @@ static enum pf_status read_multi(const char *hp, const struct pf_read_opts *o,
     }
     snprintf(sp, sizeof sp, "%s%s.hea", m->dir, seg->name);
     st = read_header_file(sp, h, err);
+    if (st == PF_OK) st = check_segment(hp, sp, m, seg, h, err);
     if (st != PF_OK) break;
     int k = -1;
     for (int i = 0; i < h->nsig; i++)
