@@ -44,6 +44,12 @@ static const struct bad_case cases[] = {
     {"decimal-comma.csv", INSPECT, 3, ":2: the row has 4 fields, the first row 2 (a comma used as the decimal mark?"},
     {"time-not-increasing.csv", INSPECT, 3, ":202: time is not increasing: t = 1.99 s after 2 s"},
     {"one-column.csv", INSPECT, 3, "no time column: give the sampling rate with --rate HZ"},
+    /* the attack on issue 15's fixes (test_attack.c): hex was read as a number (0x43 = 67
+     * mmHg), 1e301 mmHg gave a 300-digit SBP with exit 0, a step of 8e9 s "out of memory" */
+    {"csv-hex-pressure.csv", INSPECT, 3, ":2: pressure_mmHg cell '0x43' is not a finite number"},
+    {"csv-pressure-1e301.csv", INSPECT, 3, ":2: pressure 4.35e+301 mmHg is beyond +-1e+06 mmHg"},
+    {"csv-time-step-8e9s.csv", INSPECT, 3, "sampling step 8e+09 s (1.25e-10 Hz) is too slow"},
+    {"csv-time-step-8e9s.csv", FIT, 3, "too slow to resolve a pulse"},
     {"pwa-rate-zero_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE '0' is not a sampling rate: it must be a positive number of Hz"},
     {"pwa-rate-negative_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE '-128' is not a sampling rate"},
     /* issue 15 #6 (../shared/repro/sphygmocor-bad-rate-silently-128): never 128 Hz in silence */

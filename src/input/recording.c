@@ -273,6 +273,27 @@ static void check_plausible(const struct pf_recording *r,
                    "implausible pressure: maximum %.1f mmHg is above 300 mmHg", hi);
 }
 
+#define MIN_RATE_HZ 1.0      /* slower sampling cannot resolve a pulse */
+#define MAX_ABS_P_MMHG 1e6   /* |pressure| beyond this is a wrong unit or scale */
+
+/* Refuses a pressure beyond MAX_ABS_P_MMHG (1e302 mmHg printed as a
+ * 300-digit SBP) and a sampling rate below MIN_RATE_HZ (a step of 8e9 s
+ * ran beat detection out of memory), each naming where. */
+static enum pf_status check_range(const char *path, const struct pf_series *s, double dt,
+                                  struct pf_error *err) {
+  for (size_t i = 0; i < s->n; i++)
+    if (fabs(s->p_mmhg[i]) > MAX_ABS_P_MMHG)
+      return pf_error_set(err, PF_ERR_INVALID, path, s->by_sample ? 0 : s->line[i],
+                          "pressure %g mmHg%s is beyond +-%g mmHg: a wrong unit or scale",
+                          s->p_mmhg[i], s->by_sample ? " (a sample)" : "", MAX_ABS_P_MMHG);
+  if (1.0 / dt < MIN_RATE_HZ)
+    return pf_error_set(err, PF_ERR_INVALID, path, 0,
+                        "sampling step %g s (%g Hz) is too slow to resolve a pulse (at "
+                        "least %g Hz); is the time column in seconds (time_s, time_ms)?",
+                        dt, 1.0 / dt, MIN_RATE_HZ);
+  return PF_OK;
+}
+
 /* Validates s into a uniform, windowed recording. */
 static enum pf_status validate(const char *path, const struct pf_series *s,
                                const struct pf_read_opts *o,
@@ -305,7 +326,8 @@ static enum pf_status validate(const char *path, const struct pf_series *s,
     resample = j > 1e-3;
   }
   size_t i0, i1;
-  enum pf_status st = window_of(path, s, dt, o, &i0, &i1, err);
+  enum pf_status st = check_range(path, s, dt, err);
+  if (st == PF_OK) st = window_of(path, s, dt, o, &i0, &i1, err);
   if (st == PF_OK) st = to_uniform(s, i0, i1, dt, resample, out);
   if (st == PF_ERR_NOMEM) return pf_error_set(err, st, path, 0, "out of memory");
   if (st != PF_OK) return st;

@@ -56,6 +56,7 @@ int pf_parse_number(const char *text, int decimal_comma, double *out) {
     char *c = strchr(buf, ',');
     if (c != NULL && strchr(c + 1, ',') == NULL) *c = '.';
   }
+  if (strpbrk(buf, "xXpP") != NULL) return -1; /* decimal only: strtod takes hex (0x57) */
   char *end = NULL;
   errno = 0;
   double v = strtod(buf, &end);

@@ -31,7 +31,8 @@ enum pf_status pf_series_push(struct pf_series *s, double t_s, double p_mmhg,
 /* Frees the arrays of s and zeroes it. */
 void pf_series_clear(struct pf_series *s);
 
-/* Parses a whole field as a finite number (spaces around allowed).
+/* Parses a whole field as a finite decimal number (spaces around allowed;
+ * no hex, nan or inf).
  * decimal_comma 1 also accepts "1,5". Returns 0 on success. */
 int pf_parse_number(const char *text, int decimal_comma, double *out);
 
