@@ -12,7 +12,10 @@
  *   gives it (read short), another frame rate (times off by the ratio), a
  *   record line whose count is not the segments' sum, segment lengths
  *   whose sum overflows a long (signed overflow), and a segment that is a
- *   multi-segment record itself (a loop: "signal not recorded"). */
+ *   multi-segment record itself (a loop: "signal not recorded");
+ * - a parameter file whose model is not finite over the beat (c = 1e300)
+ *   was fitted, then failed as "cannot write output: model domain error"
+ *   (fit: exit 1; batch: a write failure that every --resume refits). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -161,10 +164,46 @@ static void test_multi_segment_headers_that_disagree_are_refused(void **state) {
   refused(d, "self", "is itself a multi-segment record");
 }
 
+static void test_a_model_not_finite_at_the_start_is_bad_input(void **state) {
+  (void)state;
+  char *ini = pf_test_read_file("fits/aorta.ini");
+  assert_non_null(ini);
+  char *c = strstr(ini, "\nc      = 0.005 fit -10 10");
+  assert_non_null(c);
+  const char *fixed = "\nc      = 1e300           "; /* fixed, far beyond a finite model */
+  assert_int_equal(strlen(fixed), strlen("\nc      = 0.005 fit -10 10"));
+  memcpy(c, fixed, strlen(fixed));
+  const char *params = pf_test_write_temp(ini, ".ini");
+  free(ini);
+  const char *tmp = pf_test_temp_dir();
+  char out[512], in[512], path[1200];
+  snprintf(out, sizeof out, "%s/fit", tmp);
+  struct pf_run r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "--params", params,
+                               "-o", out, "--starts", "2", "--profile", "off", NULL);
+  if (r.status != 3 || strstr(r.err, "the model is not finite at these parameters") == NULL)
+    fail_msg("fit: exit %d: %s", r.status, r.err);
+  pf_run_free(&r);
+  assert_int_not_equal(access(out, F_OK), 0); /* nothing made */
+  snprintf(in, sizeof in, "%s/in", tmp);
+  assert_int_equal(mkdir(in, 0755), 0);
+  snprintf(path, sizeof path, "%s/g.csv", in);
+  synth(path);
+  snprintf(out, sizeof out, "%s/batch", tmp);
+  r = pf_run_cli("batch", in, "--params", params, "-o", out, FAST, NULL);
+  assert_int_equal(r.status, 4);
+  assert_non_null(strstr(r.err, "the model is not finite at these parameters"));
+  assert_null(strstr(r.err, "could not be written"));
+  pf_run_free(&r);
+  r = pf_run_cli("batch", in, "--params", params, "-o", out, FAST, "--resume", NULL);
+  assert_non_null(strstr(r.err, "up to date")); /* a result, not a write failure */
+  pf_run_free(&r);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_full_disk_names_the_file_and_the_reason),
       cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed),
-      cmocka_unit_test(test_multi_segment_headers_that_disagree_are_refused)};
+      cmocka_unit_test(test_multi_segment_headers_that_disagree_are_refused),
+      cmocka_unit_test(test_a_model_not_finite_at_the_start_is_bad_input)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -5,12 +5,14 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
 #define PF_JOINT_PERIOD_TOL 1.10 /* the beats of a joint fit may differ by 10 % in length */
 
 #include "io/hash.h"
+#include "pulsefit/model.h"
 
 double pf_fit_job_target_rate(double resample_hz, double rate_hz) {
   double target = resample_hz < 0 ? (rate_hz > 192 ? 128 : 0) : resample_hz;
@@ -115,10 +117,34 @@ static enum pf_status check_joint_periods(struct pf_fit_job *job, struct pf_erro
   return PF_OK;
 }
 
+/* The model at the parameter file's own values must be finite over each
+ * beat, as `pulsefit model` requires: else the fit searched from nowhere
+ * and its outputs failed as "cannot write output: model domain error"
+ * (exit 1; in a batch a write failure, refitted by every --resume). */
+static enum pf_status check_start_model(struct pf_fit_job *job, struct pf_error *err) {
+  for (int i = 0; i < job->n_inputs; i++) {
+    const struct pf_beat *b = job->input[i].beat;
+    struct pf_model m;
+    enum pf_status st = pf_model_init(&m, job->params, job->input[i].site, err);
+    if (st != PF_OK) return st;
+    double *p = malloc(b->n * sizeof *p);
+    if (p == NULL) return pf_error_set(err, PF_ERR_NOMEM, job->input[i].path, 0, "out of memory");
+    struct pf_model_out o = {.P_mmHg = p};
+    st = pf_model_eval(&m, b->t_s, b->n, &o);
+    free(p);
+    if (st != PF_OK)
+      return pf_error_set(err, PF_ERR_INVALID, job->params_path, 0,
+                          "the model is not finite at these parameters over the beat of %s "
+                          "(check the values with `pulsefit model`)", job->input[i].path);
+  }
+  return PF_OK;
+}
+
 enum pf_status pf_fit_job_fit_write(struct pf_fit_job *job, struct pf_fit_result *res,
                                     enum pf_job_stage *stage, struct pf_error *err) {
   enum pf_job_stage where = PF_JOB_READ;
   enum pf_status st = check_joint_periods(job, err);
+  if (st == PF_OK) st = check_start_model(job, err);
   if (st == PF_OK) {
     where = PF_JOB_FIT;
     st = hash_and_fit(job, res, err);
