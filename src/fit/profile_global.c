@@ -490,7 +490,7 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
   site->u_c_profile_threshold = thr;
   site->u_c_profile_ssr_min = fmin_;
   build_set(pt, n, thr, u_hat, site);
-  if (fmin_ < ssr0 * (1.0 - 1e-6)) {
+  if (fmin_ < ssr0 * (1.0 - 1e-3)) { /* 0.1% lower: another optimum, not the same one polished further */
     for (int i = 0; i < n; i++)
       if (pt[i].f == fmin_) {
         out->found_lower = 1;
