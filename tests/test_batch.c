@@ -397,13 +397,13 @@ static const char *make_study(void) {
   snprintf(q, sizeof q, "%s/visit_b_pwa.txt", dir);
   write_pwa(p, q, "P003", "2024-03-01 09:00");
   snprintf(p, sizeof p, "%s/summary.txt", dir);
-  write_text(p, "PATIENT_ID\tDATETIME\tSP\tDP\tMP\tHR\n"
-                "P001\t2024-01-02 10:00\t120\t80\t93\t75\n"
-                "P002\t2024-01-03 11:30\t135\t85\t102\t62\n"
-                "P002\t2024-02-03 11:30\t140\t90\t104\t64\n"
-                "P003\t2024-03-01 09:00\t118\t76\t90\t70\n"
-                "P003\t2024-04-01 09:00\t125\t79\t94\t71\n"
-                "P009\t2024-04-01 09:00\t111\t71\t84\t66\n");
+  write_text(p, "PATIENT_ID\tDATETIME\tSP\tDP\tMP\tHR\tC_AGPH\n"
+                "P001\t2024-01-02 10:00\t120\t80\t93\t75\t21\n"
+                "P002\t2024-01-03 11:30\t135\t85\t102\t62\t30\n"
+                "P002\t2024-02-03 11:30\t140\t90\t104\t64\t-4.5\n"
+                "P003\t2024-03-01 09:00\t118\t76\t90\t70\t\n"
+                "P003\t2024-04-01 09:00\t125\t79\t94\t71\t12\n"
+                "P009\t2024-04-01 09:00\t111\t71\t84\t66\t9\n");
   return dir;
 }
 
@@ -466,6 +466,17 @@ static void check_match(const struct table *t, const char *id, const char *patie
     else assert_close(got[k], want[k], 1e-12);
 }
 
+/* Checks id's summary-row date, SphygmoCor's own AIx (C_AGPH) and HR. */
+static void check_sphygmocor(const struct table *t, const char *id, const char *date,
+                             double aix, double hr) {
+  assert_string_equal(cell(t, id, "summary_date_time"), date);
+  double got[2] = {num(t, id, "summary_aix_pct"), num(t, id, "summary_hr_per_min")};
+  double want[2] = {aix, hr};
+  for (int k = 0; k < 2; k++)
+    if (isnan(want[k])) assert_true(isnan(got[k]));
+    else assert_close(got[k], want[k], 1e-12);
+}
+
 static void test_batch_summary_export_gives_patient_ids_and_brachial_pressures(void **state) {
   (void)state;
   const char *dir = make_study(), *out = pf_test_temp_dir();
@@ -488,6 +499,10 @@ static void test_batch_summary_export_gives_patient_ids_and_brachial_pressures(v
   assert_non_null(strstr(cell(&t, "P002_aortic", "summary_match"), "summary.txt:4 (last of 2 rows"));
   assert_non_null(strstr(cell(&t, "visit_b_pwa", "summary_match"), "summary.txt:5 (date_time"));
   assert_non_null(strstr(cell(&t, "P004", "summary_match"), "none: no summary row for patient P004"));
+  check_sphygmocor(&t, "P001", "2024-01-02 10:00", 21, 75);
+  check_sphygmocor(&t, "P002_aortic", "2024-02-03 11:30", -4.5, 64); /* the chosen row's */
+  check_sphygmocor(&t, "visit_b_pwa", "2024-03-01 09:00", NAN, 70);  /* C_AGPH empty */
+  check_sphygmocor(&t, "P004", "", NAN, NAN);
   table_free(&t);
   char *js = slurp(out, "summary.json");
   assert_non_null(strstr(js, "\"patient_id\":\t\"P003\""));
@@ -507,6 +522,8 @@ static void test_batch_summary_export_gives_patient_ids_and_brachial_pressures(v
     }
   check_match(&t, "visit_b_pwa", "P003", 118, 76);
   check_match(&t, "P004", "P004", NAN, NAN);
+  check_sphygmocor(&t, "P002_aortic", "2024-02-03 11:30", -4.5, 64);
+  check_sphygmocor(&t, "visit_b_pwa", "2024-03-01 09:00", NAN, 70);
   assert_false(isnan(num(&t, "P004", "sbp_mmHg"))); /* the recording's own SBP stays */
   table_free(&t);
   pf_run_free(&x);

@@ -28,6 +28,7 @@ static const struct col COLS[PF_IX_N_COLS] = {
     {"u_c_ci95_hi_m_s", 0, "u_c_ci95_hi_m_s"}, {"u_c_ci95_method", 1, "u_c_ci95_method"},
     {"quality", 1, NULL}, {"quality_reason", 1, NULL}, {"sbp_mmHg", 0, "sbp_mmHg"},
     {"dbp_mmHg", 0, "dbp_mmHg"}, {"brachial_sbp_mmHg", 0, NULL}, {"brachial_dbp_mmHg", 0, NULL},
+    {"summary_date_time", 1, NULL}, {"summary_aix_pct", 0, NULL}, {"summary_hr_per_min", 0, NULL},
     {"pp_mmHg", 0, "pp_mmHg"}, {"map_mmHg", 0, "map_mmHg"},
     {"hr_per_min", 0, "hr_per_min"}, {"aix_pct", 0, "aix_pct"}, {"aix75_pct", 0, "aix75_pct"},
     {"rmse_mmHg", 0, "rmse_mmHg"}, {"dense_max_dev_mmHg", 0, "dense_max_dev_mmHg"},
@@ -65,7 +66,7 @@ static enum pf_status cell_number(struct index_read *r, const struct batch_row *
 }
 
 /* Fills line from the SITE.* cells of row and flags it; patient_id and the
- * brachial SBP/DBP of the summary export are per row (patient_id falls
+ * brachial SBP/DBP, date, C_AGPH and HR of the summary export are per row (patient_id falls
  * back to the id for summaries without the column). */
 static enum pf_status fill_line(struct index_read *r, const struct batch_row *row,
                                 const char *site, struct pf_batch_index_line *l) {
@@ -105,6 +106,10 @@ static enum pf_status fill_line(struct index_read *r, const struct batch_row *ro
   const char *pid = pf_batch_row_get(row, "patient_id");
   if (st == PF_OK) st = cell_number(r, row, "brachial_sbp_mmHg", &l->num[PF_IX_BSBP]);
   if (st == PF_OK) st = cell_number(r, row, "brachial_dbp_mmHg", &l->num[PF_IX_BDBP]);
+  if (st == PF_OK) st = cell_number(r, row, "summary_aix_pct", &l->num[PF_IX_SAIX]);
+  if (st == PF_OK) st = cell_number(r, row, "summary_hr_per_min", &l->num[PF_IX_SHR]);
+  const char *sdate = pf_batch_row_get(row, "summary_date_time");
+  l->txt[PF_IX_SDATE] = sdate ? sdate : "";
   l->txt[PF_IX_ID] = pf_batch_row_get(row, "id");
   l->txt[PF_IX_PATIENT] = pid && pid[0] ? pid : l->txt[PF_IX_ID];
   l->txt[PF_IX_SITE] = site;

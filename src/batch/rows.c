@@ -74,7 +74,8 @@ const char *pf_batch_row_get(const struct batch_row *r, const char *key) {
 
 int pf_batch_text_column(const char *key) {
   static const char *const text[] = {"id", "patient_id", "files", "status", "message", "flags",
-                                     "summary_match", "stem", "outputs"};
+                                     "summary_match", "summary_date_time", "stem",
+                                     "outputs"};
   for (size_t i = 0; i < sizeof text / sizeof *text; i++)
     if (strcmp(key, text[i]) == 0) return 1;
   size_t n = strlen(key);
@@ -235,13 +236,21 @@ static void pressure_text(char *buf, size_t size, double v) {
 
 enum pf_status pf_batch_row_set_match(struct batch_row *row, const struct batch_match *m,
                                    int *changed) {
-  char sbp[64], dbp[64];
+  char sbp[64], dbp[64], aix[64], hr[64];
   pressure_text(sbp, sizeof sbp, m ? m->sbp_mmhg : NAN);
   pressure_text(dbp, sizeof dbp, m ? m->dbp_mmhg : NAN);
-  const char *key[4] = {"patient_id", "brachial_sbp_mmHg", "brachial_dbp_mmHg", "summary_match"};
-  const char *val[4] = {m ? m->patient_id : "", sbp, dbp, m ? m->note : ""};
+  pressure_text(aix, sizeof aix, m ? m->aix_pct : NAN);
+  pressure_text(hr, sizeof hr, m ? m->hr_per_min : NAN);
+  enum { N_MATCH_CELLS = 7 };
+  const char *key[N_MATCH_CELLS] = {"patient_id",         "brachial_sbp_mmHg",
+                                    "brachial_dbp_mmHg",  "summary_date_time",
+                                    "summary_aix_pct",    "summary_hr_per_min",
+                                    "summary_match"};
+  const char *val[N_MATCH_CELLS] = {m ? m->patient_id : "", sbp, dbp,
+                                    m ? m->date_time : "",  aix, hr,
+                                    m ? m->note : ""};
   enum pf_status st = PF_OK;
-  for (int k = 0; k < 4 && st == PF_OK; k++) {
+  for (int k = 0; k < N_MATCH_CELLS && st == PF_OK; k++) {
     const char *old = pf_batch_row_get(row, key[k]);
     if (old && strcmp(old, val[k]) == 0) continue;
     *changed = 1;

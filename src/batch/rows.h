@@ -54,7 +54,8 @@ struct batch_outcome {
 enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct batch_outcome *o);
 
 /* Sets the summary-export cells of row (patient_id, brachial_sbp_mmHg,
- * brachial_dbp_mmHg, summary_match) from m (NULL: empty). *changed = 1
+ * brachial_dbp_mmHg, summary_date_time, summary_aix_pct (C_AGPH),
+ * summary_hr_per_min (HR), summary_match) from m (NULL: empty). *changed = 1
  * when a cell was missing or differed. PF_ERR_NOMEM. */
 enum pf_status pf_batch_row_set_match(struct batch_row *row, const struct batch_match *m,
                                    int *changed);

@@ -80,6 +80,7 @@ enum pf_status pf_batch_summaries_add(struct batch_summaries *s, const char *pat
     const struct pf_summary_row *in = &sum->row[i];
     struct batch_sum_row *r = &s->row[s->n++];
     *r = (struct batch_sum_row){.sbp_mmhg = in->sp_mmhg, .dbp_mmhg = in->dp_mmhg,
+                                .aix_pct = in->aix_pct, .hr_per_min = in->hr_bpm,
                                 .file = s->n_files, .line = in->line};
     trimmed(r->patient_id, sizeof r->patient_id, in->patient_id);
     make_key(r->key, sizeof r->key, in->patient_id);
@@ -235,6 +236,9 @@ static void take(struct batch_summaries *s, struct batch_match *m, size_t r, con
   snprintf(m->patient_id, sizeof m->patient_id, "%s", row->patient_id);
   m->sbp_mmhg = row->sbp_mmhg;
   m->dbp_mmhg = row->dbp_mmhg;
+  snprintf(m->date_time, sizeof m->date_time, "%s", row->date);
+  m->aix_pct = row->aix_pct;
+  m->hr_per_min = row->hr_per_min;
   const char *miss = isnan(row->sbp_mmhg) && isnan(row->dbp_mmhg) ? "; SP and DP missing"
                      : isnan(row->sbp_mmhg)                       ? "; SP missing"
                      : isnan(row->dbp_mmhg)                       ? "; DP missing" : "";
@@ -277,7 +281,7 @@ static void choose(struct batch_summaries *s, size_t a, size_t b, const char *da
 
 void pf_batch_match_item(struct batch_summaries *s, const struct batch_item *it,
                       enum pf_input_format format, size_t n_bad, struct batch_match *m) {
-  *m = (struct batch_match){.sbp_mmhg = NAN, .dbp_mmhg = NAN};
+  *m = (struct batch_match){.sbp_mmhg = NAN, .dbp_mmhg = NAN, .aix_pct = NAN, .hr_per_min = NAN};
   struct pf_pwa_header h;
   item_header(it, format, &h);
   char cand[4][256], digits[64];

@@ -21,6 +21,9 @@ struct batch_match {
   char patient_id[64];       /* the summary's, else the recording header's, else the id stem */
   double sbp_mmhg;           /* brachial systolic pressure of the chosen row, mmHg; NaN = none */
   double dbp_mmhg;           /* brachial diastolic pressure of that row, mmHg; NaN = none */
+  char date_time[64];        /* that row's date and time as written ("" = none) */
+  double aix_pct;            /* SphygmoCor's own central AIx of that row (C_AGPH), %; NaN = none */
+  double hr_per_min;         /* SphygmoCor's heart rate of that row (HR), /min; NaN = none */
   int chose_last;            /* 1: several rows, no date_time to choose by: the last was taken */
   char note[BATCH_NOTE_MAX]; /* "FILE:LINE" of the row (and how it was chosen), or why none */
 };
@@ -33,6 +36,8 @@ struct batch_sum_row {
   char digits[64];           /* the digits of date, for matching */
   double sbp_mmhg;           /* SP, mmHg (NaN = missing) */
   double dbp_mmhg;           /* DP, mmHg (NaN = missing) */
+  double aix_pct;            /* C_AGPH, % (NaN = missing) */
+  double hr_per_min;         /* HR, /min (NaN = missing) */
   size_t file;               /* index of its export in file[] */
   long line;                 /* its line in that export */
   int used;                  /* 1 once an input of its patient was matched */
