@@ -30,6 +30,7 @@ struct pf_rng {
  * different users (their values are those each user had before util.c). */
 #define PF_RNG_STREAM_SYNTH 0x1234567ULL  /* synthetic noise, recovery starts */
 #define PF_RNG_STREAM_FIT 12345ULL        /* the fit's random starts */
+#define PF_RNG_STREAM_PROFILE 0x51EDULL   /* the global profile's fresh starts */
 
 /* State = seed * 0x9E3779B97F4A7C15 + stream (mod 2^64). */
 void pf_rng_seed(struct pf_rng *r, unsigned long long seed, unsigned long long stream);

@@ -6,10 +6,10 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "fit/optim.h"
 #include "fit/run.h"
+#include "base/util.h"
 #include "pulsefit/fit.h"
 
 void pf_fit_options_init(struct pf_fit_options *o) {
@@ -35,12 +35,6 @@ const char *pf_fit_algorithm_list(void) { return pf_optim_list(); }
 
 struct pf_fit_result *pf_fit_result_alloc(void) { return calloc(1, sizeof(struct pf_fit_result)); }
 void pf_fit_result_free(struct pf_fit_result *r) { free(r); }
-
-static double now_s(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 const char *pf_fit_flag_name(unsigned bit) {
   switch (bit) {
@@ -206,7 +200,7 @@ static enum pf_status run_stage_retrying(const struct pf_params *p, const unsign
 static enum pf_status fit_once(const struct pf_params *start, const struct pf_fit_data *data,
                                int n_data, const struct pf_fit_options *opt,
                                struct pf_fit_result *res, struct pf_error *err) {
-  double t0 = now_s();
+  double t0 = pf_now_s();
   memset(res, 0, sizeof *res);
   res->fitted = *start;
   if (!pf_optim_known(opt->algorithm))
@@ -214,7 +208,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
                         opt->algorithm, pf_optim_list());
   if (unfittable(start, data, n_data, res->message, sizeof res->message)) {
     res->status = PF_FIT_FAILED;
-    res->time_s = now_s() - t0;
+    res->time_s = pf_now_s() - t0;
     return PF_OK;
   }
   enum pf_status s = too_many_free(start, data, n_data, err);
@@ -249,7 +243,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
   free(sub);
   free(prev);
   res->evaluations = evals;
-  res->time_s = now_s() - t0;
+  res->time_s = pf_now_s() - t0;
   return s;
 }
 

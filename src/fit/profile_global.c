@@ -20,11 +20,11 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "fit/lsq.h"
 #include "fit/optim.h"
 #include "fit/profile_global.h"
+#include "base/util.h"
 
 #define GRID_POINTS 17     /* grid across the bounds, both bounds included */
 #define GRID_SCALE 0.02    /* asinh scale s = GRID_SCALE * max(|lo|, |hi|) */
@@ -52,19 +52,11 @@ struct pg {
   double v;                     /* u_c held now */
   double *r;                    /* residual scratch */
   int front[PF_MAX_TERMS], omega[PF_MAX_TERMS], tb[PF_MAX_TERMS]; /* coordinate per term, -1 */
-  unsigned long long rng;       /* splitmix64 state */
+  struct pf_rng rng;            /* the seeded generator (util.h) */
   int nomem;                    /* 1 once an allocation failed */
   struct ppt lib[N_LIB];        /* distinct good optima met so far */
   int n_lib;
 };
-
-static double unit_rand(unsigned long long *s) {
-  unsigned long long z = (*s += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  z ^= z >> 31;
-  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
 
 /* Moves y's front arrivals of the profiled site's terms inside the cap
  * for u_c = G->v (see the head of the file). */
@@ -131,11 +123,11 @@ static void random_point(struct pg *G, double *y) {
   for (int i = 0; i < G->n; i++) {
     const struct fp_coord *c = &fp->coord[i];
     if (c->kind == FP_AMP) {
-      double mag = 3.0 * pow(10.0, -2.0 * unit_rand(&G->rng));
-      double a = unit_rand(&G->rng) < 0.5 ? -mag : mag;
+      double mag = 3.0 * pow(10.0, -2.0 * pf_rng_uniform(&G->rng));
+      double a = pf_rng_uniform(&G->rng) < 0.5 ? -mag : mag;
       y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
     } else {
-      y[i] = unit_rand(&G->rng);
+      y[i] = pf_rng_uniform(&G->rng);
     }
   }
   project(G, y);
@@ -194,7 +186,7 @@ static void fresh_starts(struct pg *G, struct ppt *p, int fresh) {
     if (!(fb < 1e29)) continue;
     struct pf_optim_result res = {0};
     if (pf_optim_minimize("bobyqa", G->n, best, ssr, G, 25 * (G->n + 1), 1e-7, 1e-5,
-                          (unsigned long)(G->rng & 0xffffffffUL), &res) == PF_ERR_NOMEM)
+                          (unsigned long)(G->rng.s & 0xffffffffUL), &res) == PF_ERR_NOMEM)
       G->nomem = 1;
     try_start(G, p, best, POINT_ITER);
   }
@@ -381,16 +373,10 @@ static void build_set(const struct ppt *pt, int n, double thr, double u_hat,
   s->u_c_ident = pf_pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
 }
 
-static double now_s(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
                                  const double *seeds, int n_seeds, int dof, unsigned long seed,
                                  struct pf_fit_site *site, struct pg_outcome *out) {
-  double t0 = now_s();
+  double t0 = pf_now_s();
   long e0 = fp->evals;
   memset(out, 0, sizeof *out);
   if (dof <= 0) return PF_OK;
@@ -405,7 +391,7 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
   }
   struct fp_linear *l = &fp->lin[lin];
   *G = (struct pg){.fp = fp, .l = l, .d = l->data, .n = fp->n_coord, .r = r};
-  G->rng = seed * 0x9E3779B97F4A7C15ULL + 0x51ED;
+  pf_rng_seed(&G->rng, seed, PF_RNG_STREAM_PROFILE);
   for (int i = 0; i < fp->n_terms; i++) G->front[i] = G->omega[i] = G->tb[i] = -1;
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
@@ -508,7 +494,7 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
   l->value = u_hat;
   pf_fp_residuals(fp, y0, r);
   site->u_c_profile_evals = fp->evals - e0;
-  site->u_c_profile_time_s = now_s() - t0;
+  site->u_c_profile_time_s = pf_now_s() - t0;
   int nomem = G->nomem;
   free(G);
   free(pt);

@@ -10,29 +10,21 @@
 #include "fit/optim.h"
 #include "fit/profile_global.h"
 #include "fit/run.h"
-
-/* A small seeded generator (splitmix64): the fit's own, no global state. */
-static double rng_unit(unsigned long long *s) {
-  unsigned long long z = (*s += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  z ^= z >> 31;
-  return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+#include "base/util.h"
 
 /* A random start: log-uniform magnitudes for amplitudes, uniform else. */
-static void random_start(struct fit_problem *fp, const int *fresh, unsigned long long *s,
+static void random_start(struct fit_problem *fp, const int *fresh, struct pf_rng *s,
                          double *y) {
   pf_fp_start_unit(fp, y);
   for (int i = 0; i < fp->n_coord; i++) {
     const struct fp_coord *c = &fp->coord[i];
     if (!fresh[i]) continue;
     if (c->kind == FP_AMP) { /* peak flow: log-uniform in 0.03 .. 3 m/s */
-      double mag = 3.0 * pow(10.0, -2.0 * rng_unit(s));
-      double a = rng_unit(s) < 0.5 ? -mag : mag;
+      double mag = 3.0 * pow(10.0, -2.0 * pf_rng_uniform(s));
+      double a = pf_rng_uniform(s) < 0.5 ? -mag : mag;
       y[i] = pf_fp_to_unit(fp, i, fmin(fmax(a, c->lo), c->hi));
     } else {
-      y[i] = rng_unit(s);
+      y[i] = pf_rng_uniform(s);
     }
   }
 }
@@ -77,7 +69,7 @@ static double screen_point(struct run *R, double *y) {
  * phase and front time make it. */
 #define SCREEN_PER_START 64
 #define SCREEN_PER_LATER 32 /* later stages: each point scans its new term's peak flow */
-static void screen(struct run *R, struct start *st, int n_starts, unsigned long long *seed) {
+static void screen(struct run *R, struct start *st, int n_starts, struct pf_rng *rng) {
   pf_fp_start_unit(&R->fp, st[0].y);
   int m = n_starts - 1, n = R->fp.n_coord;
   if (m <= 0) return;
@@ -88,7 +80,7 @@ static void screen(struct run *R, struct start *st, int n_starts, unsigned long 
     return;
   }
   for (int i = 0; i < total; i++) {
-    random_start(&R->fp, R->fresh, seed, pool[i].y);
+    random_start(&R->fp, R->fresh, rng, pool[i].y);
     pool[i].f = screen_point(R, pool[i].y);
   }
   R->budget -= total;
@@ -116,9 +108,10 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   int local = o->local_maxeval > 0 ? o->local_maxeval : 25 * (n + 1);
   int global = pf_optim_is_global(o->algorithm);
   if (global) n_starts = 1;
-  unsigned long long seed = o->seed * 0x9E3779B97F4A7C15ULL + 12345;
+  struct pf_rng rng;
+  pf_rng_seed(&rng, o->seed, PF_RNG_STREAM_FIT);
   R->use_coarse = R->have_coarse;
-  screen(R, st, n_starts, &seed);
+  screen(R, st, n_starts, &rng);
   if (R->nomem) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   for (int s = 0; s < n_starts; s++) {
     enum pf_status ost = PF_OK;
@@ -154,7 +147,7 @@ static void start_stats(struct pf_fit_result *res, const struct start *st, int n
   if (k == 0) return;
   /* st is sorted: rm is ascending. */
   res->start_rmse_min = rm[0];
-  res->start_rmse_median = rm[k / 2];
+  res->start_rmse_median = pf_median_sorted(rm, (size_t)k); /* util.h: mean of the middle two for even k */
   res->start_rmse_max = rm[k - 1];
   for (int s = 0; s < k; s++) res->starts_at_best += rm[s] <= 1.01 * rm[0];
 }
