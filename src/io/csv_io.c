@@ -120,10 +120,10 @@ static enum pf_status feed(struct csv_parser *p, FILE *f, int skip_hash,
   return st;
 }
 
-/* The reader: quoting 1 = CSV quotes, 0 = none (the quote character is set
- * to NUL, which feed() refuses before the parser sees it). */
-static enum pf_status read_impl(const char *path, char delim, int skip_hash, int quoting,
-                                pf_csv_row_fn row, void *user, struct pf_error *err) {
+/* Opens path for reading and refuses a file that is not text
+ * (pf_text_check). *out is NULL on failure. */
+static enum pf_status open_text(const char *path, FILE **out, struct pf_error *err) {
+  *out = NULL;
   FILE *f = fopen(path, "rb");
   if (f == NULL)
     return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
@@ -132,6 +132,17 @@ static enum pf_status read_impl(const char *path, char delim, int skip_hash, int
     fclose(f);
     return chk;
   }
+  *out = f;
+  return PF_OK;
+}
+
+/* The reader: quoting 1 = CSV quotes, 0 = none (the quote character is set
+ * to NUL, which feed() refuses before the parser sees it). */
+static enum pf_status read_impl(const char *path, char delim, int skip_hash, int quoting,
+                                pf_csv_row_fn row, void *user, struct pf_error *err) {
+  FILE *f = NULL;
+  enum pf_status chk = open_text(path, &f, err);
+  if (chk != PF_OK) return chk;
   struct csv_parser p;
   if (csv_init(&p, CSV_STRICT | CSV_STRICT_FINI | CSV_APPEND_NULL) != 0) {
     fclose(f);
@@ -187,14 +198,9 @@ static long count_outside_quotes(const char *line, char c) {
 
 enum pf_status pf_csv_detect_delim(const char *path, char *delim,
                                    struct pf_error *err) {
-  FILE *f = fopen(path, "rb");
-  if (f == NULL)
-    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  enum pf_status chk = pf_text_check(f, path, "not a text file", err);
-  if (chk != PF_OK) {
-    fclose(f);
-    return chk;
-  }
+  FILE *f = NULL;
+  enum pf_status chk = open_text(path, &f, err);
+  if (chk != PF_OK) return chk;
   static const char cand[3] = {'\t', ';', ','};
   long first[3] = {-1, -1, -1};
   int consistent[3] = {1, 1, 1}, lines = 0;
