@@ -58,6 +58,8 @@ static const struct bad_case cases[] = {
     {"pwa-rate_inf_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE 'inf' is not a sampling rate"},
     {"pwa-rate_abc_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE 'abc' is not a sampling rate"},
     {"pwa-rate_hex_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE '0x40' is not a sampling rate"},
+    /* an empty SAMPLE_RATE was "FILE:1: SAMPLE_RATE 'SP' is not a sampling rate" (the next name) */
+    {"pwa-rate-empty_pwa.txt", INSPECT, 3, ":2: SAMPLE_RATE is empty: it must be a positive number of Hz"},
     {"pwa-rate_250Hz_pwa.txt", FIT, 3, ":2: SAMPLE_RATE '250Hz' is not a sampling rate"},
     {"wfdb-rate-zero.hea", INSPECT, 3, ":1: bad sampling frequency '0'"},
     {"wfdb-rate-negative.hea", INSPECT, 3, ":1: bad sampling frequency '-100'"},

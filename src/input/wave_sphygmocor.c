@@ -144,8 +144,13 @@ static enum pf_status header_rate(const struct pwa_state *st, double *rate,
         return rate_value(st, s, eq + 1, st->hdr[r].line, rate, err);
       if (r + 1 < st->n_hdr && i < st->hdr[r + 1].n && !pf_blank(st->hdr[r + 1].f[i]))
         return rate_value(st, s, st->hdr[r + 1].f[i], st->hdr[r + 1].line, rate, err);
-      if (i + 1 < st->hdr[r].n && !pf_blank(st->hdr[r].f[i + 1]))
-        return rate_value(st, s, st->hdr[r].f[i + 1], st->hdr[r].line, rate, err);
+      const char *next = i + 1 < st->hdr[r].n ? st->hdr[r].f[i + 1] : "";
+      int below = r + 1 < st->n_hdr && i < st->hdr[r + 1].n; /* a names row over values */
+      if (!pf_blank(next) && (!below || strspn(next, " 0123456789.+-") > 0))
+        return rate_value(st, s, next, st->hdr[r].line, rate, err);
+      if (below) /* was: the next name ('SP') taken as the value */
+        return pf_error_set(err, PF_ERR_INVALID, st->path, st->hdr[r + 1].line,
+                            "%.40s is empty: it must be a positive number of Hz", s);
     }
   return PF_OK;
 }
