@@ -272,6 +272,7 @@ static struct pf_fit_result *fit_seeded(const struct pf_params *p, const struct 
   pf_fit_options_init(&o);
   o.seed = seed;
   o.tries = tries;
+  o.confirm_runs = 0; /* the single fit of the seed (no confirmation runs) */
   o.profile_u_c = 0;
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_fit_data d = {0, b, NULL};

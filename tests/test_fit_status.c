@@ -33,7 +33,8 @@ static void test_kappa_cap_is_a_bound(void **state) {
   (void)state;
   const char *out = pf_test_temp_dir();
   struct pf_run r = pf_run_cli("fit", "datasets/sphygmocor_named_pwa.txt", "--params",
-                               "fits/radial.ini", "-o", out, "--profile", "off", NULL);
+                               "fits/radial.ini", "-o", out, "--profile", "off", "--confirm-runs", "0",
+                               NULL);
   assert_int_equal(r.status, 0);
   const char *line = strstr(r.out, "\nradial.u_c ");
   assert_non_null(line);

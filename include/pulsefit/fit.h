@@ -78,6 +78,8 @@ struct pf_fit_options {
   int profile_u_c;              /* u_c's profile likelihood: PF_FIT_PROFILE_OFF, _LOCAL or _GLOBAL */
   int staged;                   /* 1: add each site's terms one stage at a time */
   int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
+  int confirm_runs;             /* tries <= 1: up to this many more runs (other seed, staged and
+                                 * all-at-once alternately) while the optimum is unconfirmed */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);
@@ -126,10 +128,8 @@ struct pf_fit_param {
                                   * parameter (u_c, P_ref); NaN when not computed */
   double lo, hi;                /* bounds */
   int at_bound;                 /* 1 when within 1e-6 of a bound (relative) */
-  int outside_bounds;           /* 1 when the mapped value left its bounds (then reported
-                                 * at the bound, flagged at_bound; wanted holds the value) */
+  int outside_bounds;           /* 1 when the mapped value left its bounds (flagged at_bound) */
   int at_cap;                   /* u_c: at the kappa-reality cap (Eq. 24), a bound too */
-  double wanted;                /* outside_bounds: the value the fit wanted, else = value */
   const struct pf_key_info *info; /* key description (units) */
 };
 

@@ -69,6 +69,8 @@ struct pf_recover_random_opts {
   double rate_hz;             /* sampling rate (128) */
   double noise_mmhg;          /* noise SD (0.5) */
   struct pf_fit_options fit;  /* options of the fit under test (the defaults) */
+  const char *dump_dir;       /* NULL, or a folder: each case's beats (caseN-SITE.csv), truth
+                               * (caseN-truth.ini) and start (caseN-start.ini) are written there */
 };
 
 /* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit). */
@@ -90,6 +92,9 @@ struct pf_recover_case {
   double time_s;                /* wall time of the fit under test */
   long evaluations;             /* its evaluations */
   int starts_at_best;           /* its starts within 1% of its best */
+  int confirmed_by;             /* its optimum_confirmed_by */
+  unsigned flags;               /* its flags */
+  int tries;                    /* its runs (tries, or confirmation runs) */
   int n_param;                  /* free parameters reported */
   struct pf_fit_param param[PF_FIT_MAX_FREE]; /* as reported by the fit */
   double truth[PF_FIT_MAX_FREE];              /* the true value of each */

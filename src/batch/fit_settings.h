@@ -20,6 +20,9 @@
   X(SEED, "seed", "N", "seed of the start points and of NLopt (default 1)", "seed")               \
   X(TRIES, "tries", "N", "keep the best of N fits with seeds S..S+N-1, S = --seed (default 1)",   \
     "tries")                                                                                      \
+  X(CONFIRM_RUNS, "confirm-runs", "N",                                                            \
+    "without --tries: up to N more runs while the optimum is unconfirmed (default 3; 0 = none)",  \
+    "confirm_runs")                                                                               \
   X(ALGORITHM, "algorithm", "NAME", "NLopt algorithm of the global stage (default bobyqa)",       \
     "algorithm")                                                                                  \
   X(STARTS, "starts", "N", "starts per stage (default 8 + 8 per new term, 4 + 4 later)", "starts") \

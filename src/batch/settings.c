@@ -33,6 +33,7 @@ static struct value setting_value(const struct pf_batch_options *a, enum setting
   switch (s) {
     case S_SEED: return num((double)o->seed);
     case S_TRIES: return num(o->tries > 1 ? o->tries : 1);
+    case S_CONFIRM_RUNS: return num(o->confirm_runs);
     case S_ALGORITHM: return text(o->algorithm);
     case S_STARTS: return num(o->n_starts);
     case S_MAXEVAL: return num((double)o->maxeval);

@@ -164,7 +164,7 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   for (int i = 0; i < res->n_free; i++) {
     const struct pf_fit_param *p = &res->param[i];
     fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %s%s\n", p->qname, p->value, p->stderr_,
-            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (at bound: the fit wanted past it)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
+            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: flagged at_bound)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
   }
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
   for (int b = 0; b < PF_FIT_N_FLAGS; b++)

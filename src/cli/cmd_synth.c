@@ -14,7 +14,7 @@
 /* The options of synth and recover (one handler serves both). */
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
-                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES };
+                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -42,6 +42,8 @@ static const struct cli_opt recover_opts[] = {
     {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
     {SY_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once (as pulsefit fit --no-stages)"},
     {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
+    {SY_DUMP, "dump", 0, "DIR", "with --random: write each case's beats, truth and start to DIR"},
+    {SY_CONFIRM, "confirm-runs", 0, "N", "more runs while the optimum is unconfirmed (default 3; 0: none)"},
     {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -73,6 +75,7 @@ const struct cli_command cmd_recover = {
 struct synth_args {
   const char *site, *output;      /* --site, -o */
   int random_n, terms, pair, cases; /* --random, --terms, --pair, --cases */
+  const char *dump;               /* --dump */
   struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
   int quiet;                      /* -q */
 };
@@ -103,6 +106,10 @@ static int handle(void *user, int id, const char *arg) {
     case SY_PAIR: a->pair = 1; return 0;
     case SY_CASES: a->cases = 1; return 0;
     case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
+    case SY_DUMP: a->dump = arg; return 0;
+    case SY_CONFIRM:
+      if ((r = number(cmd, "confirm-runs", arg, &v)) == 0) a->ro.fit.confirm_runs = (int)fmin(v, 15);
+      return r;
     case SY_TRIES:
       if ((r = number(cmd, "tries", arg, &v)) == 0) a->ro.fit.tries = (int)fmin(fmax(v, 1), 16);
       return r;
@@ -227,6 +234,7 @@ static int run_recover(int argc, char **argv) {
     ro.pair = a.pair;
     ro.seed = a.ro.seed;
     ro.fit = a.ro.fit; /* the defaults, unless --starts, --no-stages, --tries, --no-profile */
+    ro.dump_dir = a.dump;
     return recover_random_main(&ro, a.random_n, a.cases);
   }
   if (a.terms || a.pair || a.cases)

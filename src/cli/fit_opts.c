@@ -64,6 +64,10 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
         return cli_usage_error(cmd, "--tries is at most %d, got '%s'", PF_FIT_MAX_TRIES, arg);
       fo->tries = (int)v;
       return 0;
+    case CLI_FIT_CONFIRM_RUNS:
+      if ((r = count(cmd, "confirm-runs", arg, 0, &v)) != 0) return r;
+      fo->confirm_runs = (int)fmin((double)v, PF_FIT_MAX_TRIES - 1);
+      return 0;
     case CLI_FIT_STARTS:
       if ((r = count(cmd, "starts", arg, 1, &v)) != 0) return r;
       fo->n_starts = (int)fmin((double)v, 256);

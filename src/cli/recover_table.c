@@ -290,10 +290,10 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
       break;
     }
     if (show_cases)
-      printf("case %3d: %-9s ssr %.4g ref %.4g ratio %.4f starts_at_best %d %.3f s\n", i,
-             c[i].optimum ? "optimum" : "missed",
-             c[i].ssr_fit, c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best,
-             c[i].time_s);
+      printf("case %3d: %-9s ssr %.4g ref %.4g ratio %.4f starts_at_best %d confirmed_by %d "
+             "runs %d %.3f s\n", i, c[i].optimum ? "optimum" : "missed", c[i].ssr_fit,
+             c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best, c[i].confirmed_by,
+             c[i].tries, c[i].time_s);
   }
   if (rc == CLI_EXIT_OK) print_tables(o, c, n);
   free(c);

@@ -28,6 +28,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->profile_u_c = PF_FIT_PROFILE_GLOBAL;
   o->staged = 1;
   o->tries = 1;
+  o->confirm_runs = 3;
 }
 
 int pf_fit_algorithm_known(const char *name) { return pf_optim_known(name); }
@@ -256,12 +257,17 @@ static double result_ssr(const struct pf_fit_result *r) {
   return ss;
 }
 
-/* 1 when try a (status sa, sum of squares fa) beats the best so far: a
+/* 1 when try a (status sa, sum of squares fa) beats the best so far b: a
+ * sum of squares lower by more than TRY_TIE wins; within TRY_TIE a
  * converged try beats one that did not converge (which beats a failed
- * one), whatever their sums of squares; within a status the lower sum of
- * squares wins (issue 12: --tries kept a not-converged try). */
+ * one), then the lower sum of squares (issue 12: --tries kept a
+ * not-converged try over converged ones at the same optimum). */
+#define TRY_TIE 0.01
 static int better_try(enum pf_fit_status sa, double fa, enum pf_fit_status sb, double fb) {
-  if (sa != sb) return sa < sb; /* PF_FIT_OK < PF_FIT_NOT_CONVERGED < PF_FIT_FAILED */
+  if (sa == PF_FIT_FAILED || sb == PF_FIT_FAILED) return sa != sb ? sa < sb : fa < fb;
+  if (fa < (1 - TRY_TIE) * fb) return 1;
+  if (fb < (1 - TRY_TIE) * fa) return 0;
+  if (sa != sb) return sa < sb; /* PF_FIT_OK < PF_FIT_NOT_CONVERGED */
   return fa < fb;
 }
 
@@ -270,11 +276,18 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
                                 int n_data, const struct pf_fit_options *opt,
                                 struct pf_fit_result *res, struct pf_error *err) {
   int tries = opt->tries > 1 ? (opt->tries < PF_FIT_MAX_TRIES ? opt->tries : PF_FIT_MAX_TRIES) : 1;
+  /* Without --tries, confirmation runs: while the optimum is unconfirmed,
+   * up to confirm_runs more runs with the next seed, all-at-once and
+   * staged alternately (they are trapped in different cases, issue 12),
+   * until two runs agree. */
+  int confirming = tries == 1 && opt->confirm_runs > 0;
+  if (confirming) tries = 1 + (opt->confirm_runs < PF_FIT_MAX_TRIES - 1 ? opt->confirm_runs : PF_FIT_MAX_TRIES - 1);
   enum pf_status s = fit_once(start, data, n_data, opt, res, err);
   double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res), rows = 0;
   for (int d = 0; d < n_data; d++) rows += data[d].beat ? (double)data[d].beat->n : 0;
   try_rmse[0] = isfinite(best) ? sqrt(best / fmax(rows, 1)) : NAN;
-  if (s != PF_OK || tries == 1 || res->status == PF_FIT_FAILED) {
+  if (s != PF_OK || tries == 1 || res->status == PF_FIT_FAILED ||
+      (confirming && res->optimum_confirmed_by >= PF_FIT_CONFIRM)) {
     res->tries = 1;
     res->try_rmse_mmhg[0] = try_rmse[0];
     return s;
@@ -288,9 +301,21 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   struct pf_fit_options o = *opt;
   long evals = res->evaluations;
   double time_s = res->time_s;
-  for (int k = 1; k < tries && s == PF_OK; k++) {
+  int run = 1;
+  for (int k = 1; k < tries && s == PF_OK; k++, run++) {
     o.seed = opt->seed + (unsigned long)k;
+    if (confirming) { /* the runs share --maxeval */
+      o.staged = k % 2 ? !opt->staged : opt->staged;
+      o.maxeval = opt->maxeval - evals;
+      if (o.maxeval <= 0) break;
+    }
     s = fit_once(start, data, n_data, &o, spare, err);
+    if (confirming && s != PF_OK && s != PF_ERR_NOMEM) { /* e.g. an all-at-once start that */
+      s = PF_OK;                                         /* cannot be evaluated: skip it */
+      if (err) memset(err, 0, sizeof *err);
+      try_rmse[k] = NAN;
+      continue;
+    }
     if (s != PF_OK) break;
     evals += spare->evaluations;
     time_s += spare->time_s;
@@ -302,7 +327,17 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
       bestr = spare;
       spare = t;
     }
+    if (confirming) { /* two runs at the best optimum: confirmed */
+      int agree = 0;
+      for (int j = 0; j <= k; j++)
+        agree += isfinite(try_rmse[j]) && try_rmse[j] * try_rmse[j] * fmax(rows, 1) <= 1.005 * best;
+      if (agree >= PF_FIT_CONFIRM) {
+        run++;
+        break;
+      }
+    }
   }
+  tries = run;
   if (bestr != res) memcpy(res, bestr, sizeof *res);
   pf_fit_result_free(tmp);
   /* Tries that reached the reported optimum (within 0.5%) confirm it too. */
@@ -326,28 +361,20 @@ const char *pf_fit_result_status(const struct pf_fit_result *r) {
   return "failed";
 }
 
-/* Values the fit mapped past their bounds (c, gamma, kappa come from the
- * shape coordinates): reported at the bound, never outside it, with the
- * fit quality of the reported parameters; *n gets their count, detail
- * what each wanted. */
-static enum pf_status clamp_outside(struct pf_fit_result *res, const struct pf_fit_data *data,
-                                    int n_data, int dense, int *n) {
-  *n = 0;
+/* Values the fit mapped past their bounds (c, gamma and kappa come from
+ * the shape coordinates, whose box is set at the start's P_ref and u_c):
+ * flagged at_bound with the value. They are reported where the fit went:
+ * clamping them to the bound was measured to wreck the fit (a 2-term
+ * benchmark case went from RMSE 0.49 to 3.1 mmHg with R1.kappa moved from
+ * 3.5e-4 to its bound 5e-4), and making such points infeasible in the
+ * search to miss the optimum inside the bounds more often. */
+static void flag_outside(struct pf_fit_result *res) {
   for (int k = 0; k < res->n_free; k++) {
-    struct pf_fit_param *e = &res->param[k];
-    if (!e->outside_bounds) continue;
-    struct pf_param *q = pf_params_find(&res->fitted, e->qname, NULL);
-    double v = fmin(fmax(e->value, e->lo), e->hi);
-    add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s: the fit wanted %.4g, past its bound [%.4g, %.4g]; "
-             "reported at the bound", e->qname, e->wanted, e->lo, e->hi);
-    e->value = v;
-    e->at_bound = 1;
-    e->ci95_lo = fmin(fmax(e->ci95_lo, e->lo), v);
-    e->ci95_hi = fmax(fmin(e->ci95_hi, e->hi), v);
-    if (q) q->value = v;
-    (*n)++;
+    const struct pf_fit_param *e = &res->param[k];
+    if (e->outside_bounds)
+      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g: the fit went past its bound [%.4g, %.4g]",
+               e->qname, e->value, e->lo, e->hi);
   }
-  return *n ? pf_run_all_quality(res, data, n_data, dense) : PF_OK;
 }
 
 /* The flags of a converged fit (docs/cli.md, "Fit status"): the optimum
@@ -363,9 +390,9 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
   res->flags = 0;
   res->flag_detail[0] = '\0';
   if (res->status == PF_FIT_FAILED) return PF_OK;
-  int n_out;
-  enum pf_status st = clamp_outside(res, data, n_data, dense, &n_out);
-  if (st != PF_OK) return st;
+  (void)n_data;
+  (void)dense;
+  flag_outside(res);
   if (res->optimum_confirmed_by < PF_FIT_CONFIRM)
     add_flag(res, PF_FIT_FLAG_UNCONFIRMED, "the best optimum was reached by %d start%s (%d "
              "needed)", res->optimum_confirmed_by, res->optimum_confirmed_by == 1 ? "" : "s",

@@ -24,7 +24,7 @@
 /* Start values of the j-th term of a site (the presets' starts,
  * fits/aorta.ini and fits/radial.ini, cycled): q, c, kappa, gamma, t_b. */
 static const double AORTA_START[2][5] = {{4, 0.005, 0.05, 101.3e-5, 0.080},
-                                         {2.25, 0.003, 0.05, 101.3e-5, 0.060}};
+                                         {2.25, 0.003, 0.1, 101.3e-5, 0.060}};
 static const double RADIAL_START[3][5] = {{4, 0.0005, 0.01, 50.6e-5, 0.040},
                                           {2.25, 0.0003, 0.01, 50.6e-5, 0.040},
                                           {6, 0.0003, 0.01, 7.7e-5, 0.060}};
@@ -276,6 +276,19 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref), out->ssr_truth) : out->ssr_truth;
   }
+  for (int d = 0; d < n_data && st == PF_OK && o->dump_dir; d++) { /* to reproduce a case */
+    char path[4096];
+    snprintf(path, sizeof path, "%s/case%d-%s.csv", o->dump_dir, index, tp->site[d].name);
+    st = pf_beat_write_csv(b[d], path, err);
+    const char *what[2] = {"truth", "start"};
+    const struct pf_params *which[2] = {truth, tp};
+    for (int w = 0; w < 2 && st == PF_OK && d == 0; w++) {
+      snprintf(path, sizeof path, "%s/case%d-%s.ini", o->dump_dir, index, what[w]);
+      FILE *f = fopen(path, "w");
+      st = f ? pf_params_write(which[w], f) : pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
+      if (f && fclose(f) != 0 && st == PF_OK) st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
+    }
+  }
   if (st == PF_OK) st = pf_fit_run(tp, data, n_data, &o->fit, fr, err);
   if (st == PF_OK) {
     out->status = fr->status;
@@ -284,6 +297,9 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     out->time_s = fr->time_s;
     out->evaluations = fr->evaluations;
     out->starts_at_best = fr->starts_at_best;
+    out->confirmed_by = fr->optimum_confirmed_by;
+    out->flags = fr->flags;
+    out->tries = fr->tries;
     out->n_param = fr->n_free;
     memcpy(out->param, fr->param, sizeof(struct pf_fit_param) * (size_t)fr->n_free);
     for (int k = 0; k < fr->n_free; k++) {

@@ -173,7 +173,6 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
     fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
     fpp->at_cap = 0;
-    fpp->wanted = fpp->value;
     double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
     fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
     /* The Wald interval, clipped to the bounds (the parameter space). */
