@@ -690,6 +690,7 @@ static enum pf_status read_multi(const char *hp, const struct pf_read_opts *o,
     free(h->seg);
     h->seg = NULL;
   }
+  free(h->seg); /* a segment header that failed (a nested record) keeps its table */
   free(h);
   snprintf(s->signal, sizeof s->signal, "%s", name);
   return st;
