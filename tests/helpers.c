@@ -121,3 +121,21 @@ const char *pf_test_temp_dir(void) {
   snprintf(d, 64, "/tmp/pf_test_dirXXXXXX");
   return mkdtemp(d);
 }
+
+void pf_test_build_dir(char *buf, size_t size) {
+  const char *bin = getenv("PULSEFIT");
+  snprintf(buf, size, "%s", bin ? bin : "build/pulsefit");
+  char *slash = strrchr(buf, '/');
+  if (slash) *slash = '\0';
+  else snprintf(buf, size, ".");
+}
+
+int pf_test_sh(const char *cmd, char **out) {
+  const char *dir = pf_test_temp_dir();
+  char full[8192], log[1024];
+  snprintf(log, sizeof log, "%s/log", dir);
+  snprintf(full, sizeof full, "%s >%s 2>&1", cmd, log);
+  int rc = system(full);
+  *out = pf_test_read_file(log);
+  return rc;
+}

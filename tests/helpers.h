@@ -51,4 +51,12 @@ int pf_test_exists(const char *path);
 /* A fresh empty temporary directory (static storage, rotating slots). */
 const char *pf_test_temp_dir(void);
 
+/* The build directory of the binary under test: the folder of $PULSEFIT
+ * (default build/pulsefit, so "build"; "." for a bare name). */
+void pf_test_build_dir(char *buf, size_t size);
+
+/* Runs the shell command cmd with stdout and stderr in *out (malloc'd, may
+ * be NULL); returns system()'s status. */
+int pf_test_sh(const char *cmd, char **out);
+
 #endif

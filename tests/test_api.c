@@ -13,26 +13,6 @@
 #include "helpers.h"
 #include "pulsefit/version.h"
 
-/* The build directory of $PULSEFIT (default build). */
-static void build_dir(char *buf, size_t size) {
-  const char *bin = getenv("PULSEFIT");
-  snprintf(buf, size, "%s", bin ? bin : "build/pulsefit");
-  char *slash = strrchr(buf, '/');
-  if (slash) *slash = '\0';
-  else snprintf(buf, size, ".");
-}
-
-/* Runs cmd with its output in *out (malloc'd); returns the exit status. */
-static int run(const char *cmd, char **out) {
-  const char *dir = pf_test_temp_dir();
-  char full[8192], log[1024];
-  snprintf(log, sizeof log, "%s/log", dir);
-  snprintf(full, sizeof full, "%s >%s 2>&1", cmd, log);
-  int rc = system(full);
-  *out = pf_test_read_file(log);
-  return rc;
-}
-
 static void test_each_public_header_compiles_alone_in_c_and_cpp(void **state) {
   (void)state;
   char cmd[4096], *out = NULL;
@@ -47,7 +27,7 @@ static void test_each_public_header_compiles_alone_in_c_and_cpp(void **state) {
            " [ -z \"$a\" ] || [ \"${z:-0}\" -gt \"$a\" ] || { echo \"$h:$a: PF_API after the extern C block\"; exit 1; };"
            " n=$((n+1)); done; echo \"headers: $n\"",
            pf_test_temp_dir());
-  int rc = run(cmd, &out);
+  int rc = pf_test_sh(cmd, &out);
   if (rc != 0) print_error("%s\n", out ? out : "");
   assert_int_equal(rc, 0);
   int n = 0;
@@ -59,16 +39,16 @@ static void test_each_public_header_compiles_alone_in_c_and_cpp(void **state) {
 static void test_library_exports_exactly_the_api(void **state) {
   (void)state;
   char build[1024], cmd[2048], *out = NULL;
-  build_dir(build, sizeof build);
+  pf_test_build_dir(build, sizeof build);
   snprintf(cmd, sizeof cmd, "scripts/check-exports.sh %s", build);
-  int rc = run(cmd, &out);
+  int rc = pf_test_sh(cmd, &out);
   if (rc != 0) print_error("%s\n", out ? out : "");
   assert_int_equal(rc, 0);
   assert_non_null(strstr(out, "libpulsefit.so exports exactly the"));
   /* pf_version is among them, an internal helper is not */
   free(out);
   snprintf(cmd, sizeof cmd, "nm -D --defined-only %s/libpulsefit.so", build);
-  assert_int_equal(run(cmd, &out), 0);
+  assert_int_equal(pf_test_sh(cmd, &out), 0);
   assert_non_null(strstr(out, " pf_version\n"));
   assert_non_null(strstr(out, " pf_fit_run\n"));
   assert_null(strstr(out, " pf_median\n"));
@@ -94,12 +74,12 @@ static void test_check_fails_on_leaks_and_missing_exports(void **state) {
            "cc -fPIC -fvisibility=hidden -Iinclude -c -o b/a.o b/a.c;"
            "cc -shared -o b/libpulsefit.so b/a.o; ar rcs b/libpulsefit.a b/a.o",
            root, here);
-  int rc = run(cmd, &out);
+  int rc = pf_test_sh(cmd, &out);
   if (rc != 0) print_error("%s\n", out ? out : "");
   assert_int_equal(rc, 0);
   free(out);
   snprintf(cmd, sizeof cmd, "EXPORT_ROOT=%s %s/scripts/check-exports.sh b", root, here);
-  rc = run(cmd, &out);
+  rc = pf_test_sh(cmd, &out);
   assert_int_not_equal(rc, 0);
   const char *want[] = {"pf_unmarked is declared without PF_API",
                         "exports pf_secret, which no public header declares",

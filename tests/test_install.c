@@ -8,7 +8,6 @@
  * Uses the build directory of the binary under test ($PULSEFIT), so
  * nothing is rebuilt. */
 #include <dirent.h>
-#include <libgen.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -51,14 +50,6 @@ static int sh(const char *cmd, const char *log) {
   return rc;
 }
 
-/* The build directory of $PULSEFIT (default build/pulsefit). */
-static void build_dir(char *buf, size_t size) {
-  const char *bin = getenv("PULSEFIT");
-  char copy[1024];
-  snprintf(copy, sizeof copy, "%s", bin ? bin : "build/pulsefit");
-  snprintf(buf, size, "%s", dirname(copy));
-}
-
 /* Builds SRC (in dir) as OUT with COMPILER, shared or static, through the
  * installed pulsefit.pc, then checks with readelf whether OUT needs
  * libpulsefit.so. */
@@ -96,7 +87,7 @@ static char *run_prog(const char *dir, const char *prog, const char *args, int s
 static void test_install_build_against_it_and_uninstall(void **state) {
   (void)state;
   char build[1024], cmd[4096], path[1200], log[1200], here[1024];
-  build_dir(build, sizeof build);
+  pf_test_build_dir(build, sizeof build);
   snprintf(here, sizeof here, "%s", getenv("PWD") ? getenv("PWD") : ".");
   const char *dir = pf_test_temp_dir();
   snprintf(log, sizeof log, "%s/log", dir);
@@ -247,7 +238,7 @@ static void test_install_build_against_it_and_uninstall(void **state) {
 static void test_uninstall_keeps_folders_it_did_not_create(void **state) {
   (void)state;
   char build[1024], cmd[4096], path[1200], log[1200];
-  build_dir(build, sizeof build);
+  pf_test_build_dir(build, sizeof build);
   const char *dir = pf_test_temp_dir();
   snprintf(log, sizeof log, "%s/log", dir);
   snprintf(cmd, sizeof cmd,

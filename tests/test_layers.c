@@ -10,32 +10,12 @@
 
 #include "helpers.h"
 
-/* The build directory of $PULSEFIT (default build). */
-static void build_dir(char *buf, size_t size) {
-  const char *bin = getenv("PULSEFIT");
-  snprintf(buf, size, "%s", bin ? bin : "build/pulsefit");
-  char *slash = strrchr(buf, '/');
-  if (slash) *slash = '\0';
-  else snprintf(buf, size, ".");
-}
-
-/* Runs cmd with its output in *out (malloc'd); returns the exit status. */
-static int run(const char *cmd, char **out) {
-  const char *dir = pf_test_temp_dir();
-  char full[4096], log[1024];
-  snprintf(log, sizeof log, "%s/log", dir);
-  snprintf(full, sizeof full, "%s >%s 2>&1", cmd, log);
-  int rc = system(full);
-  *out = pf_test_read_file(log);
-  return rc;
-}
-
 static void test_tree_keeps_the_layer_rule(void **state) {
   (void)state;
   char build[1024], cmd[2048], *out = NULL;
-  build_dir(build, sizeof build);
+  pf_test_build_dir(build, sizeof build);
   snprintf(cmd, sizeof cmd, "scripts/check-layers.sh %s", build);
-  int rc = run(cmd, &out);
+  int rc = pf_test_sh(cmd, &out);
   if (rc != 0) print_error("%s\n", out ? out : "");
   assert_int_equal(rc, 0);
   assert_non_null(strstr(out, "the layer rule holds"));
@@ -57,14 +37,14 @@ static void test_check_fails_on_back_edges_and_cycles(void **state) {
            "printf 'int pf_a(int);\\nint pf_b(void) { return pf_a(0); }\\n' > src/input/b.c;"
            "for f in base/low fit/high input/a input/b; do cc -c -Isrc -o b/src/$f.o src/$f.c; done",
            root);
-  int rc = run(cmd, &out);
+  int rc = pf_test_sh(cmd, &out);
   if (rc != 0) print_error("%s\n", out ? out : "");
   assert_int_equal(rc, 0);
   free(out);
   char here[1024];
   assert_non_null(getcwd(here, sizeof here));
   snprintf(cmd, sizeof cmd, "LAYER_ROOT=%s %s/scripts/check-layers.sh b", root, here);
-  rc = run(cmd, &out);
+  rc = pf_test_sh(cmd, &out);
   assert_int_not_equal(rc, 0);
   assert_non_null(strstr(out, "src/base/low.c:1: layer base includes fit/high.h"));
   assert_non_null(strstr(out, "calls pf_high of the higher layer"));
