@@ -130,7 +130,7 @@ sanitize:
 	  EXTRA_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=all -Wno-restrict -Wno-format-truncation" \
 	  EXTRA_LDFLAGS="-fsanitize=address,undefined" test
 
-valgrind: $(BIN) $(TEST_BIN)
+valgrind: $(BIN) $(SO) $(TEST_BIN)
 	@PULSEFIT=$(abspath $(BIN)) VALGRIND=1 scripts/run-tests.sh $(TEST_BIN)
 
 # libFuzzer harnesses of every reader (tests/fuzz/, docs/reliability.md),
