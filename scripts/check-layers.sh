@@ -14,7 +14,10 @@ set -u
 cd "${LAYER_ROOT:-$(dirname "$0")/..}"
 build=${1:-build}
 layers="base io input model fit report batch cli"
-rank() { local i=0 l; for l in $layers; do [ "$l" = "$1" ] && { echo $i; return; }; i=$((i + 1)); done; echo -1; }
+# RANK[L]: the layer's index in $layers (none: not a layer), built once
+# (no subshell per lookup: the check runs in make test).
+declare -A RANK=()
+i=0; for l in $layers; do RANK[$l]=$i; i=$((i + 1)); done
 # The layer each public header belongs to.
 declare -A PUBLIC=([status]=base [units]=base [version]=base [export]=base [waveform]=input
   [indices]=input [params]=model [model]=model [synth]=model [fit]=fit
@@ -28,40 +31,48 @@ for h in "${!PUBLIC[@]}"; do
   [ -f "include/pulsefit/$h.h" ] || fail "scripts/check-layers.sh: PUBLIC lists $h, but include/pulsefit/$h.h does not exist"
 done
 
-# 1. Includes.
-for f in $(ls src/*/*.[ch] include/pulsefit/*.h 2>/dev/null); do
+# 1. Includes. Each file's layer first, then one pass over every include
+# line of every file (one grep: the check runs in make test, where a
+# process per file was most of its time on a loaded machine).
+declare -A OWN=()
+files=$(ls src/*/*.[ch] include/pulsefit/*.h 2>/dev/null)
+for f in $files; do
   case $f in
-    include/*) b=$(basename "$f" .h); own=${PUBLIC[$b]:-}
+    include/*) b=${f##*/}; b=${b%.h}; own=${PUBLIC[$b]:-}
                [ -n "$own" ] || { fail "$f: public header with no layer in scripts/check-layers.sh"; continue; } ;;
-    *) own=$(basename "$(dirname "$f")") ;;
+    *) own=${f%/*}; own=${own##*/} ;;
   esac
-  r=$(rank "$own")
-  [ "$r" -ge 0 ] || { fail "$f: folder '$own' is not a layer"; continue; }
-  while IFS=: read -r line inc; do
-    dir=${inc%%/*} name=$(basename "$inc" .h)
-    if [ "$dir" = pulsefit ]; then hl=${PUBLIC[$name]:-}
-      [ -n "$hl" ] || { fail "$f:$line: includes unknown public header $inc"; continue; }
-    elif [ "$dir" = "$inc" ]; then continue   # same-folder include
-    else hl=$dir; fi
-    hr=$(rank "$hl")
-    if [ "$hr" -lt 0 ]; then fail "$f:$line: includes $inc outside the layers"
-    elif [ "$hr" -gt "$r" ]; then fail "$f:$line: layer $own includes $inc of the higher layer $hl"; fi
-  done < <(grep -n '^#include "' "$f" | sed -E 's/^([0-9]+):#include "([^"]+)".*/\1:\2/')
+  [ -n "${RANK[$own]:-}" ] || { fail "$f: folder '$own' is not a layer"; continue; }
+  OWN[$f]=$own
 done
+while IFS=: read -r f line inc; do
+  own=${OWN[$f]:-}
+  [ -n "$own" ] || continue
+  r=${RANK[$own]}
+  dir=${inc%%/*} name=${inc##*/}; name=${name%.h}
+  if [ "$dir" = pulsefit ]; then hl=${PUBLIC[$name]:-}
+    [ -n "$hl" ] || { fail "$f:$line: includes unknown public header $inc"; continue; }
+  elif [ "$dir" = "$inc" ]; then continue   # same-folder include
+  else hl=$dir; fi
+  hr=${RANK[$hl]:--1}
+  if [ "$hr" -lt 0 ]; then fail "$f:$line: includes $inc outside the layers"
+  elif [ "$hr" -gt "$r" ]; then fail "$f:$line: layer $own includes $inc of the higher layer $hl"; fi
+done < <([ -z "$files" ] || grep -Hn '^#include "' $files | sed -E 's/^([^:]+):([0-9]+):#include "([^"]+)".*/\1:\2:\3/')
 
 # 2. Calls between objects.
 if [ -d "$build/src" ]; then
   defs=$(mktemp) uses=$(mktemp) edges=$(mktemp)
-  for o in "$build"/src/*/*.o; do
-    l=$(basename "$(dirname "$o")") u=${o#"$build"/}
-    nm --defined-only "$o" | awk -v u="$u" '$2 ~ /^[TDBR]$/ {print $3, u}' >>"$defs"
-    nm -u "$o" | awk -v u="$u" '{print $2, u}' >>"$uses"
-  done
+  # nm -A prefixes each symbol with its object: "build/src/L/f.o:ADDR T sym".
+  objs=$(ls "$build"/src/*/*.o 2>/dev/null)
+  if [ -n "$objs" ]; then
+    nm -A --defined-only $objs | awk -v b="$build/" '$2 ~ /^[TDBR]$/ {o = $1; sub(/:[^:]*$/, "", o); sub("^" b, "", o); print $3, o}' >"$defs"
+    nm -A -u $objs | awk -v b="$build/" '{o = $1; sub(/:.*$/, "", o); sub("^" b, "", o); print $NF, o}' >"$uses"
+  fi
   sort -k1,1 "$defs" -o "$defs"; sort -k1,1 "$uses" -o "$uses"
   join "$uses" "$defs" | awk '$2 != $3 {print $2, $3, $1}' | sort -u >"$edges"
   while read -r from to sym; do
-    lf=$(basename "$(dirname "$from")") lt=$(basename "$(dirname "$to")")
-    if [ "$(rank "$lt")" -gt "$(rank "$lf")" ]; then
+    lf=${from%/*}; lf=${lf##*/}; lt=${to%/*}; lt=${lt##*/}
+    if [ "${RANK[$lt]:--1}" -gt "${RANK[$lf]:--1}" ]; then
       fail "src/${from#src/}: calls $sym of the higher layer ${to%.o}.c"
     fi
   done <"$edges"
