@@ -126,7 +126,7 @@ static void test_every_failed_allocation_of_a_fit_ends_cleanly(void **state) {
   struct pf_beat *b = synth_beat(p);
   struct pf_fit_options o;
   fit_options(&o);
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_error err;
   assert_non_null(r);
@@ -256,7 +256,7 @@ static void test_every_failed_allocation_of_the_fit_writers_leaves_no_partial_fi
   struct pf_beat *b = synth_beat(p);
   struct pf_fit_options o;
   fit_options(&o);
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_error err;
   assert_non_null(r);

@@ -39,7 +39,7 @@ static struct pf_fit_result *fit_one(const struct pf_params *p, const struct pf_
   o.n_starts = starts;
   o.profile_u_c = profile;
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_error err;
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
   return r;
@@ -123,7 +123,7 @@ static void test_joint_fit_recovers_shared_solitary_pulse_and_both_u_c(void **st
   o.n_starts = 2;
   o.profile_u_c = 0;
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d[2] = {{0, ba, NULL}, {1, br, NULL}};
+  struct pf_fit_data d[2] = {{0, ba, NULL, 0, NULL}, {1, br, NULL, 0, NULL}};
   assert_int_equal(pf_fit_run(p, d, 2, &o, r, &err), PF_OK);
   assert_int_equal(r->n_sites, 2);
   assert_true(r->site[0].rmse_mmhg < 0.3 && r->site[1].rmse_mmhg < 0.3);
@@ -174,7 +174,7 @@ static void test_no_free_parameter_is_invalid_input(void **state) {
   struct pf_fit_options o;
   pf_fit_options_init(&o);
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
   assert_non_null(strstr(err.msg, "no free parameter"));
   pf_fit_result_free(r);
@@ -195,7 +195,7 @@ static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
   struct pf_fit_options o;
   pf_fit_options_init(&o);
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
   assert_non_null(strstr(err.msg, "above the"));
   pf_fit_result_free(r);
@@ -275,7 +275,7 @@ static struct pf_fit_result *fit_seeded(const struct pf_params *p, const struct 
   o.confirm_runs = 0; /* the single fit of the seed (no confirmation runs) */
   o.profile_u_c = 0;
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_error err;
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
   return r;
@@ -345,7 +345,7 @@ static void test_t_b_bounds_below_the_data_rate_are_refused(void **state) {
   struct pf_fit_options o;
   pf_fit_options_init(&o);
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_ERR_INVALID);
   assert_non_null(strstr(err.msg, "t_b"));
   pf_fit_result_free(r);

@@ -40,7 +40,7 @@ static void check_accepted_points_map(struct pf_params *p) {
   struct pf_params *out = malloc(sizeof *out);
   assert_non_null(fp);
   assert_non_null(out);
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   assert_int_equal(pf_fp_init(fp, p, &d, 1, 3.14159265358979 * 128 / 8, &err), PF_OK);
   double *r = malloc(sizeof(double) * fp->n_rows), y[PF_FIT_MAX_FREE];
   assert_non_null(r);
@@ -98,7 +98,7 @@ static void test_tries_prefers_a_converged_try(void **state) {
   (void)state;
   struct pf_params *p = load(RECOVERY);
   struct pf_beat *b = synth(p, 0, 0.8);
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_error err;
   struct pf_fit_options o;
@@ -129,7 +129,7 @@ static void test_maxeval_is_a_cap(void **state) {
   (void)state;
   struct pf_params *p = load(RECOVERY);
   struct pf_beat *b = synth(p, 0, 0.8);
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_error err;
   struct pf_fit_options o;
@@ -162,7 +162,7 @@ static void test_joint_beats_of_different_lengths(void **state) {
   o.profile_u_c = PF_FIT_PROFILE_OFF;
   o.n_starts = 2;
   o.staged = 0;
-  struct pf_fit_data d[2] = {{0, a, NULL}, {1, r1, NULL}};
+  struct pf_fit_data d[2] = {{0, a, NULL, 0, NULL}, {1, r1, NULL, 0, NULL}};
   assert_int_equal(pf_fit_run(p, d, 2, &o, r, &err), PF_ERR_INVALID);
   assert_non_null(strstr(err.msg, "one heartbeat"));
   d[1].beat = r2; /* 25% longer: fitted, flagged */

@@ -41,7 +41,7 @@ static struct pf_fit_result *fit_synth(const struct pf_params *p, double noise, 
   pf_fit_options_init(&o);
   o.profile_u_c = mode;
   struct pf_fit_result *r = pf_fit_result_alloc();
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
   pf_beat_free(b);
   return r;

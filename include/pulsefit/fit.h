@@ -34,6 +34,7 @@ extern "C" {
 #define PF_FIT_MAX_TRIES 16     /* seeded fits of one --tries run */
 #define PF_FIT_UC_MAX_SETS 8    /* disjoint intervals of u_c's 95% set */
 #define PF_FIT_PROFILE_MAX 64   /* points of u_c's profile curve */
+#define PF_FIT_MAX_VELOCITY 4   /* velocity recordings of one site */
 
 /* How u_c's 95% set is found (pf_fit_options.profile_u_c). */
 enum pf_fit_profile_mode {
@@ -55,11 +56,23 @@ enum pf_uc_ident {
 /* "identified", "bounded_below", ... ("not_assessed" for PF_UC_NOT_ASSESSED). */
 PF_API const char *pf_uc_ident_name(enum pf_uc_ident v);
 
+/* One measured flow-velocity beat of a site: the cross-section mean
+ * velocity <u> of Eqs. (38), (60), the quantity the model's flow pulse is
+ * (docs/fitting.md, "A velocity channel"). Its times are on the pressure
+ * beat's clock: t = 0 is the pressure beat's first sample (its foot). */
+struct pf_fit_velocity {
+  size_t n;                     /* samples, >= 4 */
+  const double *t_s;            /* n times, s, increasing, >= 0 */
+  const double *u_m_s;          /* n measured mean velocities, m/s */
+};
+
 /* One measured beat and the site of the parameter file it belongs to. */
 struct pf_fit_data {
   int site;                     /* index of the site in the params */
   const struct pf_beat *beat;   /* uniform beat from the foot, mmHg */
   const struct pf_input_report *rep; /* what the reader found, or NULL */
+  int n_velocity;               /* velocity recordings of the site, 0..PF_FIT_MAX_VELOCITY */
+  const struct pf_fit_velocity *velocity; /* n_velocity of them (NULL when 0) */
 };
 
 /* Options of a fit; pf_fit_options_init sets the documented defaults. */
@@ -80,6 +93,9 @@ struct pf_fit_options {
   int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
   int confirm_runs;             /* tries <= 1: up to this many more runs (other seed, staged and
                                  * all-at-once alternately) while the optimum is unconfirmed */
+  double pressure_noise_mmhg;   /* sigma_P of the objective with a velocity channel (default 0.5) */
+  double velocity_noise_m_s;    /* sigma_u of every velocity channel (default 0.03 m/s); the
+                                 * objective is sum (r_P/sigma_P)^2 + sum (r_u/sigma_u)^2 */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);
@@ -160,6 +176,10 @@ struct pf_fit_site {
   double u_c_profile_ssr_min;   /* lowest SSR on the profile, mmHg^2 */
   long u_c_profile_evals;       /* model evaluations the global profile took */
   double u_c_profile_time_s;    /* and its wall time */
+  int n_velocity;               /* velocity recordings fitted at the site (0: none) */
+  size_t velocity_n;            /* their samples in all */
+  double velocity_rmse_m_s;     /* RMSE of <u> (Eq. 60) against them, m/s (NaN: none) */
+  double velocity_max_abs_residual_m_s; /* largest |residual|, m/s */
 };
 
 /* Everything a fit reports. Large: allocate it (pf_fit_result_alloc). */

@@ -46,7 +46,11 @@
     "from_s")                                                                                     \
   X(TO, "to", "TIME", "end of the window: seconds or hh:mm:ss", "to_s")                          \
   X(RATE, "rate", "HZ", "sampling rate of a one-column CSV", "rate_hz")                           \
-  X(PLOT_FORMAT, "plot-format", "png|svg", "format of the plots (default png)", "plot_format")
+  X(PLOT_FORMAT, "plot-format", "png|svg", "format of the plots (default png)", "plot_format") \
+  X(PRESSURE_NOISE, "pressure-noise-mmhg", "MMHG",                                               \
+    "with a velocity recording: sigma_P of the objective (default 0.5)", "pressure_noise_mmhg")   \
+  X(VELOCITY_NOISE, "velocity-noise-m-s", "M_S",                                                 \
+    "sigma_u of every velocity recording (default 0.03 m/s)", "velocity_noise_m_s")
 
 /* Y(ID, key): fit options with no command-line option. */
 #define PF_FIT_FIXED_SETTINGS(Y)                                                                  \

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "fit/optim.h"
+#include "fit/fit_velocity.h"
 #include "fit/run.h"
 #include "base/util.h"
 #include "pulsefit/fit.h"
@@ -29,6 +30,8 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->staged = 1;
   o->tries = 1;
   o->confirm_runs = 3;
+  o->pressure_noise_mmhg = 0.5;
+  o->velocity_noise_m_s = 0.03;
 }
 
 int pf_fit_algorithm_known(const char *name) { return pf_optim_known(name); }
@@ -438,6 +441,7 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
   double ratio;
   int lo_d, hi_d;
   enum pf_status s = check_periods(start, data, n_data, &ratio, &lo_d, &hi_d, err);
+  if (s == PF_OK) s = pf_fv_check(start, data, n_data, opt, err);
   if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);

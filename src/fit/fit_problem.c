@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "fit/fit_problem.h"
+#include "fit/fit_velocity.h"
 #include "fit/lsq.h"
 #include "pulsefit/units.h"
 
@@ -281,14 +282,18 @@ enum pf_status pf_fp_init(struct fit_problem *fp, const struct pf_params *start,
   if (n_free == 0)
     return pf_error_set(err, PF_ERR_INVALID, fp->p.file, 0,
                         "no free parameter: mark some with 'fit LO HI'");
-  if ((st = alloc_arrays(fp)) != PF_OK)
+  /* Velocity rows after the pressure rows; their design rows stay zero. */
+  if ((st = pf_fv_init(fp, data, n_data)) != PF_OK || (st = alloc_arrays(fp)) != PF_OK) {
+    pf_fv_free(fp);
     return pf_error_set(err, st, fp->p.file, 0, "out of memory");
+  }
   return PF_OK;
 }
 
 void pf_fp_free(struct fit_problem *fp) {
   free(fp->block);
   fp->block = NULL;
+  pf_fv_free(fp);
 }
 
 double pf_fp_to_unit(const struct fit_problem *fp, int i, double x) {
@@ -540,7 +545,7 @@ enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *
       if (!isfinite(rr[j])) return PF_ERR_DOMAIN;
     }
   }
-  return PF_OK;
+  return pf_fv_residuals(fp, r);
 }
 
 /* Paper parameters c, gamma, kappa of structured term i (Eqs. 24, 38, 58). */

@@ -8,6 +8,8 @@
 #include "pulsefit/fit.h"
 #include "pulsefit/model.h"
 
+struct fv_set;
+
 /* Kind of an internal coordinate. Per-term shape coordinates follow
  * model-notes §2: the amplitude A = c u_A e^(k eta/eps) (Eqs. 29, 38),
  * the front arrival T = z/u_b (stands for gamma via Eq. 58) and the
@@ -90,6 +92,8 @@ struct fit_problem {
   double *target;                           /* n_rows */
   double *block;                            /* one allocation for arrays */
   long evals;                               /* residual evaluations */
+  struct fv_set *vel;                       /* velocity rows after the pressure rows
+                                             * (fit_velocity.c); NULL: none */
 };
 
 /* Builds the problem. Allocates its arrays (pf_fp_free releases them). */

@@ -74,7 +74,7 @@ enum pf_status pf_recover_run(const struct pf_params *p, int site,
     perturb(start, &rng, o->perturb);
     struct pf_fit_options fo = o->fit;
     fo.seed = o->fit.seed + (unsigned long)i;
-    struct pf_fit_data d = {site, b, NULL};
+    struct pf_fit_data d = {site, b, NULL, 0, NULL};
     st = pf_fit_run(start, &d, 1, &fo, fr, err);
     pf_beat_free(b);
     res->trials++;

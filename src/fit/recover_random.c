@@ -236,7 +236,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     for (int d = 0; d < n_data && st == PF_OK; d++) {
       if ((b[d] = pf_beat_alloc(n, o->rate_hz)) == NULL) st = PF_ERR_NOMEM;
       else memset(b[d]->p_mmhg, 0, sizeof(double) * n);
-      data[d] = (struct pf_fit_data){d, b[d], NULL};
+      data[d] = (struct pf_fit_data){d, b[d], NULL, 0, NULL};
     }
     if (st == PF_ERR_NOMEM) pf_error_set(err, st, NULL, 0, "out of memory");
     if (st != PF_OK) break;

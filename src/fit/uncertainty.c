@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fit/fit_velocity.h"
 #include "fit/lsq.h"
 #include "fit/run.h"
 #include "pulsefit/model.h"
@@ -91,9 +92,10 @@ static int list_free(struct pf_params *p, const struct fit_problem *fp,
   return n;
 }
 
-/* Residuals of the forward model at the params p (all data sets). */
+/* Residuals of the forward model at the params p (all data sets), then
+ * the velocity rows (fit_velocity.h) with the fit's weight vw. */
 static enum pf_status model_residuals(const struct pf_params *p, const struct pf_fit_data *data,
-                                      int n_data, double *r) {
+                                      int n_data, double vw, double *r) {
   size_t row = 0;
   for (int d = 0; d < n_data; d++) {
     struct pf_model m;
@@ -104,7 +106,7 @@ static enum pf_status model_residuals(const struct pf_params *p, const struct pf
     for (size_t j = 0; j < data[d].beat->n; j++) r[row + j] -= data[d].beat->p_mmhg[j];
     row += data[d].beat->n;
   }
-  return PF_OK;
+  return pf_fv_model_residuals(p, data, n_data, vw, r + row);
 }
 
 /* Sets a parameter and, for P_ref, every site's (a joint fit shares it). */
@@ -125,6 +127,7 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
   const struct pf_key_info *info[PF_FIT_MAX_FREE];
   char names[PF_FIT_MAX_FREE][PF_NAME_MAX + 16];
   size_t n = fp->n_rows;
+  double vw = pf_fv_weight(fp);
   int p = list_free(&res->fitted, fp, lst, info, names);
   double *J = malloc(sizeof(double) * (n * (size_t)p + 2 * n + (size_t)p * (size_t)p));
   int degen[PF_FIT_MAX_FREE] = {0};
@@ -134,7 +137,7 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
   res->n_data_total = (int)n;
   res->dof = (int)n - p;
   double *r0 = malloc(sizeof(double) * n);
-  if (r0 == NULL || (st == PF_OK && model_residuals(&res->fitted, data, n_data, r0) != PF_OK))
+  if (r0 == NULL || (st == PF_OK && model_residuals(&res->fitted, data, n_data, vw, r0) != PF_OK))
     st = r0 ? PF_ERR_DOMAIN : PF_ERR_NOMEM;
   for (int k = 0; k < p && st == PF_OK; k++) {
     /* Central differences; one-sided at a bound or where one side leaves
@@ -144,9 +147,9 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     struct pf_param *q = (struct pf_param *)((char *)work + ((char *)lst[k] - (char *)&res->fitted));
     *work = res->fitted;
     set_param(work, q, info[k], v + h);
-    int up = v + h <= lst[k]->hi && model_residuals(work, data, n_data, rp) == PF_OK;
+    int up = v + h <= lst[k]->hi && model_residuals(work, data, n_data, vw, rp) == PF_OK;
     set_param(work, q, info[k], v - h);
-    int down = v - h >= lst[k]->lo && model_residuals(work, data, n_data, rm) == PF_OK;
+    int down = v - h >= lst[k]->lo && model_residuals(work, data, n_data, vw, rm) == PF_OK;
     double den = up && down ? 2 * h : h;
     if (!up) memcpy(rp, r0, sizeof(double) * n);
     if (!down) memcpy(rm, r0, sizeof(double) * n);
@@ -217,6 +220,7 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
   for (int d = 0; d < n_data; d++) {
     res->site[d].u_c_profile_lo = res->site[d].u_c_profile_hi = NAN;
     enum pf_status st = site_quality(&res->fitted, &data[d], dense, &res->site[d]);
+    if (st == PF_OK) st = pf_fv_site_quality(&res->fitted, &data[d], &res->site[d]);
     if (st != PF_OK) return st;
   }
   return PF_OK;

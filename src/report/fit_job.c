@@ -93,7 +93,7 @@ static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result 
   enum pf_status st = pf_sha256_file(job->params_path, info->params_sha256, err);
   for (int i = 0; i < job->n_inputs && st == PF_OK; i++) {
     struct pf_job_input *in = &job->input[i];
-    data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep};
+    data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep, 0, NULL};
     info->input[i] = (struct pf_fit_input){in->path, "", in->site, in->beat, &in->rep};
     st = pf_recording_sha256(in->path, info->input[i].sha256, err); /* .dat files too */
   }

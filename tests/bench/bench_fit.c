@@ -79,7 +79,7 @@ static void bench_one(const struct pf_params *p, const struct pf_beat *b, const 
   on = o;
   on.profile_u_c = 0;
   big = on;
-  struct pf_fit_data d = {0, b, NULL};
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_error err;
   double t[64], tn[64];
   for (int k = 0; k < repeats && k < 64; k++) {
