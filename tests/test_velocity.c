@@ -14,6 +14,7 @@
 #include "fit/fit_velocity.h"
 #include "pulsefit/fit.h"
 #include "pulsefit/model.h"
+#include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 
 #define RECOVERY "fits/recovery-aorta.ini"
@@ -190,11 +191,35 @@ static void test_bad_velocity_data_is_refused(void **state) {
   free(p);
 }
 
+/* The benchmark's velocity channel (recover --random N --velocity-noise):
+ * fitted at the noise level, and the case's sums of squares count it. */
+static void test_random_case_with_a_velocity_channel(void **state) {
+  (void)state;
+  struct pf_recover_random_opts o;
+  pf_recover_random_opts_init(&o);
+  assert_true(o.velocity_noise_m_s == 0);
+  o.velocity_noise_m_s = 0.03;
+  o.fit.profile_u_c = PF_FIT_PROFILE_OFF;
+  o.fit.confirm_runs = 0;
+  struct pf_recover_case *c = malloc(sizeof *c);
+  struct pf_error err;
+  assert_int_equal(pf_recover_random_case(&o, 0, c, &err), PF_OK);
+  assert_int_equal(c->site[0].n_velocity, 1);
+  assert_true(c->site[0].velocity_n >= 80);
+  assert_true(c->site[0].velocity_rmse_m_s > 0.015 && c->site[0].velocity_rmse_m_s < 0.045);
+  /* ssr_truth = pressure noise + (0.5/0.03)^2 velocity noise: about
+   * n (0.25 + 0.25) mmHg^2, twice the pressure's alone. */
+  double n = (double)c->site[0].n;
+  assert_true(c->ssr_truth > 0.35 * n && c->ssr_truth < 0.65 * n);
+  free(c);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_rows_match_the_forward_model_and_the_weighted_objective),
       cmocka_unit_test(test_velocity_channel_pins_u_c),
       cmocka_unit_test(test_bad_velocity_data_is_refused),
+      cmocka_unit_test(test_random_case_with_a_velocity_channel),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

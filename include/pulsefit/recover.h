@@ -71,9 +71,14 @@ struct pf_recover_random_opts {
   struct pf_fit_options fit;  /* options of the fit under test (the defaults) */
   const char *dump_dir;       /* NULL, or a folder: each case's beats (caseN-SITE.csv), truth
                                * (caseN-truth.ini) and start (caseN-start.ini) are written there */
+  double velocity_noise_m_s;  /* > 0: every site also gets a velocity channel, the true <u>
+                               * (Eq. 60) at the beat's times plus noise of this SD, fitted
+                               * with sigma_P = noise_mmhg, sigma_u = this (caseN-SITE.u.csv
+                               * in dump_dir); 0: pressure alone (the default) */
 };
 
-/* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit). */
+/* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit,
+ * no velocity). */
 PF_API void pf_recover_random_opts_init(struct pf_recover_random_opts *o);
 
 /* "aorta, 2 terms", "radial-like, 3 terms", "joint aorta (1 term) + ...". */

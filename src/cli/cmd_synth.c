@@ -14,7 +14,8 @@
 /* The options of synth and recover (one handler serves both). */
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
-                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM };
+                 SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM,
+                 SY_VELOCITY };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -44,6 +45,7 @@ static const struct cli_opt recover_opts[] = {
     {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
     {SY_DUMP, "dump", 0, "DIR", "with --random: write each case's beats, truth and start to DIR"},
     {SY_CONFIRM, "confirm-runs", 0, "N", "more runs while the optimum is unconfirmed (default 3; 0: none)"},
+    {SY_VELOCITY, "velocity-noise", 0, "M_S", "with --random: add a velocity channel with this noise SD in m/s (e.g. 0.03)"},
     {SY_QUIET, "quiet", 'q', NULL, "no warnings (the output is unchanged)"},
     CLI_OPT_END};
 
@@ -61,7 +63,7 @@ const struct cli_command cmd_synth = {
 const struct cli_command cmd_recover = {
     "recover", "recovery study: fit N seeded synthetic replicates",
     "PARAMS.ini [--trials N] [--rate HZ] [--noise-mmhg SD] [--seed N]\n"
-    "       pulsefit recover --random N [--terms K] [--pair] [--seed S]",
+    "       pulsefit recover --random N [--terms K] [--pair] [--velocity-noise M_S] [--seed S]",
     "Generates N noisy replicates from PARAMS.ini, fits each from a perturbed\n"
     "start with the file's free parameters, and reports per parameter the bias,\n"
     "RMSE, 95% CI coverage and the share of estimates within 5% of the truth.\n"
@@ -75,6 +77,7 @@ const struct cli_command cmd_recover = {
 struct synth_args {
   const char *site, *output;      /* --site, -o */
   int random_n, terms, pair, cases; /* --random, --terms, --pair, --cases */
+  double velocity_noise;          /* --velocity-noise, m/s (0: none) */
   const char *dump;               /* --dump */
   struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
   int quiet;                      /* -q */
@@ -107,6 +110,15 @@ static int handle(void *user, int id, const char *arg) {
     case SY_CASES: a->cases = 1; return 0;
     case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
     case SY_DUMP: a->dump = arg; return 0;
+    case SY_VELOCITY:
+      if ((r = number(cmd, "velocity-noise", arg, &v)) != 0) return r;
+      if (!(v > 0)) {
+        cli_error("--velocity-noise needs a noise SD > 0 in m/s, got '%s'", arg);
+        fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmd);
+        return CLI_EXIT_USAGE;
+      }
+      a->velocity_noise = v;
+      return 0;
     case SY_CONFIRM:
       if ((r = number(cmd, "confirm-runs", arg, &v)) == 0) a->ro.fit.confirm_runs = (int)fmin(v, 15);
       return r;
@@ -235,10 +247,11 @@ static int run_recover(int argc, char **argv) {
     ro.seed = a.ro.seed;
     ro.fit = a.ro.fit; /* the defaults, unless --starts, --no-stages, --tries, --no-profile */
     ro.dump_dir = a.dump;
+    ro.velocity_noise_m_s = a.velocity_noise;
     return recover_random_main(&ro, a.random_n, a.cases);
   }
-  if (a.terms || a.pair || a.cases)
-    return cli_usage_error(&cmd_recover, "--terms, --pair and --cases need --random");
+  if (a.terms || a.pair || a.cases || a.velocity_noise > 0)
+    return cli_usage_error(&cmd_recover, "--terms, --pair, --cases and --velocity-noise need --random");
   if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
   struct pf_params *p = malloc(sizeof *p);
   struct pf_recover_result *res = malloc(sizeof *res);

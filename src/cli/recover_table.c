@@ -245,8 +245,11 @@ static void print_tables(const struct pf_recover_random_opts *o, const struct pf
                          int n) {
   char name[96], cell[64];
   pf_recover_class_name(o, name, sizeof name);
-  printf("class: %s; seed %llu; %g Hz, noise %g mmHg\n", name, o->seed, o->rate_hz,
+  printf("class: %s; seed %llu; %g Hz, noise %g mmHg", name, o->seed, o->rate_hz,
          o->noise_mmhg);
+  if (o->velocity_noise_m_s > 0)
+    printf(", velocity channel at %g Hz, noise %g m/s", o->rate_hz, o->velocity_noise_m_s);
+  printf("\n");
   printf("%-40s", "class");
   for (int j = 0; j < N_OF(CLASS_COLS); j++) printf(" %*s", CLASS_COLS[j].width, CLASS_COLS[j].head);
   printf("\n%-40s", name);

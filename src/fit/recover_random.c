@@ -14,6 +14,7 @@
 
 #include "base/util.h"
 #include "fit/fit_problem.h"
+#include "pulsefit/model.h"
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 #include "pulsefit/units.h"
@@ -178,12 +179,50 @@ static enum pf_status draw_truth(const struct pf_params *tp, const struct pf_fit
 }
 
 /* Sum of squares of a fit over its sites (infinite when failed). */
-static double fit_ssr(const struct pf_fit_result *r) {
+/* The fit's objective in mmHg^2: the pressure rows, and the velocity
+ * rows weighted by w = sigma_P/sigma_u (fit_velocity.h). */
+static double fit_ssr(const struct pf_fit_result *r, double w) {
   if (r->status == PF_FIT_FAILED) return INFINITY;
   double ss = 0;
-  for (int d = 0; d < r->n_sites; d++)
+  for (int d = 0; d < r->n_sites; d++) {
     ss += r->site[d].rmse_mmhg * r->site[d].rmse_mmhg * (double)r->site[d].n;
+    if (r->site[d].velocity_n > 0)
+      ss += w * w * r->site[d].velocity_rmse_m_s * r->site[d].velocity_rmse_m_s *
+            (double)r->site[d].velocity_n;
+  }
   return ss;
+}
+
+/* The velocity channel of data set d (site d of the truth) at the beat's
+ * times: the forward model's <u> (Eq. 60) plus N(0, sd^2) noise from its
+ * own seeded stream; t and u hold b->n values. */
+static enum pf_status velocity_channel(const struct pf_params *truth, int d,
+                                       const struct pf_beat *b, double sd,
+                                       unsigned long long seed, double *t, double *u,
+                                       double *ss_noise) {
+  struct pf_model m;
+  if (pf_model_init(&m, truth, d, NULL) != PF_OK) return PF_ERR_DOMAIN;
+  memcpy(t, b->t_s, sizeof(double) * b->n);
+  struct pf_model_out out = {.u_m_s = u};
+  if (pf_model_eval(&m, t, b->n, &out) != PF_OK) return PF_ERR_DOMAIN;
+  struct pf_rng r;
+  pf_rng_seed(&r, seed, PF_RNG_STREAM_SYNTH);
+  for (size_t j = 0; j < b->n; j++) {
+    double e = sd * pf_rng_normal(&r);
+    u[j] += e;
+    *ss_noise += e * e;
+  }
+  return PF_OK;
+}
+
+/* caseN-SITE.u.csv: time_s,velocity_m_s (a valid SITE.u input of pulsefit fit). */
+static enum pf_status write_velocity(const char *path, const struct pf_fit_velocity *v,
+                                     struct pf_error *err) {
+  FILE *f = fopen(path, "w");
+  if (f == NULL) return pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
+  fprintf(f, "time_s,velocity_m_s\n");
+  for (size_t j = 0; j < v->n; j++) fprintf(f, "%.9g,%.9g\n", v->t_s[j], v->u_m_s[j]);
+  return fclose(f) == 0 ? PF_OK : pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
 }
 
 void pf_recover_random_opts_init(struct pf_recover_random_opts *o) {
@@ -203,6 +242,10 @@ const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *
   else
     snprintf(buf, size, "%s, %d term%s", o->terms >= 3 ? "radial-like" : "aorta", o->terms,
              o->terms == 1 ? "" : "s");
+  if (o->velocity_noise_m_s > 0) {
+    size_t len = strlen(buf);
+    snprintf(buf + len, size - len, ", + velocity (%g m/s)", o->velocity_noise_m_s);
+  }
   return buf;
 }
 
@@ -223,6 +266,16 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
   pf_rng_seed(&r, o->seed * 1000003ULL + (unsigned long long)index, PF_RNG_STREAM_SYNTH);
   double w_max = 3.14159265358979 * o->rate_hz / 8; /* the fit's cap (search.c) */
   struct pf_fit_data data[2];
+  /* With a velocity channel the fits weigh it as it was made. */
+  struct pf_fit_options fo = o->fit;
+  int vel = o->velocity_noise_m_s > 0;
+  if (vel) {
+    fo.pressure_noise_mmhg = o->noise_mmhg > 0 ? o->noise_mmhg : fo.pressure_noise_mmhg;
+    fo.velocity_noise_m_s = o->velocity_noise_m_s;
+  }
+  double vw = fo.pressure_noise_mmhg / fo.velocity_noise_m_s;
+  struct pf_fit_velocity vch[2] = {{0, NULL, NULL}, {0, NULL, NULL}};
+  double *vbuf = NULL;
   int found = 0;
   for (int draw = 0; draw < MAX_DRAWS && st == PF_OK && !found; draw++) {
     for (int d = 0; d < 2; d++) {
@@ -259,8 +312,25 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
   }
   if (st == PF_OK && !found)
     st = pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "no plausible beat in %d draws", MAX_DRAWS);
+  double ss_vel = 0;
+  if (st == PF_OK && vel) {
+    size_t n = b[0]->n;
+    vbuf = malloc(sizeof(double) * 4 * n);
+    if (vbuf == NULL) st = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+    unsigned long long vseed = o->seed * 15485863ULL + (unsigned long long)index * 32452843ULL;
+    for (int d = 0; d < n_data && st == PF_OK; d++) {
+      double *t = vbuf + 2 * (size_t)d * n, *u = t + n;
+      if (velocity_channel(truth, d, b[d], o->velocity_noise_m_s, vseed + (unsigned long long)d,
+                           t, u, &ss_vel) != PF_OK)
+        st = pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "case %d: the true flow is not finite",
+                          index);
+      vch[d] = (struct pf_fit_velocity){n, t, u};
+      data[d].n_velocity = 1;
+      data[d].velocity = &vch[d];
+    }
+  }
   if (st == PF_OK) {
-    out->ssr_truth = 0;
+    out->ssr_truth = vw * vw * ss_vel;
     for (int d = 0; d < n_data; d++)
       for (size_t j = 0; j < b[d]->n; j++) {
         double e = b[d]->p_mmhg[j] - clean[d]->p_mmhg[j];
@@ -268,18 +338,22 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
       }
     /* The reference: a local fit from the truth (one start, all terms at
      * once, no profile), as the issue defines the optimum. */
-    struct pf_fit_options lo = o->fit;
+    struct pf_fit_options lo = fo;
     lo.n_starts = 1;
     lo.staged = 0;
     lo.tries = 1;
     lo.profile_u_c = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
-    out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref), out->ssr_truth) : out->ssr_truth;
+    out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
   }
   for (int d = 0; d < n_data && st == PF_OK && o->dump_dir; d++) { /* to reproduce a case */
     char path[4096];
     snprintf(path, sizeof path, "%s/case%d-%s.csv", o->dump_dir, index, tp->site[d].name);
     st = pf_beat_write_csv(b[d], path, err);
+    if (st == PF_OK && vel) {
+      snprintf(path, sizeof path, "%s/case%d-%s.u.csv", o->dump_dir, index, tp->site[d].name);
+      st = write_velocity(path, &vch[d], err);
+    }
     const char *what[2] = {"truth", "start"};
     const struct pf_params *which[2] = {truth, tp};
     for (int w = 0; w < 2 && st == PF_OK && d == 0; w++) {
@@ -289,10 +363,10 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
       if (f && fclose(f) != 0 && st == PF_OK) st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
     }
   }
-  if (st == PF_OK) st = pf_fit_run(tp, data, n_data, &o->fit, fr, err);
+  if (st == PF_OK) st = pf_fit_run(tp, data, n_data, &fo, fr, err);
   if (st == PF_OK) {
     out->status = fr->status;
-    out->ssr_fit = fit_ssr(fr);
+    out->ssr_fit = fit_ssr(fr, vw);
     out->optimum = out->ssr_fit <= 1.01 * out->ssr_ref;
     out->time_s = fr->time_s;
     out->evaluations = fr->evaluations;
@@ -318,6 +392,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     pf_beat_free(b[d]);
     pf_beat_free(clean[d]);
   }
+  free(vbuf);
   free(tp);
   free(truth);
   pf_fit_result_free(fr);
