@@ -96,6 +96,9 @@ struct pf_fit_options {
   double pressure_noise_mmhg;   /* sigma_P of the objective with a velocity channel (default 0.5) */
   double velocity_noise_m_s;    /* sigma_u of every velocity channel (default 0.03 m/s); the
                                  * objective is sum (r_P/sigma_P)^2 + sum (r_u/sigma_u)^2 */
+  double noise_mmhg;            /* sigma of chi^2, mmHg (--noise-mmHg); 0 = none given: chi^2 is
+                                 * the plain sum of squares and sigma is estimated from it */
+  int terms_auto;               /* 1 (--terms auto): fit 1..K terms per site, keep the lowest BIC */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);
@@ -147,6 +150,7 @@ struct pf_fit_param {
   int outside_bounds;           /* 1 when the mapped value left its bounds (flagged at_bound) */
   int at_cap;                   /* u_c: at the kappa-reality cap (Eq. 24), a bound too */
   const struct pf_key_info *info; /* key description (units) */
+  double init;                  /* initial value: the parameter file's (the first start) */
 };
 
 /* Fit quality of one site. */
@@ -180,6 +184,19 @@ struct pf_fit_site {
   size_t velocity_n;            /* their samples in all */
   double velocity_rmse_m_s;     /* RMSE of <u> (Eq. 60) against them, m/s (NaN: none) */
   double velocity_max_abs_residual_m_s; /* largest |residual|, m/s */
+  double ssr_mmhg2;             /* sum of squared residuals at the samples, mmHg^2 */
+  double chi2;                  /* its chi^2: ssr / sigma^2 (sigma = noise_mmhg or 1 mmHg) */
+};
+
+/* One candidate of --terms auto: a fit with terms[d] terms at site d. */
+#define PF_FIT_MAX_TERM_MODELS 16
+struct pf_fit_term_model {
+  int terms[PF_FIT_MAX_DATA];   /* terms kept per data set (site) */
+  double ssr_mmhg2;             /* its sum of squares, mmHg^2 (inf: failed) */
+  int n_free;                   /* its free parameters k */
+  double aic, bic;              /* its AIC and BIC (docs/fitting.md) */
+  enum pf_fit_status status;    /* its fit's status */
+  unsigned flags;               /* its fit's flags */
 };
 
 /* Everything a fit reports. Large: allocate it (pf_fit_result_alloc). */
@@ -208,6 +225,17 @@ struct pf_fit_result {
   unsigned flags;               /* PF_FIT_FLAG_* bits: why a converged fit is not plain "ok" */
   char flag_detail[1024];       /* what each flag found, "; "-separated ("" = none) */
   int optimum_confirmed_by;     /* starts of the final stage that reached the best optimum */
+  /* lmfit-style statistics (docs/fitting.md, "Statistics"); NaN when failed */
+  double ssr_mmhg2;             /* sum of squared residuals over all samples, mmHg^2 */
+  int noise_given;              /* 1: sigma is opt.noise_mmhg; 0: chi^2 uses sigma = 1 mmHg */
+  double noise_mmhg;            /* the given sigma, or sqrt(ssr / dof) estimated from the residual */
+  double chi2;                  /* ssr / sigma^2 (sigma given) or ssr in mmHg^2 (lmfit unweighted) */
+  double redchi2;               /* chi2 / dof */
+  double aic;                   /* N ln(chi2 / N) + 2 k */
+  double bic;                   /* N ln(chi2 / N) + k ln N */
+  int n_term_models;            /* --terms auto: candidates fitted (0: not asked) */
+  struct pf_fit_term_model term_model[PF_FIT_MAX_TERM_MODELS]; /* in fitting order */
+  int term_model_kept;          /* the index of the kept one (the lowest BIC) */
 };
 
 PF_API struct pf_fit_result *pf_fit_result_alloc(void);

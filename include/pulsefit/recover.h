@@ -107,6 +107,11 @@ struct pf_recover_case {
   struct pf_fit_site site[PF_FIT_MAX_DATA];   /* as reported */
   double u_c_truth[PF_FIT_MAX_DATA];          /* true u_c per site, m/s */
   double u_c_fit[PF_FIT_MAX_DATA];            /* fitted u_c per site, m/s */
+  int terms_auto;               /* 1: fitted with fit.terms_auto (--terms auto) */
+  int terms_truth;              /* terms of the truth at the (radial) site */
+  int terms_found;              /* fit.terms_auto: the terms kept at the (radial) site, from 1 to
+                                 * terms + 1 (the fit's file declares one more than the truth);
+                                 * else terms */
 };
 
 /* Draws, synthesises and fits case `index` of the class o. Returns PF_OK

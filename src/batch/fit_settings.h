@@ -35,6 +35,13 @@
     "profile_u_c")                                                                                \
   X(NO_PROFILE, "no-profile", NULL, "the same as --profile off", NULL)                            \
   X(NO_STAGES, "no-stages", NULL, "fit all terms at once instead of term by term", "staged")      \
+  X(TERMS, "terms", "auto|all",                                                                   \
+    "auto: fit 1 to K terms per site (K: the terms the parameter file declares) and keep the "   \
+    "lowest BIC; all: the K terms (default)", "terms")                                           \
+  X(NOISE, "noise-mmHg", "SD",                                                                    \
+    "noise sigma of chi^2 and its AIC/BIC, mmHg (default: none, chi^2 is the sum of squares "    \
+    "and sigma is estimated from the residual)", "noise_mmHg")                                   \
+  X(NOISE_LC, "noise-mmhg", "SD", "the same as --noise-mmHg", NULL)                               \
   X(RESAMPLE, "resample", "HZ",                                                                   \
     "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)", "resample_hz")    \
   X(INPUT_FORMAT, "input-format", "FMT", "input format: " CLI_INPUT_FORMATS " (default auto)",     \

@@ -44,6 +44,9 @@ static struct value setting_value(const struct pf_batch_options *a, enum setting
                                                            : "global");
     case S_NO_PROFILE: return (struct value){V_NONE, 0, NULL};
     case S_NO_STAGES: return truth(o->staged);
+    case S_TERMS: return text(o->terms_auto ? "auto" : "all");
+    case S_NOISE: return num(o->noise_mmhg);
+    case S_NOISE_LC: return (struct value){V_NONE, 0, NULL}; /* alias of --noise-mmHg */
     case S_RESAMPLE: return num(a->resample_hz);
     case S_INPUT_FORMAT: return text(pf_input_format_name(a->read.format));
     case S_FORMAT: return (struct value){V_NONE, 0, NULL}; /* alias of --input-format */

@@ -139,6 +139,45 @@ static int load_input(const struct fit_args *a, struct pf_job_input *in) {
   return CLI_EXIT_OK;
 }
 
+/* N, k, dof, chi^2, reduced chi^2, AIC, BIC (docs/fitting.md, "Statistics"),
+ * and the BIC table of --terms auto. */
+static void print_statistics(FILE *f, const struct pf_fit_result *res) {
+  fprintf(f, "statistics: N %d (", res->n_data_total);
+  for (int d = 0; d < res->n_sites; d++)
+    fprintf(f, "%s%s %zu", d ? ", " : "", res->fitted.site[res->site[d].site].name,
+            res->site[d].n);
+  fprintf(f, "), k %d free (with the linearly solved), dof %d\n", res->n_free, res->dof);
+  fprintf(f, "            chi2 %.6g, reduced chi2 %.4g (sigma %.4g mmHg, %s), AIC %.2f, "
+             "BIC %.2f\n", res->chi2, res->redchi2, res->noise_mmhg,
+          res->noise_given ? "given by --noise-mmHg" : "estimated from the residual; chi2 = SSR "
+                                                       "in mmHg^2",
+          res->aic, res->bic);
+  if (res->n_term_models == 0) return;
+  fprintf(f, "terms auto (lowest BIC kept):\n  %-16s %12s %4s %12s  %s\n", "terms", "SSR_mmHg2",
+          "k", "BIC", "status");
+  for (int i = 0; i < res->n_term_models; i++) {
+    const struct pf_fit_term_model *t = &res->term_model[i];
+    char cnt[96] = "";
+    for (int d = 0; d < res->n_sites; d++)
+      snprintf(cnt + strlen(cnt), sizeof cnt - strlen(cnt), "%s%s=%d", d ? "," : "",
+               res->fitted.site[res->site[d].site].name, t->terms[d]);
+    fprintf(f, "  %-16s %12.6g %4d %12.2f  %s%s\n", cnt, t->ssr_mmhg2, t->n_free, t->bic,
+            pf_fit_term_model_status(t), i == res->term_model_kept ? "  <- kept" : "");
+  }
+}
+
+/* The pairs of free parameters with |r| > 0.9. */
+static void print_correlations(FILE *f, const struct pf_fit_result *res) {
+  int p = res->n_free, any = 0;
+  for (int i = 0; i < p; i++)
+    for (int j = i + 1; j < p; j++) {
+      double r = res->corr[i * p + j];
+      if (!(fabs(r) > PF_FIT_CORR_LISTED)) continue;
+      if (!any++) fprintf(f, "correlations with |r| > %.1f:\n", PF_FIT_CORR_LISTED);
+      fprintf(f, "  %-16s ~ %-16s r = %+.3f\n", res->param[i].qname, res->param[j].qname, r);
+    }
+}
+
 /* The terminal summary: status, quality, parameters with CIs. */
 static void print_summary(FILE *f, const struct pf_fit_result *res, const char *outdir,
                           const char *stem, enum pf_plot_format plot_fmt) {
@@ -160,12 +199,15 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
                  "them (a front steeper than the samples show, e.g. q < 2; docs/fitting.md)\n",
               s->dense_max_dev_mmhg - s->max_abs_residual_mmhg);
   }
-  fprintf(f, "%-16s %14s %12s   %-27s %s\n", "parameter", "value", "stderr", "95% CI", "unit");
+  if (res->status != PF_FIT_FAILED) print_statistics(f, res);
+  fprintf(f, "%-16s %14s %12s   %-27s %12s %s\n", "parameter", "value", "stderr", "95% CI",
+          "init", "unit");
   for (int i = 0; i < res->n_free; i++) {
     const struct pf_fit_param *p = &res->param[i];
-    fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %s%s\n", p->qname, p->value, p->stderr_,
-            p->ci95_lo, p->ci95_hi, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: flagged at_bound)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
+    fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %12.5g %s%s\n", p->qname, p->value,
+            p->stderr_, p->ci95_lo, p->ci95_hi, p->init, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: flagged at_bound)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
   }
+  print_correlations(f, res);
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
   for (int b = 0; b < PF_FIT_N_FLAGS; b++)
     if (res->flags & (1u << b)) fprintf(f, "flag: %s\n", pf_fit_flag_name(1u << b));

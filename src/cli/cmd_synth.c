@@ -15,7 +15,7 @@
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
                  SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM,
-                 SY_VELOCITY };
+                 SY_VELOCITY, SY_TERMS_AUTO };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -40,6 +40,8 @@ static const struct cli_opt recover_opts[] = {
     {SY_RANDOM, "random", 0, "N", "benchmark: N cases drawn at random (no parameter file; docs/validation.md)"},
     {SY_TERMS, "terms", 0, "K", "with --random: terms of the site (default 1)"},
     {SY_PAIR, "pair", 0, NULL, "with --random: joint aorta (1 term) + radial (K terms) fits"},
+    {SY_TERMS_AUTO, "terms-auto", 0, NULL, "with --random: fit with --terms auto from a file of K + 1 terms; "
+     "prints the share that kept K"},
     {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
     {SY_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once (as pulsefit fit --no-stages)"},
     {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
@@ -107,6 +109,7 @@ static int handle(void *user, int id, const char *arg) {
     case SY_NO_PROFILE: a->ro.fit.profile_u_c = 0; return 0;
     case SY_QUIET: a->quiet = 1; return 0;
     case SY_PAIR: a->pair = 1; return 0;
+    case SY_TERMS_AUTO: a->ro.fit.terms_auto = 1; return 0;
     case SY_CASES: a->cases = 1; return 0;
     case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
     case SY_DUMP: a->dump = arg; return 0;
@@ -250,8 +253,8 @@ static int run_recover(int argc, char **argv) {
     ro.velocity_noise_m_s = a.velocity_noise;
     return recover_random_main(&ro, a.random_n, a.cases);
   }
-  if (a.terms || a.pair || a.cases || a.velocity_noise > 0)
-    return cli_usage_error(&cmd_recover, "--terms, --pair, --cases and --velocity-noise need --random");
+  if (a.terms || a.pair || a.cases || a.velocity_noise > 0 || a.ro.fit.terms_auto)
+    return cli_usage_error(&cmd_recover, "--terms, --terms-auto, --pair, --cases and --velocity-noise need --random");
   if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
   struct pf_params *p = malloc(sizeof *p);
   struct pf_recover_result *res = malloc(sizeof *res);

@@ -41,6 +41,13 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
       else return cli_usage_error(cmd, "--profile is off, local or global, not '%s'", arg);
       return 0;
     case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
+    case CLI_FIT_TERMS:
+      if (strcmp(arg, "auto") == 0) fo->terms_auto = 1;
+      else if (strcmp(arg, "all") == 0) fo->terms_auto = 0;
+      else return cli_usage_error(cmd, "--terms is auto or all, not '%s'", arg);
+      return 0;
+    case CLI_FIT_NOISE:
+    case CLI_FIT_NOISE_LC: return real(cmd, "noise-mmHg", arg, 0, &fo->noise_mmhg);
     case CLI_FIT_SIGNAL: t->ro->signal = arg; return 0;
     case CLI_FIT_FROM:
     case CLI_FIT_TO:

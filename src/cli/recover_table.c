@@ -53,6 +53,26 @@ static void col_not_ok(const struct pf_recover_case *c, int n, char *buf, size_t
   snprintf(buf, size, "%d/%d", nc, failed);
 }
 
+/* --terms-auto: the cases whose lowest BIC kept the truth's term count,
+ * and how many kept fewer or more. */
+static void col_terms(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0, fewer = 0, more = 0;
+  for (int i = 0; i < n; i++) {
+    if (!c[i].terms_auto) continue;
+    of++;
+    hit += c[i].terms_found == c[i].terms_truth;
+    fewer += c[i].terms_found < c[i].terms_truth;
+    more += c[i].terms_found > c[i].terms_truth;
+  }
+  if (of == 0) {
+    snprintf(buf, size, "-");
+    return;
+  }
+  char sh[48];
+  share(hit, of, sh, sizeof sh);
+  snprintf(buf, size, "%s -%d +%d", sh, fewer, more);
+}
+
 /* The worst ratio of the fit's sum of squares to the reference's. */
 static void col_worst(const struct pf_recover_case *c, int n, char *buf, size_t size) {
   double w = 0;
@@ -181,6 +201,7 @@ static const struct class_col CLASS_COLS[] = {
     {"set95_if_identified", 19, col_uc_set_identified},
     {"u_c_within5%", 13, col_uc_within5},
     {"time_s_median/max", 17, col_time},
+    {"terms_right(-fewer,+more)", 25, col_terms},
 };
 
 static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
@@ -294,9 +315,12 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
     }
     if (show_cases)
       printf("case %3d: %-9s ssr %.4g ref %.4g ratio %.4f starts_at_best %d confirmed_by %d "
-             "runs %d %.3f s\n", i, c[i].optimum ? "optimum" : "missed", c[i].ssr_fit,
+             "runs %d %.3f s", i, c[i].optimum ? "optimum" : "missed", c[i].ssr_fit,
              c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best, c[i].confirmed_by,
              c[i].tries, c[i].time_s);
+    if (show_cases && c[i].terms_auto)
+      printf(" terms %d kept %d", c[i].terms_truth, c[i].terms_found);
+    if (show_cases) printf("\n"), fflush(stdout);
   }
   if (rc == CLI_EXIT_OK) print_tables(o, c, n);
   free(c);

@@ -435,9 +435,10 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
   return PF_OK;
 }
 
-enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
-                          int n_data, const struct pf_fit_options *opt,
-                          struct pf_fit_result *res, struct pf_error *err) {
+/* One fit of the terms start declares (pf_fit_run without --terms auto). */
+static enum pf_status fit_counted(const struct pf_params *start, const struct pf_fit_data *data,
+                                  int n_data, const struct pf_fit_options *opt,
+                                  struct pf_fit_result *res, struct pf_error *err) {
   double ratio;
   int lo_d, hi_d;
   enum pf_status s = check_periods(start, data, n_data, &ratio, &lo_d, &hi_d, err);
@@ -445,8 +446,157 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
   if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
+  if (s == PF_OK) pf_run_statistics(res, start, opt->noise_mmhg);
   if (s == PF_ERR_NOMEM) pf_error_set(err, s, NULL, 0, "out of memory");
   else if (s != PF_OK && err && !err->msg[0])
     pf_error_set(err, s, NULL, 0, "the fitted parameters cannot be evaluated");
   return s;
+}
+
+/* --terms auto (docs/fitting.md, "The number of terms"). The terms of a
+ * site are dropped from the end: a candidate with m terms at a site keeps
+ * the first m of that site's terms in file order (the preset's later
+ * terms removed); terms of sites without data stay. */
+static void keep_terms(const struct pf_params *full, const struct pf_fit_data *data, int n_data,
+                       const int *m, struct pf_params *out) {
+  *out = *full;
+  out->n_terms = 0;
+  int seen[PF_MAX_SITES] = {0};
+  for (int t = 0; t < full->n_terms; t++) {
+    int s = full->term[t].site, keep = 1;
+    for (int d = 0; d < n_data; d++)
+      if (data[d].site == s) keep = seen[s] < m[d];
+    seen[s]++;
+    if (keep) out->term[out->n_terms++] = full->term[t];
+  }
+}
+
+/* The terms start declares at the site of each data set. */
+static void declared_terms(const struct pf_params *start, const struct pf_fit_data *data,
+                           int n_data, int *K) {
+  for (int d = 0; d < n_data; d++) {
+    K[d] = 0;
+    for (int t = 0; t < start->n_terms; t++) K[d] += start->term[t].site == data[d].site;
+  }
+}
+
+/* Fits every combination of 1..K[d] terms per data set (a joint fit
+ * chooses the counts of its sites together, by the joint BIC) and keeps
+ * the lowest BIC. The candidates run without the u_c profile; the kept
+ * one is fitted again with the options as given when they ask for one.
+ * A candidate refused as underdetermined is recorded as failed. */
+static enum pf_status fit_terms_auto(const struct pf_params *start,
+                                     const struct pf_fit_data *data, int n_data,
+                                     const struct pf_fit_options *opt,
+                                     struct pf_fit_result *res, struct pf_error *err) {
+  int K[PF_FIT_MAX_DATA], m[PF_FIT_MAX_DATA], n_models = 1;
+  declared_terms(start, data, n_data, K);
+  for (int d = 0; d < n_data; d++) {
+    if (K[d] < 1)
+      return pf_error_set(err, PF_ERR_INVALID, start->file, 0, "--terms auto: site %s has no "
+                          "term to count", start->site[data[d].site].name);
+    n_models *= K[d];
+    if (n_models > PF_FIT_MAX_TERM_MODELS)
+      return pf_error_set(err, PF_ERR_INVALID, start->file, 0, "--terms auto fits every "
+                          "combination of the sites' term counts, at most %d: declare fewer "
+                          "terms", PF_FIT_MAX_TERM_MODELS);
+  }
+  struct pf_fit_term_model tab[PF_FIT_MAX_TERM_MODELS];
+  struct pf_params *sub = malloc(sizeof *sub);
+  struct pf_fit_result *a = pf_fit_result_alloc(), *b = pf_fit_result_alloc();
+  if (sub == NULL || a == NULL || b == NULL) {
+    free(sub);
+    pf_fit_result_free(a);
+    pf_fit_result_free(b);
+    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  }
+  struct pf_fit_options o = *opt;
+  o.terms_auto = 0;
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  struct pf_fit_result *best = a, *spare = b;
+  int kept = -1, kept_m[PF_FIT_MAX_DATA] = {0};
+  long evals = 0;
+  double time_s = 0;
+  enum pf_status s = PF_OK;
+  for (int i = 0; i < n_models && s == PF_OK; i++) {
+    for (int d = 0, r = i; d < n_data; d++) { /* the last data set's count runs fastest */
+      int div = 1;
+      for (int e = d + 1; e < n_data; e++) div *= K[e];
+      m[d] = 1 + (r / div) % K[d];
+    }
+    keep_terms(start, data, n_data, m, sub);
+    struct pf_fit_term_model *t = &tab[i];
+    memset(t, 0, sizeof *t);
+    memcpy(t->terms, m, sizeof m);
+    struct pf_error e = {0};
+    s = fit_counted(sub, data, n_data, &o, spare, &e);
+    if (s == PF_ERR_INVALID) { /* e.g. more free parameters than samples */
+      s = PF_OK;
+      t->status = PF_FIT_FAILED;
+      t->ssr_mmhg2 = t->aic = t->bic = INFINITY;
+      t->n_free = count_free(sub, data, n_data);
+      continue;
+    }
+    if (s != PF_OK) {
+      if (err) *err = e;
+      break;
+    }
+    evals += spare->evaluations;
+    time_s += spare->time_s;
+    t->status = spare->status;
+    t->flags = spare->flags;
+    t->n_free = spare->n_free;
+    int usable = spare->status != PF_FIT_FAILED && isfinite(spare->bic);
+    t->ssr_mmhg2 = usable ? spare->ssr_mmhg2 : INFINITY;
+    t->aic = usable ? spare->aic : INFINITY;
+    t->bic = usable ? spare->bic : INFINITY;
+    if (kept < 0 || (usable && !(tab[kept].bic <= t->bic))) {
+      kept = i;
+      memcpy(kept_m, m, sizeof m);
+      struct pf_fit_result *x = best;
+      best = spare;
+      spare = x;
+    }
+  }
+  if (s == PF_OK && kept < 0) /* every candidate refused: the full set's own error */
+    s = fit_counted(start, data, n_data, opt, res, err);
+  else if (s == PF_OK && opt->profile_u_c != PF_FIT_PROFILE_OFF) {
+    keep_terms(start, data, n_data, kept_m, sub);
+    o.profile_u_c = opt->profile_u_c;
+    s = fit_counted(sub, data, n_data, &o, res, err);
+    if (s == PF_OK) {
+      evals += res->evaluations;
+      time_s += res->time_s;
+      tab[kept].status = res->status;
+      tab[kept].flags = res->flags;
+      if (res->status != PF_FIT_FAILED && isfinite(res->bic)) {
+        tab[kept].ssr_mmhg2 = res->ssr_mmhg2;
+        tab[kept].aic = res->aic;
+        tab[kept].bic = res->bic;
+      }
+    }
+  } else if (s == PF_OK)
+    memcpy(res, best, sizeof *res);
+  if (s == PF_OK && kept >= 0) {
+    res->evaluations = evals;
+    res->time_s = time_s;
+    res->n_term_models = n_models;
+    memcpy(res->term_model, tab, sizeof tab[0] * (size_t)n_models);
+    res->term_model_kept = kept;
+  }
+  free(sub);
+  pf_fit_result_free(a);
+  pf_fit_result_free(b);
+  return s;
+}
+
+enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_data *data,
+                          int n_data, const struct pf_fit_options *opt,
+                          struct pf_fit_result *res, struct pf_error *err) {
+  if (!(opt->noise_mmhg >= 0) || !isfinite(opt->noise_mmhg))
+    return pf_error_set(err, PF_ERR_INVALID, NULL, 0, "the noise sigma must be a number >= 0 "
+                        "mmHg (0: estimated), not %g", opt->noise_mmhg);
+  if (opt->terms_auto && n_data >= 1 && n_data <= PF_FIT_MAX_DATA)
+    return fit_terms_auto(start, data, n_data, opt, res, err);
+  return fit_counted(start, data, n_data, opt, res, err);
 }

@@ -47,12 +47,11 @@ static void add_term(char *buf, size_t size, const char *name, const char *site,
 
 /* The parameter file of a class, with the presets' free sets, bounds and
  * start values (the starts of the default fit; never the truths). */
-static enum pf_status class_template(int terms, int pair, struct pf_params *p,
+static enum pf_status class_template(int terms, int pair, int radial, struct pf_params *p,
                                      struct pf_error *err) {
   size_t size = 16384;
   char *buf = malloc(size);
   if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
-  int radial = pair || terms >= 3;
   snprintf(buf, size, "%s", "");
   if (pair)
     snprintf(buf, size, "[site aorta]\nrho_b = 1000 kg/m^3\nP_ref = 80 mmHg fit 20 160\n"
@@ -260,7 +259,15 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
   struct pf_beat *b[2] = {NULL, NULL}, *clean[2] = {NULL, NULL};
   enum pf_status st = tp && truth && fr && ref ? PF_OK : PF_ERR_NOMEM;
   if (st != PF_OK) pf_error_set(err, st, NULL, 0, "out of memory");
-  if (st == PF_OK) st = class_template(o->terms, o->pair, tp, err);
+  /* With --terms auto the fit under test gets one term more than the
+   * truth (the same first terms, one more of the site's kind), so that
+   * the count can be over- as well as under-estimated. */
+  int radial = o->pair || o->terms >= 3;
+  struct pf_params *fp_start = o->fit.terms_auto ? malloc(sizeof *fp_start) : tp;
+  if (st == PF_OK && fp_start == NULL) st = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  if (st == PF_OK) st = class_template(o->terms, o->pair, radial, tp, err);
+  if (st == PF_OK && fp_start != tp)
+    st = class_template(o->terms + 1, o->pair, radial, fp_start, err);
   int n_data = o->pair ? 2 : 1;
   struct pf_rng r;
   pf_rng_seed(&r, o->seed * 1000003ULL + (unsigned long long)index, PF_RNG_STREAM_SYNTH);
@@ -343,6 +350,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     lo.staged = 0;
     lo.tries = 1;
     lo.profile_u_c = 0;
+    lo.terms_auto = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
   }
@@ -355,7 +363,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
       st = write_velocity(path, &vch[d], err);
     }
     const char *what[2] = {"truth", "start"};
-    const struct pf_params *which[2] = {truth, tp};
+    const struct pf_params *which[2] = {truth, fp_start};
     for (int w = 0; w < 2 && st == PF_OK && d == 0; w++) {
       snprintf(path, sizeof path, "%s/case%d-%s.ini", o->dump_dir, index, what[w]);
       FILE *f = fopen(path, "w");
@@ -363,8 +371,11 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
       if (f && fclose(f) != 0 && st == PF_OK) st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot write");
     }
   }
-  if (st == PF_OK) st = pf_fit_run(tp, data, n_data, &fo, fr, err);
+  if (st == PF_OK) st = pf_fit_run(fp_start, data, n_data, &fo, fr, err);
   if (st == PF_OK) {
+    out->terms_truth = out->terms_found = o->terms;
+    out->terms_auto = o->fit.terms_auto;
+    if (fr->n_term_models > 0) out->terms_found = fr->term_model[fr->term_model_kept].terms[n_data - 1];
     out->status = fr->status;
     out->ssr_fit = fit_ssr(fr, vw);
     out->optimum = out->ssr_fit <= 1.01 * out->ssr_ref;
@@ -393,6 +404,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     pf_beat_free(clean[d]);
   }
   free(vbuf);
+  if (fp_start != tp) free(fp_start);
   free(tp);
   free(truth);
   pf_fit_result_free(fr);

@@ -46,6 +46,7 @@ static enum pf_status site_quality(const struct pf_params *p, const struct pf_fi
     q->site = d->site;
     q->n = b->n;
     q->rmse_mmhg = sqrt(ss / (double)b->n);
+    q->ssr_mmhg2 = ss;
     q->max_abs_residual_mmhg = maxr;
     q->dense_max_dev_mmhg = dense;
     q->r2 = st2 > 0 ? 1 - ss / st2 : NAN;
@@ -224,4 +225,42 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
     if (st != PF_OK) return st;
   }
   return PF_OK;
+}
+
+/* lmfit's statistics (docs/fitting.md, "Statistics"): N, k and dof, chi^2
+ * with sigma given (noise_mmhg > 0) or lmfit's unweighted chi^2 = SSR in
+ * mmHg^2 (sigma = 1 mmHg) with sigma estimated as sqrt(SSR / dof), the
+ * reduced chi^2, AIC = N ln(chi^2/N) + 2k and BIC = N ln(chi^2/N) + k ln N
+ * (lmfit's MinimizerResult definitions), and each free parameter's
+ * initial value, the start's. */
+void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
+                       double noise_mmhg) {
+  double ssr = 0;
+  size_t N = 0;
+  for (int d = 0; d < res->n_sites; d++) {
+    ssr += res->site[d].ssr_mmhg2;
+    N += res->site[d].n;
+  }
+  int k = res->n_free;
+  double s2 = noise_mmhg > 0 ? noise_mmhg * noise_mmhg : 1.0;
+  for (int d = 0; d < res->n_sites; d++) res->site[d].chi2 = res->site[d].ssr_mmhg2 / s2;
+  res->noise_given = noise_mmhg > 0;
+  int ok = res->status != PF_FIT_FAILED && N > 0;
+  if (ok) {
+    res->n_data_total = (int)N;
+    res->dof = (int)N - k;
+  }
+  res->ssr_mmhg2 = ok ? ssr : NAN;
+  res->chi2 = ok ? ssr / s2 : NAN;
+  res->redchi2 = ok && res->dof > 0 ? res->chi2 / res->dof : NAN;
+  res->noise_mmhg = noise_mmhg > 0 ? noise_mmhg : sqrt(res->redchi2);
+  /* lmfit floors chi^2 at 1e-250 so that an exact fit has a finite log */
+  double ll = ok ? (double)N * log(fmax(res->chi2, 1e-250) / (double)N) : NAN;
+  res->aic = ll + 2.0 * k;
+  res->bic = ll + log((double)N) * k;
+  for (int i = 0; i < k; i++) {
+    const struct pf_param *q =
+        start ? pf_params_find((struct pf_params *)start, res->param[i].qname, NULL) : NULL;
+    res->param[i].init = q ? q->value : NAN;
+  }
 }

@@ -52,6 +52,7 @@ static enum pf_status add_param(struct pf_json *params, const char *qname,
                                       "not estimable (flat direction or too few samples)");
     if (st == PF_OK) st = add_pair(o, "ci95", f->ci95_lo, f->ci95_hi);
     if (st == PF_OK) st = add_pair(o, "bounds", f->lo, f->hi);
+    if (st == PF_OK) st = pf_json_add_number(o, "init", f->init);
     if (st == PF_OK) st = pf_json_add_bool(o, "at_bound", f->at_bound);
     if (st == PF_OK && f->outside_bounds) st = pf_json_add_bool(o, "outside_bounds", 1);
   }
@@ -146,6 +147,8 @@ static enum pf_status add_sites(struct pf_json *root, const struct pf_fit_result
     struct pf_json *o = pf_json_object();
     if (o == NULL) { st = PF_ERR_NOMEM; break; }
     st = pf_json_add_number(o, "samples", (double)s->n);
+    if (st == PF_OK) st = pf_json_add_number(o, "ssr_mmHg2", s->ssr_mmhg2);
+    if (st == PF_OK) st = pf_json_add_number(o, "chi2", s->chi2);
     if (st == PF_OK) st = pf_json_add_number(o, "rmse_mmHg", s->rmse_mmhg);
     if (st == PF_OK) st = pf_json_add_number(o, "max_abs_residual_mmHg", s->max_abs_residual_mmhg);
     if (st == PF_OK) st = pf_json_add_number(o, "dense_max_dev_mmHg", s->dense_max_dev_mmhg);
@@ -180,6 +183,101 @@ static enum pf_status add_corr(struct pf_json *root, const struct pf_fit_result 
   if (st == PF_OK) { st = pf_json_add(root, "correlation", o); o = NULL; }
   pf_json_free(names);
   pf_json_free(m);
+  pf_json_free(o);
+  return st;
+}
+
+const char *pf_fit_stats_definition(void) {
+  return "lmfit: chi2 = sum(r^2) / sigma^2 with sigma = noise_mmHg when given, else the plain "
+         "sum of squares in mmHg^2 (sigma = 1 mmHg) and sigma estimated as sqrt(redchi2); "
+         "redchi2 = chi2 / dof; aic = N ln(chi2 / N) + 2 k; bic = N ln(chi2 / N) + k ln N";
+}
+
+/* The pairs of free parameters with |r| > PF_FIT_CORR_LISTED, [a, b, r] each. */
+static enum pf_status add_corr_pairs(struct pf_json *o, const struct pf_fit_result *res) {
+  struct pf_json *arr = pf_json_array();
+  enum pf_status st = arr ? PF_OK : PF_ERR_NOMEM;
+  int p = res->n_free;
+  for (int i = 0; i < p && st == PF_OK; i++)
+    for (int j = i + 1; j < p && st == PF_OK; j++) {
+      double r = res->corr[i * p + j];
+      if (!(fabs(r) > PF_FIT_CORR_LISTED)) continue;
+      struct pf_json *e = pf_json_array();
+      st = e ? pf_json_add_string(e, NULL, res->param[i].qname) : PF_ERR_NOMEM;
+      if (st == PF_OK) st = pf_json_add_string(e, NULL, res->param[j].qname);
+      if (st == PF_OK) st = pf_json_add_number(e, NULL, r);
+      if (st == PF_OK) st = pf_json_add(arr, NULL, e);
+      else pf_json_free(e);
+    }
+  if (st == PF_OK) st = pf_json_add_number(o, "high_correlation_threshold", PF_FIT_CORR_LISTED);
+  if (st == PF_OK) return pf_json_add(o, "high_correlations", arr);
+  pf_json_free(arr);
+  return st;
+}
+
+/* "statistics": lmfit's fit statistics (docs/fitting.md, "Statistics"). */
+static enum pf_status add_statistics(struct pf_json *root, const struct pf_fit_result *res) {
+  struct pf_json *o = pf_json_object();
+  if (o == NULL) return PF_ERR_NOMEM;
+  enum pf_status st = pf_json_add_number(o, "samples", res->n_data_total);
+  if (st == PF_OK) st = pf_json_add_number(o, "free_parameters", res->n_free);
+  if (st == PF_OK) st = pf_json_add_number(o, "dof", res->dof);
+  if (st == PF_OK) st = pf_json_add_number(o, "ssr_mmHg2", res->ssr_mmhg2);
+  if (st == PF_OK)
+    st = pf_json_add_number_or_reason(o, "noise_mmHg", res->noise_mmhg, "no degrees of freedom");
+  if (st == PF_OK)
+    st = pf_json_add_string(o, "noise_source", res->noise_given ? "given (--noise-mmHg)"
+                                                                : "estimated from the residual");
+  if (st == PF_OK) st = pf_json_add_number(o, "chi2", res->chi2);
+  if (st == PF_OK)
+    st = pf_json_add_number_or_reason(o, "redchi2", res->redchi2, "no degrees of freedom");
+  if (st == PF_OK) st = pf_json_add_number(o, "aic", res->aic);
+  if (st == PF_OK) st = pf_json_add_number(o, "bic", res->bic);
+  if (st == PF_OK) st = pf_json_add_string(o, "definitions", pf_fit_stats_definition());
+  if (st == PF_OK) st = add_corr_pairs(o, res);
+  if (st == PF_OK) return pf_json_add(root, "statistics", o);
+  pf_json_free(o);
+  return st;
+}
+
+const char *pf_fit_term_model_status(const struct pf_fit_term_model *t) {
+  switch (t->status) {
+    case PF_FIT_OK: return t->flags ? "flagged" : "ok";
+    case PF_FIT_NOT_CONVERGED: return "not_converged";
+    case PF_FIT_FAILED: return "failed";
+  }
+  return "failed";
+}
+
+/* "term_selection" of --terms auto: each candidate's counts, SSR, k, AIC,
+ * BIC and status, and the kept one. */
+static enum pf_status add_term_selection(struct pf_json *root, const struct pf_fit_result *res,
+                                         const struct pf_fit_run_info *info) {
+  if (res->n_term_models == 0) return PF_OK;
+  struct pf_json *o = pf_json_object(), *tab = pf_json_array();
+  enum pf_status st = o && tab ? PF_OK : PF_ERR_NOMEM;
+  if (st == PF_OK) st = pf_json_add_string(o, "method", "lowest BIC of 1..K terms per site");
+  for (int i = 0; i < res->n_term_models && st == PF_OK; i++) {
+    const struct pf_fit_term_model *t = &res->term_model[i];
+    struct pf_json *e = pf_json_object(), *terms = pf_json_object();
+    st = e && terms ? PF_OK : PF_ERR_NOMEM;
+    for (int d = 0; d < info->n_inputs && st == PF_OK; d++)
+      st = pf_json_add_number(terms, res->fitted.site[info->input[d].site].name, t->terms[d]);
+    if (st == PF_OK) { st = pf_json_add(e, "terms", terms); terms = NULL; }
+    if (st == PF_OK)
+      st = pf_json_add_number_or_reason(e, "ssr_mmHg2", t->ssr_mmhg2, "the fit failed");
+    if (st == PF_OK) st = pf_json_add_number(e, "k", t->n_free);
+    if (st == PF_OK) st = pf_json_add_number_or_reason(e, "aic", t->aic, "the fit failed");
+    if (st == PF_OK) st = pf_json_add_number_or_reason(e, "bic", t->bic, "the fit failed");
+    if (st == PF_OK) st = pf_json_add_string(e, "status", pf_fit_term_model_status(t));
+    if (st == PF_OK) st = pf_json_add_bool(e, "kept", i == res->term_model_kept);
+    pf_json_free(terms);
+    if (st == PF_OK) st = pf_json_add(tab, NULL, e);
+    else pf_json_free(e);
+  }
+  if (st == PF_OK) { st = pf_json_add(o, "candidates", tab); tab = NULL; }
+  if (st == PF_OK) { st = pf_json_add(root, "term_selection", o); o = NULL; }
+  pf_json_free(tab);
   pf_json_free(o);
   return st;
 }
@@ -275,6 +373,8 @@ enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
   if (st == PF_OK) st = pf_json_add_string(root, "message", res->message);
   if (st == PF_OK) st = add_inputs(root, info, &res->fitted);
   if (st == PF_OK) st = add_run(root, res, info);
+  if (st == PF_OK && res->status != PF_FIT_FAILED) st = add_statistics(root, res);
+  if (st == PF_OK) st = add_term_selection(root, res, info);
   if (st == PF_OK && res->status != PF_FIT_FAILED) st = add_sites(root, res);
   if (st == PF_OK) st = add_params(root, res);
   if (st == PF_OK && res->status != PF_FIT_FAILED) st = add_corr(root, res);

@@ -35,6 +35,14 @@ struct pf_fit_run_info {
   struct pf_fit_input input[PF_FIT_MAX_DATA]; /* one per site */
 };
 
+#define PF_FIT_CORR_LISTED 0.9 /* |r| above which a pair is listed (report, terminal) */
+
+/* The definitions of chi2, redchi2, AIC and BIC, in words (the report's). */
+const char *pf_fit_stats_definition(void);
+
+/* "ok", "flagged", "not_converged" or "failed" of a --terms auto candidate. */
+const char *pf_fit_term_model_status(const struct pf_fit_term_model *t);
+
 /* The JSON report (schema_version PF_REPORT_SCHEMA_VERSION). NaN and Inf
  * are written as null with a "..._reason". */
 enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
