@@ -215,6 +215,22 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK) st = pf_batch_row_num(row, "rmse_mmHg", q[0]);
   if (st == PF_OK) st = pf_batch_row_num(row, "dense_max_dev_mmHg", q[1]);
   if (st == PF_OK) st = pf_batch_row_num(row, "r2", q[2]);
+  /* lmfit's statistics of the fit (docs/fitting.md, "Statistics") */
+  int stats = o->res && o->res->status != PF_FIT_FAILED;
+  if (st == PF_OK) st = pf_batch_row_num(row, "chi2", stats ? o->res->chi2 : NAN);
+  if (st == PF_OK) st = pf_batch_row_num(row, "redchi2", stats ? o->res->redchi2 : NAN);
+  if (st == PF_OK) st = pf_batch_row_num(row, "aic", stats ? o->res->aic : NAN);
+  if (st == PF_OK) st = pf_batch_row_num(row, "bic", stats ? o->res->bic : NAN);
+  if (st == PF_OK && o->res && o->res->n_term_models > 0) { /* --terms auto: the kept counts */
+    char terms[200] = "";
+    const struct pf_fit_term_model *t = &o->res->term_model[o->res->term_model_kept];
+    for (int d = 0; d < o->res->n_sites; d++) {
+      size_t len = strlen(terms);
+      snprintf(terms + len, sizeof terms - len, "%s%s=%d", d ? ";" : "",
+               o->res->fitted.site[o->res->site[d].site].name, t->terms[d]);
+    }
+    st = pf_batch_row_put(row, "terms_kept", terms);
+  }
   if (st == PF_OK && o->res) st = put_params(row, o->res);
   for (int d = 0; o->res && d < o->res->n_sites && st == PF_OK; d++)
     st = put_site(row, o->res, d, job_beat(o->job, o->res->site[d].site));
