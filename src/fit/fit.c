@@ -446,7 +446,7 @@ static enum pf_status fit_counted(const struct pf_params *start, const struct pf
   if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
-  if (s == PF_OK) pf_run_statistics(res, start, opt->noise_mmhg);
+  if (s == PF_OK) pf_run_statistics(res, start, opt);
   if (s == PF_ERR_NOMEM) pf_error_set(err, s, NULL, 0, "out of memory");
   else if (s != PF_OK && err && !err->msg[0])
     pf_error_set(err, s, NULL, 0, "the fitted parameters cannot be evaluated");

@@ -86,11 +86,11 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
                                   int n_data, int dense);
 /* Standard errors, Wald intervals, correlations and flat directions of
  * res->fitted; ssr its sum of squares. */
-/* N, k, dof, chi^2 (sigma = noise_mmhg when > 0, else 1 mmHg), reduced
- * chi^2, AIC, BIC and each free parameter's initial value (start's) into
- * res (uncertainty.c; docs/fitting.md, "Statistics"). */
+/* N, k, dof, chi^2 (sigma = opt->noise_mmhg when > 0, else 1 mmHg),
+ * reduced chi^2, AIC, BIC and each free parameter's initial value
+ * (start's) into res (uncertainty.c; docs/fitting.md, "Statistics"). */
 void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
-                       double noise_mmhg);
+                       const struct pf_fit_options *opt);
 
 enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_problem *fp,
                                   const struct pf_fit_data *data, int n_data, double ssr);

@@ -228,23 +228,31 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
 }
 
 /* lmfit's statistics (docs/fitting.md, "Statistics"): N, k and dof, chi^2
- * with sigma given (noise_mmhg > 0) or lmfit's unweighted chi^2 = SSR in
- * mmHg^2 (sigma = 1 mmHg) with sigma estimated as sqrt(SSR / dof), the
+ * with sigma given (opt->noise_mmhg > 0) or lmfit's unweighted chi^2 = SSR
+ * in mmHg^2 (sigma = 1 mmHg) with sigma estimated as sqrt(SSR / dof), the
  * reduced chi^2, AIC = N ln(chi^2/N) + 2k and BIC = N ln(chi^2/N) + k ln N
  * (lmfit's MinimizerResult definitions), and each free parameter's
- * initial value, the start's. */
+ * initial value, the start's. The residual is the fit's own: the pressure
+ * rows and, with a velocity channel, its rows weighted by sigma_P/sigma_u
+ * (fit_velocity.h), so N counts both. */
 void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
-                       double noise_mmhg) {
-  double ssr = 0;
+                       const struct pf_fit_options *opt) {
+  double ssr = 0, noise = opt->noise_mmhg;
+  double vw = opt->velocity_noise_m_s > 0 ? opt->pressure_noise_mmhg / opt->velocity_noise_m_s : 0;
   size_t N = 0;
   for (int d = 0; d < res->n_sites; d++) {
-    ssr += res->site[d].ssr_mmhg2;
-    N += res->site[d].n;
+    const struct pf_fit_site *q = &res->site[d];
+    ssr += q->ssr_mmhg2;
+    N += q->n;
+    if (q->n_velocity > 0 && q->velocity_n > 0 && isfinite(q->velocity_rmse_m_s)) {
+      ssr += vw * vw * q->velocity_rmse_m_s * q->velocity_rmse_m_s * (double)q->velocity_n;
+      N += q->velocity_n;
+    }
   }
   int k = res->n_free;
-  double s2 = noise_mmhg > 0 ? noise_mmhg * noise_mmhg : 1.0;
+  double s2 = noise > 0 ? noise * noise : 1.0;
   for (int d = 0; d < res->n_sites; d++) res->site[d].chi2 = res->site[d].ssr_mmhg2 / s2;
-  res->noise_given = noise_mmhg > 0;
+  res->noise_given = noise > 0;
   int ok = res->status != PF_FIT_FAILED && N > 0;
   if (ok) {
     res->n_data_total = (int)N;
@@ -253,7 +261,7 @@ void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
   res->ssr_mmhg2 = ok ? ssr : NAN;
   res->chi2 = ok ? ssr / s2 : NAN;
   res->redchi2 = ok && res->dof > 0 ? res->chi2 / res->dof : NAN;
-  res->noise_mmhg = noise_mmhg > 0 ? noise_mmhg : sqrt(res->redchi2);
+  res->noise_mmhg = noise > 0 ? noise : sqrt(res->redchi2);
   /* lmfit floors chi^2 at 1e-250 so that an exact fit has a finite log */
   double ll = ok ? (double)N * log(fmax(res->chi2, 1e-250) / (double)N) : NAN;
   res->aic = ll + 2.0 * k;
