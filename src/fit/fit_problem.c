@@ -133,16 +133,16 @@ static void add_linear(struct fit_problem *fp) {
     struct pf_param *q = &p->sol.p[bk[i]];
     fp->lin[fp->n_lin++] = (struct fp_linear){(enum fl_kind)(FL_B1 + i), -1, q->is_free,
                                               q->is_free ? q->lo : -INFINITY,
-                                              q->is_free ? q->hi : INFINITY, q->value, q};
+                                              q->is_free ? q->hi : INFINITY, q->value, q, -1, 0, 0};
   }
   struct pf_param *pr = &p->site[fp->data[0].site].p[PF_SITE_P_REF];
   int pr_free = pr->is_free && fp->lin_eligible;
   fp->lin[fp->n_lin++] = (struct fp_linear){FL_PREF, -1, pr_free, pr->lo, pr->hi,
-                                            pr->value, pr};
+                                            pr->value, pr, -1, 0, 0};
   for (int d = 0; d < fp->n_data; d++) {
     struct pf_param *uc = &p->site[fp->data[d].site].p[PF_SITE_U_C];
     int f = uc->is_free && fp->lin_eligible;
-    fp->lin[fp->n_lin++] = (struct fp_linear){FL_UC, d, f, uc->lo, uc->hi, uc->value, uc};
+    fp->lin[fp->n_lin++] = (struct fp_linear){FL_UC, d, f, uc->lo, uc->hi, uc->value, uc, -1, 0, 0};
   }
 }
 
@@ -187,7 +187,7 @@ static enum pf_status add_paper_term(struct fit_problem *fp, int i,
 
 /* Allocates the arrays: flow per data set, Bessel cache per term, design. */
 static enum pf_status alloc_arrays(struct fit_problem *fp) {
-  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin + 1);
+  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin + 1 + 1 + (size_t)fp->n_coord + 2);
   for (int i = 0; i < fp->n_terms; i++) total += 7 * fp->data[fp->term[i].data].n;
   fp->block = calloc(total, sizeof(double));
   if (fp->block == NULL) return PF_ERR_NOMEM;
@@ -203,6 +203,10 @@ static enum pf_status alloc_arrays(struct fit_problem *fp) {
   q += fp->n_rows;
   fp->design = q; /* n_lin columns and a scratch one */
   q += fp->n_rows * ((size_t)fp->n_lin + 1);
+  fp->r_last = q;
+  q += fp->n_rows;
+  fp->jac = q; /* n_coord columns and two scratch ones */
+  q += fp->n_rows * ((size_t)fp->n_coord + 2);
   for (int i = 0; i < fp->n_terms; i++) {
     size_t n = fp->data[fp->term[i].data].n;
     struct fp_term *t = &fp->term[i];
@@ -481,10 +485,13 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
      * bounds forbid (issue 12: fixed or narrow u_c ended "no feasible
      * point was found"). */
     double cap = l->kind == FL_UC ? pf_fp_u_c_cap(fp, l->data) : INFINITY;
+    l->col = -1;
+    l->active = l->at_cap = 0;
     if (!l->free) l->value = l->param->value;
     if (l->kind == FL_UC && (l->free ? l->lo : l->value) > cap) return PF_ERR_DOMAIN;
     if (!l->free) continue;
     map[m] = k;
+    l->col = m;
     lo[m] = l->lo;
     hi[m] = l->kind == FL_UC ? fmin(l->hi, cap) : l->hi;
     z[m] = l->value;
@@ -505,11 +512,28 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
   }
   if (m > 0 && pf_lsq_bounded(fp->design, fp->target, fp->n_rows, m, lo, hi, z) != PF_OK)
     return PF_ERR_DOMAIN;
-  for (int a = 0; a < m; a++) fp->lin[map[a]].value = z[a];
+  for (int a = 0; a < m; a++) {
+    struct fp_linear *l = &fp->lin[map[a]];
+    l->value = z[a];
+    /* pf_lsq_bounded holds a variable that left its box exactly at the
+     * bound: that is how the Jacobian tells the active ones. */
+    l->active = z[a] == lo[a] || z[a] == hi[a];
+    l->at_cap = l->kind == FL_UC && z[a] == hi[a] && hi[a] < l->hi;
+  }
   return PF_OK;
 }
 
+static enum pf_status residuals(struct fit_problem *fp, const double *y, double *r);
+
 enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r) {
+  enum pf_status st = residuals(fp, y, r);
+  memcpy(fp->last_y, y, sizeof(double) * (size_t)fp->n_coord);
+  fp->last_ok = st == PF_OK;
+  if (st == PF_OK && r != fp->r_last) memcpy(fp->r_last, r, sizeof(double) * fp->n_rows);
+  return st;
+}
+
+static enum pf_status residuals(struct fit_problem *fp, const double *y, double *r) {
   fp->evals++;
   apply_coords(fp, y);
   for (int i = 0; i < fp->n_terms; i++) {
@@ -546,6 +570,231 @@ enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *
     }
   }
   return pf_fv_residuals(fp, r);
+}
+
+
+/* ---- The Jacobian of the residuals (pf_fp_jacobian) ---- */
+
+/* d x / d y of coordinate i at unit point y (pf_fp_from_unit's slope). */
+static double unit_slope(const struct fit_problem *fp, int i, double y) {
+  const struct fp_coord *c = &fp->coord[i];
+  return c->log ? pf_fp_from_unit(fp, i, y) * (log(c->hi) - log(c->lo)) : c->hi - c->lo;
+}
+
+/* The sample of term i's largest |g| (the first, as shape_peak). */
+static size_t shape_peak_at(const struct fit_problem *fp, int i) {
+  const struct fp_term *t = &fp->term[i];
+  size_t at = 0;
+  for (size_t j = 1; j < fp->data[t->data].n; j++)
+    if (fabs(t->g[j]) > fabs(t->g[at])) at = j;
+  return at;
+}
+
+/* d g / d x of structured term i's shape g (term_shape) for x = t_b, T or
+ * w (kind), into dg. With B_nu = r^(nu/2) J_nu(s), s = w sqrt(t^2 - T^2),
+ * r = (t - T)/(t + T) (Eqs. 24, 29), J_nu' = (nu/s) J_nu - J_{nu+1} gives
+ *   dB_nu/dw = (nu/w) B_nu - (t + T) B_{nu+1},
+ *   dB_nu/dT = (eta B_{nu+1} - nu B_nu)/(t - T),
+ * and B_{q+2} = (2(q+1)/(tau+eta)) B_{q+1} - ((tau-eta)/(tau+eta)) B_q is
+ * the recurrence J_{nu+1} = (2 nu/s) J_nu - J_{nu-1}. Then Eq. (30):
+ * g = e^(-t/(2 t_b)) [(B_{q-1} - B_{q+1})/2 - B_q/(2 w t_b)]. */
+static void shape_derivative(const struct fit_problem *fp, int i, enum fp_kind kind,
+                             double *dg) {
+  const struct fp_term *t = &fp->term[i];
+  const struct fp_data *d = &fp->data[t->data];
+  double q = t->q, w = t->w, T = t->T, tb = t->t_b, inv_eps = 1.0 / (2.0 * w * tb);
+  /* The envelope as term_shape forms it (a running product on a uniform grid). */
+  double env = exp(-d->t_s[0] / (2.0 * tb)), step = d->uniform ? exp(-(d->t_s[1] - d->t_s[0]) / (2.0 * tb)) : 0.0;
+  for (size_t j = 0; j < d->n; j++, env *= step) {
+    double tt = d->t_s[j];
+    if (!d->uniform) env = exp(-tt / (2.0 * tb));
+    if (!(tt > T)) { dg[j] = 0.0; continue; } /* before the front: g = 0 */
+    double b0 = t->B0[j], b1 = t->B1[j], b2 = t->B2[j];
+    if (kind == FP_TB) {
+      dg[j] = t->g[j] * tt / (2.0 * tb * tb) + env * b1 * inv_eps / tb;
+      continue;
+    }
+    double sum = w * (tt + T), dif = w * (tt - T);
+    double b3 = (2.0 * (q + 1.0) / sum) * b2 - (dif / sum) * b1;
+    double d0, d1, d2;
+    if (kind == FP_OMEGA) {
+      d0 = ((q - 1.0) / w) * b0 - (tt + T) * b1;
+      d1 = (q / w) * b1 - (tt + T) * b2;
+      d2 = ((q + 1.0) / w) * b2 - (tt + T) * b3;
+      dg[j] = env * (0.5 * (d0 - d2) - inv_eps * d1 + inv_eps * b1 / w);
+    } else { /* FP_FRONT */
+      double eta = w * T, dt = tt - T;
+      d0 = (eta * b1 - (q - 1.0) * b0) / dt;
+      d1 = (eta * b2 - q * b1) / dt;
+      d2 = (eta * b3 - (q + 1.0) * b2) / dt;
+      dg[j] = env * (0.5 * (d0 - d2) - inv_eps * d1);
+    }
+  }
+}
+
+/* The linear parameter of kind k (data set d for FL_UC), or NULL. */
+static const struct fp_linear *linear_of(const struct fit_problem *fp, enum fl_kind k, int d) {
+  for (int a = 0; a < fp->n_lin; a++)
+    if (fp->lin[a].kind == k && (k != FL_UC || fp->lin[a].data == d)) return &fp->lin[a];
+  return NULL;
+}
+
+/* The term that sets data set d's kappa-reality cap (pf_fp_u_c_cap). */
+static int cap_term(const struct fit_problem *fp, int d) {
+  double cap = INFINITY;
+  int at = -1;
+  for (int i = 0; i < fp->n_terms; i++) {
+    const struct fp_term *t = &fp->term[i];
+    if (t->data != d || !t->structured) continue;
+    double z = fp->p.term[fp->term_index[i]].p[PF_TERM_Z].value, eps = 2.0 * t->w * t->t_b;
+    double c = 0.999 * (z / t->T) * sqrt(1.0 + eps * eps);
+    if (c < cap) { cap = c; at = i; }
+  }
+  return at;
+}
+
+/* Column i (coordinate of a structured term) of the direct derivative
+ * e = sum_k x_k dD_k/dx - d(rho u^2/2)/dx at the solved x (into e, all
+ * rows), and the derivative of the free design columns against the
+ * residuals, C[a] = (dD_a/dx)^T r (the Golub-Pereyra term). du: scratch. */
+static void term_direct(const struct fit_problem *fp, const struct fp_coord *c, double *e,
+                        double *C, double *du) {
+  const struct fp_term *t = &fp->term[c->term];
+  const struct fp_data *d = &fp->data[t->data];
+  size_t n = d->n;
+  double gm = fabs(t->g[shape_peak_at(fp, c->term)]);
+  if (c->kind == FP_AMP) {
+    for (size_t j = 0; j < n; j++) du[j] = gm > 0 ? t->g[j] / gm : 0.0;
+  } else {
+    /* u_i = a g / max|g|: the peak's own derivative enters (Eq. 60 with
+     * the amplitude as the peak flow coordinate). */
+    size_t at = shape_peak_at(fp, c->term);
+    shape_derivative(fp, c->term, c->kind, du);
+    double rel = t->g[at] != 0.0 ? du[at] / t->g[at] : 0.0;
+    for (size_t j = 0; j < n; j++) du[j] = t->A * (du[j] - t->g[j] * rel);
+  }
+  memset(e, 0, sizeof(double) * fp->n_rows);
+  const struct fp_linear *uc = linear_of(fp, FL_UC, t->data);
+  double k = d->rho / MMHG, ucv = uc ? uc->value : 0.0;
+  const double *r = fp->r_last + d->row;
+  double *ed = e + d->row, cr = 0.0;
+  for (size_t j = 0; j < n; j++) {
+    ed[j] = k * (ucv - d->u[j]) * du[j]; /* Eq. (21): rho u_c u - rho u^2/2 */
+    cr += k * du[j] * r[j];
+  }
+  if (uc && uc->col >= 0 && !uc->active) C[uc->col] = cr;
+  if (uc && uc->at_cap && cap_term(fp, t->data) == c->term && c->kind != FP_AMP) {
+    /* u_c held at the cap 0.999 (z/T) sqrt(1 + eps^2), eps = 2 w t_b, moves with it. */
+    double eps = 2.0 * t->w * t->t_b, f = eps / (1.0 + eps * eps), dcap;
+    if (c->kind == FP_FRONT) dcap = -uc->value / t->T;
+    else if (c->kind == FP_OMEGA) dcap = uc->value * f * 2.0 * t->t_b;
+    else if (c->kind == FP_TB) dcap = uc->value * f * 2.0 * t->w;
+    else dcap = 0.0;
+    for (size_t j = 0; j < n; j++) ed[j] += dcap * k * d->u[j];
+  }
+}
+
+/* The same for t_s or t0 of Eq. (59) (which = 0 or 1). */
+static void basis_direct(const struct fit_problem *fp, int which, double *e, double *C) {
+  double ts = fp->p.sol.p[PF_SOL_T_S].value, t0 = fp->p.sol.p[PF_SOL_T0].value;
+  const struct fp_linear *b[3];
+  for (int k = 0; k < 3; k++) b[k] = linear_of(fp, (enum fl_kind)(FL_B1 + k), -1);
+  double cr[3] = {0, 0, 0};
+  for (int dd = 0; dd < fp->n_data; dd++) {
+    const struct fp_data *d = &fp->data[dd];
+    for (size_t j = 0; j < d->n; j++) {
+      double tt = d->t_s[j], db[3] = {0, 0, 0};
+      if (which == 0) { /* d/dt_s of t e^(-t/t_s), t^2 e^(-t/t_s) */
+        double f = tt / (ts * ts) * exp(-tt / ts);
+        db[1] = tt * f;
+        db[2] = tt * tt * f;
+      } else { /* d/dt0 of t/(t^2 + t0^2) */
+        double q = tt * tt + t0 * t0;
+        db[0] = -2.0 * tt * t0 / (q * q);
+      }
+      double v = 0.0;
+      for (int k = 0; k < 3; k++) {
+        v += b[k]->value * db[k] / MMHG;
+        cr[k] += db[k] / MMHG * fp->r_last[d->row + j];
+      }
+      e[d->row + j] = v;
+    }
+  }
+  for (int k = 0; k < 3; k++)
+    if (b[k]->col >= 0 && !b[k]->active) C[b[k]->col] = cr[k];
+}
+
+/* 1 when coordinate i has an analytic column. */
+static int analytic_coord(const struct fit_problem *fp, int i) {
+  const struct fp_coord *c = &fp->coord[i];
+  /* Velocity rows (fit_velocity.c) sit at their own times: no formula
+   * here, every column by differences. */
+  if (!fp->lin_eligible || fp->vel != NULL) return 0;
+  if (c->kind == FP_AMP || c->kind == FP_TB || c->kind == FP_FRONT || c->kind == FP_OMEGA)
+    return 1;
+  return c->kind == FP_PAPER &&
+         (c->param == &fp->p.sol.p[PF_SOL_T_S] || c->param == &fp->p.sol.p[PF_SOL_T0]);
+}
+
+/* A one-sided difference of the residuals in coordinate i into col. */
+static enum pf_status difference_column(struct fit_problem *fp, const double *y, int i,
+                                        double *col) {
+  double y2[PF_FIT_MAX_FREE], *r2 = fp->jac + (size_t)(fp->n_coord + 1) * fp->n_rows;
+  memcpy(y2, y, sizeof(double) * (size_t)fp->n_coord);
+  /* 1e-6 of the unit range (q: about 2e-5): the Bessel grid's rounding
+   * (~1e-12) would dominate GSL's step 1e-7 |y|. */
+  double h = 1e-6;
+  if (y[i] + h > 1.0) h = -h; /* stay in the unit box */
+  y2[i] = y[i] + h;
+  fp->last_ok = 0; /* the state moves off y */
+  if (residuals(fp, y2, r2) != PF_OK) {
+    h = -h;
+    y2[i] = y[i] + h;
+    if (residuals(fp, y2, r2) != PF_OK) return PF_ERR_DOMAIN;
+  }
+  for (size_t j = 0; j < fp->n_rows; j++) col[j] = (r2[j] - fp->r_last[j]) / h;
+  return PF_OK;
+}
+
+enum pf_status pf_fp_jacobian(struct fit_problem *fp, const double *y, double *J) {
+  size_t n = fp->n_rows, p = (size_t)fp->n_coord;
+  if (!fp->last_ok || memcmp(fp->last_y, y, sizeof(double) * p) != 0) {
+    if (pf_fp_residuals(fp, y, fp->r_last) != PF_OK) return PF_ERR_DOMAIN;
+  }
+  fp->evals++; /* the analytic columns cost about one evaluation */
+  double C[PF_FIT_MAX_FREE * 16] = {0};
+  int use[16] = {0}, m = 0, na = 0, map[PF_FIT_MAX_FREE];
+  for (int k = 0; k < fp->n_lin; k++)
+    if (fp->lin[k].col >= 0) {
+      use[fp->lin[k].col] = !fp->lin[k].active;
+      m = fp->lin[k].col + 1 > m ? fp->lin[k].col + 1 : m;
+    }
+  /* Analytic columns first (they read the state at y), packed. */
+  double *du = fp->jac + p * n; /* scratch column */
+  for (int i = 0; i < fp->n_coord; i++) {
+    if (!analytic_coord(fp, i)) continue;
+    const struct fp_coord *c = &fp->coord[i];
+    double *e = fp->jac + (size_t)na * n, *Ci = C + (size_t)na * 16;
+    if (c->kind == FP_PAPER) basis_direct(fp, c->param == &fp->p.sol.p[PF_SOL_T_S] ? 0 : 1, e, Ci);
+    else term_direct(fp, c, e, Ci, du);
+    map[na++] = i;
+  }
+  if (na > 0 && pf_lsq_vp_project(fp->design, n, m, use, fp->jac, na, C, 16) != PF_OK)
+    return PF_ERR_DOMAIN;
+  for (int a = 0; a < na; a++) {
+    double s = unit_slope(fp, map[a], y[map[a]]);
+    const double *e = fp->jac + (size_t)a * n;
+    for (size_t j = 0; j < n; j++) J[j * p + (size_t)map[a]] = e[j] * s;
+  }
+  /* Then the differences (q, and coordinates without a formula). */
+  for (int i = 0; i < fp->n_coord; i++) {
+    if (analytic_coord(fp, i)) continue;
+    if (difference_column(fp, y, i, du) != PF_OK) return PF_ERR_DOMAIN;
+    for (size_t j = 0; j < n; j++) J[j * p + (size_t)i] = du[j];
+  }
+  for (size_t j = 0; j < n * p; j++)
+    if (!isfinite(J[j])) return PF_ERR_DOMAIN;
+  return PF_OK;
 }
 
 /* Paper parameters c, gamma, kappa of structured term i (Eqs. 24, 38, 58). */

@@ -43,6 +43,9 @@ struct fp_linear {
   double lo, hi;           /* bounds, SI */
   double value;            /* current value, SI */
   struct pf_param *param;  /* paper parameter (in p) */
+  int col;                 /* its design column in the last solve, -1: not solved */
+  int active;              /* 1: the last solve held it at a bound */
+  int at_cap;              /* 1: FL_UC held at the kappa-reality cap (below hi) */
 };
 
 /* A term's current shape and its Bessel cache at its site's times. */
@@ -94,6 +97,10 @@ struct fit_problem {
   long evals;                               /* residual evaluations */
   struct fv_set *vel;                       /* velocity rows after the pressure rows
                                              * (fit_velocity.c); NULL: none */
+  double last_y[PF_FIT_MAX_FREE];           /* the point of the last evaluation */
+  int last_ok;                              /* 1: it was feasible; r_last holds its residuals */
+  double *r_last;                           /* n_rows */
+  double *jac;                              /* n_rows x (n_coord + 2), Jacobian scratch */
 };
 
 /* Builds the problem. Allocates its arrays (pf_fp_free releases them). */
@@ -112,6 +119,16 @@ void pf_fp_start_unit(struct fit_problem *fp, double *y);
 /* Residuals (model - data, mmHg) at unit point y into r (n_rows).
  * Returns PF_ERR_DOMAIN at an infeasible point (r is then undefined). */
 enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r);
+
+/* The Jacobian of the variable-projection residual at unit point y:
+ * J[j * n_coord + i] = d r_j / d y_i (n_rows x n_coord, row-major), with
+ * the linear parameters re-solved (Golub-Pereyra: the derivative of the
+ * projection included, and of a bound of u_c that moves with the shape).
+ * Analytic for a structured term's a, t_b, T, w (Bessel recurrences) and
+ * for t_s, t0; a one-sided difference (one evaluation) for q and any other
+ * coordinate, and for every coordinate of a problem with velocity rows.
+ * Returns PF_ERR_DOMAIN at an infeasible point. */
+enum pf_status pf_fp_jacobian(struct fit_problem *fp, const double *y, double *J);
 
 /* The largest u_c of data set d at which every structured term's kappa
  * stays real at the current shapes (Eq. 24: eps_b^2 + 1 - (u_c/u_b)^2 > 0,

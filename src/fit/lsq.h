@@ -25,6 +25,24 @@ enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
                          int maxiter, double xtol, double ftol, int *iters,
                          char *reason, size_t reason_size);
 
+/* The same with the Jacobian from jac(v, J, user) (J n x p, row-major;
+ * nonzero return: not available there) instead of finite differences;
+ * jac NULL is pf_lsq_lm. */
+typedef int (*pf_lsq_jac_fn)(const double *v, double *J, void *user);
+enum pf_status pf_lsq_lm_jac(pf_lsq_fn f, pf_lsq_jac_fn jac, void *user, size_t n, size_t p,
+                             double *v, int maxiter, double xtol, double ftol, int *iters,
+                             char *reason, size_t reason_size);
+
+/* Variable projection's correction of derivative columns: with D_f the
+ * columns a of D (n x m, column-major) with use[a] = 1, replaces each
+ * column E_i (n x p, column-major) by
+ *   E_i - D_f (D_f^T D_f)^-1 (D_f^T E_i + C_i),
+ * C_i = C + i ldc (m values; the rows of unused columns are ignored):
+ * the projection P_perp E_i of Kaufman's Jacobian and Golub and Pereyra's
+ * term D_f^+T (dD_f)^T r. Returns PF_ERR_DOMAIN when D_f is singular. */
+enum pf_status pf_lsq_vp_project(const double *D, size_t n, int m, const int *use, double *E,
+                                 int p, const double *C, int ldc);
+
 /* Covariance of least squares from the Jacobian J (n x p, row-major):
  * cov = s2 (J^T J)^-1 through the SVD of the column-scaled J. Directions
  * with singular value below rcond * max are dropped and their parameters

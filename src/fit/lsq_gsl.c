@@ -78,11 +78,57 @@ enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
   return PF_OK;
 }
 
+enum pf_status pf_lsq_vp_project(const double *D, size_t n, int m, const int *use, double *E,
+                                 int p, const double *C, int ldc) {
+  if (m > LSQ_MAX_M) return PF_ERR_INTERNAL;
+  int idx[LSQ_MAX_M], f = 0;
+  for (int a = 0; a < m; a++)
+    if (use[a]) idx[f++] = a;
+  if (f == 0) return PF_OK;
+  double G[LSQ_MAX_M * LSQ_MAX_M], sc[LSQ_MAX_M], b[LSQ_MAX_M];
+  for (int a = 0; a < f; a++) { /* columns scaled to unit norm, as solve_subset */
+    const double *ca = D + (size_t)idx[a] * n;
+    double nn = 0;
+    for (size_t i = 0; i < n; i++) nn += ca[i] * ca[i];
+    if (!(nn > 0)) return PF_ERR_DOMAIN;
+    sc[a] = 1.0 / sqrt(nn);
+  }
+  for (int a = 0; a < f; a++)
+    for (int c = 0; c <= a; c++) {
+      const double *ca = D + (size_t)idx[a] * n, *cc = D + (size_t)idx[c] * n;
+      double v = 0;
+      for (size_t i = 0; i < n; i++) v += ca[i] * cc[i];
+      G[a * f + c] = G[c * f + a] = v * sc[a] * sc[c];
+    }
+  gsl_matrix_view Gm = gsl_matrix_view_array(G, (size_t)f, (size_t)f);
+  if (gsl_linalg_cholesky_decomp1(&Gm.matrix) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+  gsl_vector_view bv = gsl_vector_view_array(b, (size_t)f);
+  for (int k = 0; k < p; k++) {
+    double *e = E + (size_t)k * n;
+    const double *ck = C + (size_t)k * (size_t)ldc;
+    for (int a = 0; a < f; a++) {
+      const double *ca = D + (size_t)idx[a] * n;
+      double v = ck[idx[a]];
+      for (size_t i = 0; i < n; i++) v += ca[i] * e[i];
+      b[a] = v * sc[a];
+    }
+    if (gsl_linalg_cholesky_svx(&Gm.matrix, &bv.vector) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+    for (int a = 0; a < f; a++) {
+      const double *ca = D + (size_t)idx[a] * n;
+      double z = b[a] * sc[a];
+      for (size_t i = 0; i < n; i++) e[i] -= ca[i] * z;
+    }
+  }
+  return PF_OK;
+}
+
 /* User data of the GSL callback. */
 struct lm_user {
   pf_lsq_fn f;   /* residual function */
+  pf_lsq_jac_fn jac; /* its Jacobian, or NULL */
   void *user;    /* its data */
   double *x, *r; /* contiguous copies of x (p) and r (n) */
+  double *J;     /* n x p, row-major (jac only) */
 };
 
 /* GSL passes strided views (a column of J in the finite-difference
@@ -95,6 +141,16 @@ static int lm_f(const gsl_vector *x, void *params, gsl_vector *r) {
   return bad ? GSL_EDOM : GSL_SUCCESS;
 }
 
+/* The Jacobian through u->J (GSL's matrix may have a row stride). */
+static int lm_df(const gsl_vector *x, void *params, gsl_matrix *J) {
+  struct lm_user *u = params;
+  for (size_t i = 0; i < x->size; i++) u->x[i] = gsl_vector_get(x, i);
+  if (u->jac(u->x, u->J, u->user) != 0) return GSL_EDOM;
+  for (size_t i = 0; i < J->size1; i++)
+    memcpy(J->data + i * J->tda, u->J + i * J->size2, J->size2 * sizeof(double));
+  return GSL_SUCCESS;
+}
+
 /* Squared norm of the workspace's residual vector. */
 static double cost(gsl_multifit_nlinear_workspace *w) {
   double r;
@@ -105,22 +161,31 @@ static double cost(gsl_multifit_nlinear_workspace *w) {
 enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
                          int maxiter, double xtol, double ftol, int *iters,
                          char *reason, size_t reason_size) {
+  return pf_lsq_lm_jac(f, NULL, user, n, p, v, maxiter, xtol, ftol, iters, reason, reason_size);
+}
+
+enum pf_status pf_lsq_lm_jac(pf_lsq_fn f, pf_lsq_jac_fn jac, void *user, size_t n, size_t p,
+                             double *v, int maxiter, double xtol, double ftol, int *iters,
+                             char *reason, size_t reason_size) {
   if (n < p) { /* GSL cannot fit fewer rows than parameters (its alloc fails) */
     snprintf(reason, reason_size, "fewer residuals (%zu) than parameters (%zu)", n, p);
     return PF_ERR_INVALID;
   }
-  struct lm_user u = {f, user, malloc(p * sizeof(double)), malloc(n * sizeof(double))};
+  struct lm_user u = {f, jac, user, malloc(p * sizeof(double)), malloc(n * sizeof(double)),
+                      jac ? malloc(n * p * sizeof(double)) : NULL};
   gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
   prm.trs = gsl_multifit_nlinear_trs_lm;
   prm.h_df = 1e-7;
   gsl_multifit_nlinear_workspace *w =
-      u.x && u.r ? gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p) : NULL;
+      u.x && u.r && (u.J || !jac) ? gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, p)
+                                  : NULL;
   if (w == NULL) {
     free(u.x);
     free(u.r);
+    free(u.J);
     return PF_ERR_NOMEM;
   }
-  gsl_multifit_nlinear_fdf fdf = {lm_f, NULL, NULL, n, p, &u, 0, 0, 0};
+  gsl_multifit_nlinear_fdf fdf = {lm_f, jac ? lm_df : NULL, NULL, n, p, &u, 0, 0, 0};
   gsl_vector_view xv = gsl_vector_view_array(v, p);
   int info = 0, st = gsl_multifit_nlinear_init(&xv.vector, &fdf, w), it = 0;
   double ring[10];
@@ -153,6 +218,7 @@ enum pf_status pf_lsq_lm(pf_lsq_fn f, void *user, size_t n, size_t p, double *v,
   gsl_multifit_nlinear_free(w);
   free(u.x);
   free(u.r);
+  free(u.J);
   if (st == GSL_SUCCESS) return PF_OK;
   if (st == GSL_EMAXITER) return PF_ERR_NOCONV;
   return PF_ERR_DOMAIN;

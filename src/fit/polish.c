@@ -15,7 +15,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
   size_t rows = R->use_coarse ? R->coarse.n_rows : R->fp.n_rows;
   double v[PF_FIT_MAX_FREE];
   for (int i = 0; i < n; i++) v[i] = Y2V(y[i]);
-  enum pf_status st = n > 0 ? pf_lsq_lm(pf_run_lm_residuals, R, rows, (size_t)n, v,
+  enum pf_status st = n > 0 ? pf_lsq_lm_jac(pf_run_lm_residuals, pf_run_lm_jacobian, R, rows, (size_t)n, v,
                                         maxiter, 1e-7, 1e-4, &iters,
                                         why, why_size)
                             : PF_OK;
@@ -28,7 +28,7 @@ static double polish(struct run *R, double *y, int maxiter, char *why, size_t wh
   if (st == PF_ERR_NOCONV) {
     /* Out of iterations: converged in value if 20 more barely help. */
     char again[48];
-    st = pf_lsq_lm(pf_run_lm_residuals, R, rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
+    st = pf_lsq_lm_jac(pf_run_lm_residuals, pf_run_lm_jacobian, R, rows, (size_t)n, v, 20, 1e-7, 1e-10, &iters,
                    again, sizeof again);
     if (st == PF_ERR_NOMEM) R->nomem = 1;
     double y2[PF_FIT_MAX_FREE];

@@ -20,7 +20,7 @@ static double ssr_with_linear(struct run *R, struct fp_linear *l, double v, doub
   l->param->value = v;
   for (int i = 0; i < n; i++) w[i] = Y2V(y[i]);
   char why[64];
-  enum pf_status st = n > 0 ? pf_lsq_lm(pf_run_lm_residuals, R, R->fp.n_rows, (size_t)n, w, PROFILE_ITER,
+  enum pf_status st = n > 0 ? pf_lsq_lm_jac(pf_run_lm_residuals, pf_run_lm_jacobian, R, R->fp.n_rows, (size_t)n, w, PROFILE_ITER,
                                         1e-7, 1e-4, &iters, why, sizeof why)
                             : PF_OK;
   if (st == PF_ERR_NOMEM) R->nomem = 1;

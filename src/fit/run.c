@@ -92,6 +92,21 @@ int pf_run_lm_residuals(const double *v, double *r, void *user) {
   return pf_fp_residuals(R->use_coarse ? &R->coarse : &R->fp, y, r) == PF_OK ? 0 : -1;
 }
 
+int pf_run_lm_jacobian(const double *v, double *J, void *user) {
+  struct run *R = user;
+  struct fit_problem *fp = R->use_coarse ? &R->coarse : &R->fp;
+  double y[PF_FIT_MAX_FREE];
+  int n = fp->n_coord;
+  for (int i = 0; i < n; i++) y[i] = V2Y(v[i]);
+  if (pf_run_capped(R) || pf_fp_jacobian(fp, y, J) != PF_OK) return -1;
+  /* A coordinate pushed past its bound is clamped there: its column is 0
+   * (as the finite differences in v found it). */
+  for (int i = 0; i < n; i++)
+    if (v[i] < 0.0 || v[i] > 1.0)
+      for (size_t j = 0; j < fp->n_rows; j++) J[j * (size_t)n + (size_t)i] = 0.0;
+  return 0;
+}
+
 /* Tries coordinate i of y at each unit value u[0..n-1], the rest held,
  * and keeps the best (y[i] stays when none beats f, the sum of squares at
  * y). Returns the sum of squares at the new y. */

@@ -65,6 +65,9 @@ double pf_run_ssr(const double *y, void *user);
 /* The LM residuals at unbounded v (clamped to the unit box, V2Y); returns
  * -1 at an infeasible point. */
 int pf_run_lm_residuals(const double *v, double *r, void *user);
+/* Their Jacobian at v (pf_fp_jacobian; n_rows x n_coord row-major, zero
+ * columns for coordinates clamped at a bound); -1 at an infeasible point. */
+int pf_run_lm_jacobian(const double *v, double *J, void *user);
 /* Sets up R->coarse: p fitted to every other sample of each data set. */
 enum pf_status pf_run_setup_coarse(struct run *R, const struct pf_params *p,
                                    const struct pf_fit_data *data, int n_data, double w_max,
