@@ -32,8 +32,23 @@ static void test_demo_beat_is_flagged_degenerate(void **state) {
 static void test_kappa_cap_is_a_bound(void **state) {
   (void)state;
   const char *out = pf_test_temp_dir();
-  struct pf_run r = pf_run_cli("fit", "datasets/sphygmocor_named_pwa.txt", "--params",
-                               "fits/radial.ini", "-o", out, "--profile", "off", "--confirm-runs", "0",
+  /* radial.ini with u_c free up to 1000 m/s: nothing but the cap holds a
+   * large u_c. Which fit ends at the cap depends on the search: since the
+   * analytic LM Jacobian the default seed's fit with radial.ini is off it
+   * (at a lower sum of squares), seed 10 of this one is at it (seeds 3, 9
+   * too, but their flag detail is cut at 1024 characters before the cap). */
+  char *ini = pf_test_read_file("fits/radial.ini");
+  assert_non_null(ini);
+  char *uc = strstr(ini, "\nu_c ");
+  assert_non_null(uc);
+  char *eol0 = strchr(uc + 1, '\n');
+  assert_non_null(eol0);
+  char wide[16384];
+  snprintf(wide, sizeof wide, "%.*s\nu_c   = 78.5 cm/s fit 0 100000%s", (int)(uc - ini), ini, eol0);
+  free(ini);
+  const char *params = pf_test_write_temp(wide, ".ini");
+  struct pf_run r = pf_run_cli("fit", "datasets/sphygmocor_named_pwa.txt", "--params", params,
+                               "-o", out, "--profile", "off", "--confirm-runs", "0", "--seed", "10",
                                NULL);
   assert_int_equal(r.status, 0);
   const char *line = strstr(r.out, "\nradial.u_c ");

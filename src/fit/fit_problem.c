@@ -187,7 +187,7 @@ static enum pf_status add_paper_term(struct fit_problem *fp, int i,
 
 /* Allocates the arrays: flow per data set, Bessel cache per term, design. */
 static enum pf_status alloc_arrays(struct fit_problem *fp) {
-  size_t total = fp->n_rows * (1 + 1 + 3 + (size_t)fp->n_lin + 1 + 1 + (size_t)fp->n_coord + 2);
+  size_t total = fp->n_rows * (1 + 3 + (size_t)fp->n_lin + 1 + 1 + (size_t)fp->n_coord + 2);
   for (int i = 0; i < fp->n_terms; i++) total += 7 * fp->data[fp->term[i].data].n;
   fp->block = calloc(total, sizeof(double));
   if (fp->block == NULL) return PF_ERR_NOMEM;
@@ -199,8 +199,6 @@ static enum pf_status alloc_arrays(struct fit_problem *fp) {
     q += 3 * fp->data[d].n;
     fp->data[d].basis_ts = fp->data[d].basis_t0 = NAN;
   }
-  fp->target = q;
-  q += fp->n_rows;
   fp->design = q; /* n_lin columns and a scratch one */
   q += fp->n_rows * ((size_t)fp->n_lin + 1);
   fp->r_last = q;
@@ -456,6 +454,7 @@ static void update_basis(struct fit_problem *fp) {
     }
     fd->basis_ts = ts;
     fd->basis_t0 = t0;
+    fp->gram_valid = 0; /* normal_equations' basis block */
   }
 }
 
@@ -473,10 +472,64 @@ double pf_fp_u_c_cap(const struct fit_problem *fp, int d) {
   return cap;
 }
 
+/* The normal equations of the linear parameters over all of them, free
+ * or not: G = D^T D (n_lin x n_lin, row-major) and c = D^T y0, with D's
+ * columns those of fill_column and y0 = P_data + rho u^2/2 (Eq. 21 less
+ * its linear part). The block of b1..b3 and P_ref depends only on the
+ * basis (t_s, t0) and is kept until the basis moves; the entries of u_c
+ * and c are sums of a few products per sample, so no design column is
+ * formed. */
+static void normal_equations(struct fit_problem *fp, double *G, double *c) {
+  int L = fp->n_lin;
+  const double iM = 1.0 / MMHG;
+  if (!fp->gram_valid) {
+    double S[4][4] = {{0}};
+    for (int d = 0; d < fp->n_data; d++) {
+      const struct fp_data *fd = &fp->data[d];
+      for (size_t j = 0; j < fd->n; j++) {
+        double v[4] = {fd->basis[j], fd->basis[fd->n + j], fd->basis[2 * fd->n + j], 1.0};
+        for (int a = 0; a < 4; a++)
+          for (int b = 0; b <= a; b++) S[a][b] += v[a] * v[b];
+      }
+    }
+    for (int a = 0; a < 4; a++)
+      for (int b = 0; b <= a; b++) fp->gram[a][b] = fp->gram[b][a] = S[a][b] * iM * iM;
+    fp->gram_valid = 1;
+  }
+  memset(G, 0, sizeof(double) * (size_t)(L * L));
+  memset(c, 0, sizeof(double) * (size_t)L);
+  for (int a = 0; a < 4; a++)
+    for (int b = 0; b < 4; b++) G[a * L + b] = fp->gram[a][b];
+  for (int d = 0; d < fp->n_data; d++) {
+    const struct fp_data *fd = &fp->data[d];
+    const double *b0 = fd->basis, *b1 = fd->basis + fd->n, *b2 = fd->basis + 2 * fd->n;
+    double su[4] = {0}, suu = 0, sy[4] = {0}, suy = 0;
+    for (size_t j = 0; j < fd->n; j++) {
+      double u = fd->u[j], y0 = fd->p_mmhg[j] + 0.5 * fd->rho * u * u * iM;
+      su[0] += b0[j] * u;
+      su[1] += b1[j] * u;
+      su[2] += b2[j] * u;
+      su[3] += u;
+      suu += u * u;
+      sy[0] += b0[j] * y0;
+      sy[1] += b1[j] * y0;
+      sy[2] += b2[j] * y0;
+      sy[3] += y0;
+      suy += u * y0;
+    }
+    for (int a = 0; a < 4; a++) c[a] += sy[a] * iM;
+    int k = FL_UC + d; /* lin order: b1, b2, b3, P_ref, then u_c of each data set */
+    double ku = fd->rho * iM;
+    for (int a = 0; a < 4; a++) G[a * L + k] = G[k * L + a] = su[a] * iM * ku;
+    G[k * L + k] = suu * ku * ku;
+    c[k] = suy * ku;
+  }
+}
+
 /* Variable projection: solves the free linear parameters. */
 static enum pf_status solve_linear(struct fit_problem *fp) {
-  double lo[16], hi[16], z[16];
-  int m = 0, map[16];
+  double lo[16], hi[16], z[16], G[16 * 16], c[16];
+  int fr[16];
   for (int k = 0; k < fp->n_lin; k++) {
     struct fp_linear *l = &fp->lin[k];
     /* A u_c that must stay above the kappa-reality cap (fixed there, or a
@@ -489,36 +542,23 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
     l->active = l->at_cap = 0;
     if (!l->free) l->value = l->param->value;
     if (l->kind == FL_UC && (l->free ? l->lo : l->value) > cap) return PF_ERR_DOMAIN;
+    fr[k] = l->free;
+    lo[k] = l->lo;
+    hi[k] = l->kind == FL_UC ? fmin(l->hi, cap) : l->hi;
+    z[k] = l->value;
+  }
+  normal_equations(fp, G, c);
+  if (pf_lsq_bounded_normal(G, c, fp->n_lin, fr, lo, hi, z) != PF_OK) return PF_ERR_DOMAIN;
+  int m = 0;
+  for (int k = 0; k < fp->n_lin; k++) {
+    struct fp_linear *l = &fp->lin[k];
     if (!l->free) continue;
-    map[m] = k;
-    l->col = m;
-    lo[m] = l->lo;
-    hi[m] = l->kind == FL_UC ? fmin(l->hi, cap) : l->hi;
-    z[m] = l->value;
-    m++;
-  }
-  for (int d = 0; d < fp->n_data; d++) {
-    const struct fp_data *fd = &fp->data[d];
-    double *y = fp->target + fd->row;
-    for (size_t j = 0; j < fd->n; j++) y[j] = fd->p_mmhg[j] + 0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
-    for (int a = 0; a < m; a++)
-      fill_column(fp, &fp->lin[map[a]], d, fp->design + (size_t)a * fp->n_rows + fd->row);
-    for (int k = 0; k < fp->n_lin; k++) {
-      if (fp->lin[k].free || fp->lin[k].value == 0.0) continue;
-      double *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row; /* scratch */
-      fill_column(fp, &fp->lin[k], d, col);
-      for (size_t j = 0; j < fd->n; j++) y[j] -= fp->lin[k].value * col[j];
-    }
-  }
-  if (m > 0 && pf_lsq_bounded(fp->design, fp->target, fp->n_rows, m, lo, hi, z) != PF_OK)
-    return PF_ERR_DOMAIN;
-  for (int a = 0; a < m; a++) {
-    struct fp_linear *l = &fp->lin[map[a]];
-    l->value = z[a];
-    /* pf_lsq_bounded holds a variable that left its box exactly at the
-     * bound: that is how the Jacobian tells the active ones. */
-    l->active = z[a] == lo[a] || z[a] == hi[a];
-    l->at_cap = l->kind == FL_UC && z[a] == hi[a] && hi[a] < l->hi;
+    l->value = z[k];
+    l->col = m++; /* its column in fp->design when pf_fp_jacobian forms it */
+    /* pf_lsq_bounded_normal holds a variable that left its box exactly at
+     * the bound: that is how the Jacobian tells the active ones. */
+    l->active = z[k] == lo[k] || z[k] == hi[k];
+    l->at_cap = l->kind == FL_UC && z[k] == hi[k] && hi[k] < l->hi;
   }
   return PF_OK;
 }
@@ -557,15 +597,15 @@ static enum pf_status residuals(struct fit_problem *fp, const double *y, double 
   if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];
-    double *rr = r + fd->row, *col = fp->design + (size_t)fp->n_lin * fp->n_rows + fd->row;
-    for (size_t j = 0; j < fd->n; j++) rr[j] = -0.5 * fd->rho * fd->u[j] * fd->u[j] / MMHG;
-    for (int k = 0; k < fp->n_lin; k++) {
-      if (fp->lin[k].value == 0.0) continue;
-      fill_column(fp, &fp->lin[k], d, col);
-      for (size_t j = 0; j < fd->n; j++) rr[j] += fp->lin[k].value * col[j];
-    }
+    /* Eq. (21) with Eq. (59): the columns of fill_column, summed in place. */
+    double *rr = r + fd->row, x1 = fp->lin[FL_B1].value, x2 = fp->lin[FL_B2].value;
+    double x3 = fp->lin[FL_B3].value, xp = fp->lin[FL_PREF].value;
+    double xu = fp->lin[FL_UC + d].value, k = fd->rho;
+    const double *b0 = fd->basis, *b1 = fd->basis + fd->n, *b2 = fd->basis + 2 * fd->n;
     for (size_t j = 0; j < fd->n; j++) {
-      rr[j] -= fd->p_mmhg[j];
+      double u = fd->u[j];
+      rr[j] = (x1 * b0[j] + x2 * b1[j] + x3 * b2[j] + xp + k * u * (xu - 0.5 * u)) / MMHG -
+              fd->p_mmhg[j];
       if (!isfinite(rr[j])) return PF_ERR_DOMAIN;
     }
   }
@@ -762,6 +802,11 @@ enum pf_status pf_fp_jacobian(struct fit_problem *fp, const double *y, double *J
     if (pf_fp_residuals(fp, y, fp->r_last) != PF_OK) return PF_ERR_DOMAIN;
   }
   fp->evals++; /* the analytic columns cost about one evaluation */
+  for (int k = 0; k < fp->n_lin; k++) /* the free columns, D_f of pf_lsq_vp_project */
+    if (fp->lin[k].col >= 0)
+      for (int d = 0; d < fp->n_data; d++)
+        fill_column(fp, &fp->lin[k], d,
+                    fp->design + (size_t)fp->lin[k].col * fp->n_rows + fp->data[d].row);
   double C[PF_FIT_MAX_FREE * 16] = {0};
   int use[16] = {0}, m = 0, na = 0, map[PF_FIT_MAX_FREE];
   for (int k = 0; k < fp->n_lin; k++)

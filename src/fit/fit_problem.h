@@ -91,8 +91,7 @@ struct fit_problem {
   struct fp_linear lin[4 + PF_FIT_MAX_DATA];/* b1, b2, b3, P_ref, u_c per site */
   int lin_eligible;                         /* P_ref, u_c linear (all structured) */
   double w_max;                             /* cap on the oscillation rate */
-  double *design;                           /* n_rows x (n_lin + 1), column-major; the last is scratch */
-  double *target;                           /* n_rows */
+  double *design;                           /* n_rows x (n_lin + 1), column-major: the free columns (pf_fp_jacobian) */
   double *block;                            /* one allocation for arrays */
   long evals;                               /* residual evaluations */
   struct fv_set *vel;                       /* velocity rows after the pressure rows
@@ -101,6 +100,8 @@ struct fit_problem {
   int last_ok;                              /* 1: it was feasible; r_last holds its residuals */
   double *r_last;                           /* n_rows */
   double *jac;                              /* n_rows x (n_coord + 2), Jacobian scratch */
+  double gram[4][4];                        /* normal equations of b1..b3, P_ref (basis block) */
+  int gram_valid;                           /* 1 while gram holds the current basis' */
 };
 
 /* Builds the problem. Allocates its arrays (pf_fp_free releases them). */

@@ -7,14 +7,14 @@
 
 #include "pulsefit/status.h"
 
-/* Box-bounded linear least squares min ||D z - y|| for a small m (<= 16):
- * D is n x m column-major. Unconstrained normal equations (columns scaled
- * to unit norm, Cholesky); a variable that leaves its bounds is fixed at
- * the bound and the rest re-solved. lo/hi may hold -inf/+inf.
- * Returns PF_ERR_DOMAIN when the columns are singular. */
-enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
-                              int m, const double *lo, const double *hi,
-                              double *z);
+/* Box-bounded linear least squares min ||D z - y|| for a small number L
+ * (<= 16) of variables, from its normal equations G z = c (G = D^T D, L x L
+ * row-major; c = D^T y): columns scaled to unit norm, Cholesky; a variable
+ * that leaves its bounds is fixed at the bound and the rest re-solved
+ * (O(L^3) a pass). Variables with free[k] = 0 are held at z[k]. lo/hi may
+ * hold -inf/+inf. Returns PF_ERR_DOMAIN when the columns are singular. */
+enum pf_status pf_lsq_bounded_normal(const double *G, const double *c, int L, const int *free,
+                                     const double *lo, const double *hi, double *z);
 
 /* Levenberg-Marquardt over unconstrained coordinates v (dimension p) of a
  * residual function f(v, r, user) (n residuals), finite-difference

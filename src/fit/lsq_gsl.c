@@ -15,69 +15,6 @@
 
 #define LSQ_MAX_M 16
 
-/* Unconstrained solve over the variables with free[k] = 1; the others are
- * held at z[k]. Scaled normal equations and Cholesky. */
-static enum pf_status solve_subset(const double *D, const double *y, size_t n,
-                                   int m, const int *free, double *z) {
-  int idx[LSQ_MAX_M], f = 0, fixed[LSQ_MAX_M], nf = 0;
-  for (int k = 0; k < m; k++) {
-    if (free[k]) idx[f++] = k;
-    else fixed[nf++] = k;
-  }
-  if (f == 0) return PF_OK;
-  double A[LSQ_MAX_M * LSQ_MAX_M], b[LSQ_MAX_M], sc[LSQ_MAX_M], v[LSQ_MAX_M];
-  memset(A, 0, sizeof(double) * (size_t)(f * f));
-  memset(b, 0, sizeof(double) * (size_t)f);
-  for (int a = 0; a < f; a++) {
-    const double *ca = D + (size_t)idx[a] * n;
-    double nn = 0;
-    for (size_t i = 0; i < n; i++) nn += ca[i] * ca[i];
-    sc[a] = nn > 0 ? 1.0 / sqrt(nn) : 0.0;
-    if (sc[a] == 0.0) return PF_ERR_DOMAIN;
-  }
-  for (size_t i = 0; i < n; i++) {
-    double ri = y[i];
-    for (int k = 0; k < nf; k++) ri -= D[(size_t)fixed[k] * n + i] * z[fixed[k]];
-    for (int a = 0; a < f; a++) v[a] = D[(size_t)idx[a] * n + i] * sc[a];
-    for (int a = 0; a < f; a++) {
-      b[a] += v[a] * ri;
-      for (int c = 0; c <= a; c++) A[a * f + c] += v[a] * v[c];
-    }
-  }
-  for (int a = 0; a < f; a++)
-    for (int c = a + 1; c < f; c++) A[a * f + c] = A[c * f + a];
-  gsl_matrix_view Am = gsl_matrix_view_array(A, (size_t)f, (size_t)f);
-  gsl_vector_view bv = gsl_vector_view_array(b, (size_t)f);
-  if (gsl_linalg_cholesky_decomp1(&Am.matrix) != GSL_SUCCESS) return PF_ERR_DOMAIN;
-  if (gsl_linalg_cholesky_svx(&Am.matrix, &bv.vector) != GSL_SUCCESS) return PF_ERR_DOMAIN;
-  for (int a = 0; a < f; a++) z[idx[a]] = b[a] * sc[a];
-  return PF_OK;
-}
-
-enum pf_status pf_lsq_bounded(const double *D, const double *y, size_t n,
-                              int m, const double *lo, const double *hi,
-                              double *z) {
-  if (m > LSQ_MAX_M) return PF_ERR_INTERNAL;
-  int free[LSQ_MAX_M] = {0};
-  for (int k = 0; k < m; k++) free[k] = 1;
-  for (int pass = 0; pass <= m; pass++) {
-    enum pf_status st = solve_subset(D, y, n, m, free, z);
-    if (st != PF_OK) return st;
-    int worst = -1;
-    double wv = 0;
-    for (int k = 0; k < m; k++) {
-      if (!free[k]) continue;
-      double v = z[k] < lo[k] ? lo[k] - z[k] : z[k] > hi[k] ? z[k] - hi[k] : 0;
-      double scale = fmax(fabs(z[k]), 1e-300);
-      if (v / scale > wv) { wv = v / scale; worst = k; }
-    }
-    if (worst < 0) return PF_OK;
-    z[worst] = z[worst] < lo[worst] ? lo[worst] : hi[worst];
-    free[worst] = 0;
-  }
-  return PF_OK;
-}
-
 enum pf_status pf_lsq_vp_project(const double *D, size_t n, int m, const int *use, double *E,
                                  int p, const double *C, int ldc) {
   if (m > LSQ_MAX_M) return PF_ERR_INTERNAL;
@@ -86,7 +23,7 @@ enum pf_status pf_lsq_vp_project(const double *D, size_t n, int m, const int *us
     if (use[a]) idx[f++] = a;
   if (f == 0) return PF_OK;
   double G[LSQ_MAX_M * LSQ_MAX_M], sc[LSQ_MAX_M], b[LSQ_MAX_M];
-  for (int a = 0; a < f; a++) { /* columns scaled to unit norm, as solve_subset */
+  for (int a = 0; a < f; a++) { /* columns scaled to unit norm */
     const double *ca = D + (size_t)idx[a] * n;
     double nn = 0;
     for (size_t i = 0; i < n; i++) nn += ca[i] * ca[i];
@@ -118,6 +55,58 @@ enum pf_status pf_lsq_vp_project(const double *D, size_t n, int m, const int *us
       double z = b[a] * sc[a];
       for (size_t i = 0; i < n; i++) e[i] -= ca[i] * z;
     }
+  }
+  return PF_OK;
+}
+
+/* Solves the variables with cur[k] = 1 of G z = c, the others held:
+ * columns scaled to unit norm, Cholesky. */
+static enum pf_status normal_subset(const double *G, const double *c, int L, const int *cur,
+                                    double *z) {
+  int idx[LSQ_MAX_M], f = 0;
+  for (int k = 0; k < L; k++)
+    if (cur[k]) idx[f++] = k;
+  if (f == 0) return PF_OK;
+  double A[LSQ_MAX_M * LSQ_MAX_M], b[LSQ_MAX_M], sc[LSQ_MAX_M];
+  for (int a = 0; a < f; a++) { /* columns scaled to unit norm */
+    double g = G[idx[a] * L + idx[a]];
+    if (!(g > 0)) return PF_ERR_DOMAIN;
+    sc[a] = 1.0 / sqrt(g);
+  }
+  for (int a = 0; a < f; a++) {
+    double v = c[idx[a]];
+    for (int k = 0; k < L; k++)
+      if (!cur[k]) v -= G[idx[a] * L + k] * z[k];
+    b[a] = v * sc[a];
+    for (int e = 0; e < f; e++) A[a * f + e] = G[idx[a] * L + idx[e]] * sc[a] * sc[e];
+  }
+  gsl_matrix_view Am = gsl_matrix_view_array(A, (size_t)f, (size_t)f);
+  gsl_vector_view bv = gsl_vector_view_array(b, (size_t)f);
+  if (gsl_linalg_cholesky_decomp1(&Am.matrix) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+  if (gsl_linalg_cholesky_svx(&Am.matrix, &bv.vector) != GSL_SUCCESS) return PF_ERR_DOMAIN;
+  for (int a = 0; a < f; a++) z[idx[a]] = b[a] * sc[a];
+  return PF_OK;
+}
+
+enum pf_status pf_lsq_bounded_normal(const double *G, const double *c, int L, const int *free,
+                                     const double *lo, const double *hi, double *z) {
+  if (L > LSQ_MAX_M) return PF_ERR_INTERNAL;
+  int cur[LSQ_MAX_M];
+  for (int k = 0; k < L; k++) cur[k] = free[k] != 0;
+  for (int pass = 0; pass <= L; pass++) {
+    enum pf_status st = normal_subset(G, c, L, cur, z);
+    if (st != PF_OK) return st;
+    int worst = -1;
+    double wv = 0;
+    for (int k = 0; k < L; k++) {
+      if (!cur[k]) continue;
+      double v = z[k] < lo[k] ? lo[k] - z[k] : z[k] > hi[k] ? z[k] - hi[k] : 0;
+      double scale = fmax(fabs(z[k]), 1e-300);
+      if (v / scale > wv) { wv = v / scale; worst = k; }
+    }
+    if (worst < 0) return PF_OK;
+    z[worst] = z[worst] < lo[worst] ? lo[worst] : hi[worst];
+    cur[worst] = 0;
   }
   return PF_OK;
 }
