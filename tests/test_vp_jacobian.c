@@ -126,7 +126,7 @@ static struct fit_problem *problem(const char *path, double uc_m_s, struct pf_be
   for (int s = 0; s < p->n_sites; s++) {
     q.site[s].p[PF_SITE_U_C].value = uc_m_s;
     assert_int_equal(pf_synth_beat(&q, s, 128, 0.8, 0.5, 3 + (unsigned)s, &b[s], &err), PF_OK);
-    d[s] = (struct pf_fit_data){s, b[s], NULL};
+    d[s] = (struct pf_fit_data){s, b[s], NULL, 0, NULL};
   }
   struct fit_problem *fp = calloc(1, sizeof *fp);
   assert_non_null(fp);
