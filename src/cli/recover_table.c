@@ -321,6 +321,16 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
     if (show_cases && c[i].terms_auto)
       printf(" terms %d kept %d", c[i].terms_truth, c[i].terms_found);
     if (show_cases) printf("\n"), fflush(stdout);
+    for (int d = 0; show_cases && d < c[i].n_sites; d++) {
+      const struct pf_fit_site *st_ = &c[i].site[d];
+      printf("          site %d: u_c truth %.4g fit %.4g, 95%% set", d, c[i].u_c_truth[d],
+             c[i].u_c_fit[d]);
+      for (int k = 0; k < st_->u_c_n_sets; k++)
+        printf("%s[%.4g, %.4g]", k ? " u " : " ", st_->u_c_set[k][0], st_->u_c_set[k][1]);
+      printf(" %s", pf_uc_ident_name(st_->u_c_ident));
+      if (st_->velocity_n > 0) printf(", velocity RMSE %.4f m/s", st_->velocity_rmse_m_s);
+      printf("\n");
+    }
   }
   if (rc == CLI_EXIT_OK) print_tables(o, c, n);
   free(c);
