@@ -5,6 +5,8 @@
  * recovered from a synthetic beat where pressure alone barely fixes it;
  * bad velocity data refused. */
 #include <math.h>
+#include <stdio.h>
+#include <unistd.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -214,12 +216,156 @@ static void test_random_case_with_a_velocity_channel(void **state) {
   free(c);
 }
 
+/* Writes text to a new file in a fresh folder; returns its path (static). */
+static const char *write_tmp(const char *name, const char *text) {
+  static char dir[64] = "", path[128];
+  if (dir[0] == '\0') {
+    snprintf(dir, sizeof dir, "/tmp/pf_vel_XXXXXX");
+    assert_non_null(mkdtemp(dir));
+  }
+  snprintf(path, sizeof path, "%s/%s", dir, name);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  fclose(f);
+  return path;
+}
+
+/* Units from the header (m/s, cm/s, ms times) and from the magnitude. */
+static void test_velocity_units_are_detected(void **state) {
+  (void)state;
+  struct pf_velocity_beat *v = NULL;
+  struct pf_error err;
+  const char *cases[][2] = {
+      {"time_s,velocity_m_s\n0.1,0\n0.2,0.5\n0.3,1.2\n0.4,0.4\n", "m/s"},
+      {"t (ms),u (cm/s)\n100,0\n200,50\n300,120\n400,40\n", "cm/s"},
+      {"time_s;velocity [cm/s]\n0;0\n0,1;50\n0,2;120\n0,3;40\n", "cm/s"},
+      {"0,0\n0.1,0.5\n0.2,1.2\n0.3,0.4\n", "m/s"},      /* no header: magnitude */
+      {"t,u\n0,0\n0.1,50\n0.2,120\n0.3,40\n", "cm/s"},  /* no unit: magnitude */
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    const char *path = write_tmp("v.csv", cases[i][0]);
+    if (pf_velocity_read(path, &v, &err) != PF_OK) fail_msg("case %zu: %s", i, err.msg);
+    assert_string_equal(v->unit, cases[i][1]);
+    assert_int_equal(v->unit_from_magnitude, i >= 3);
+    assert_int_equal(v->n, 4);
+    assert_near(v->t_s[0], 0, 1e-15); /* the first sample is t = 0 */
+    assert_near(v->t_s[3], 0.3, 1e-12);
+    assert_near(v->u_m_s[2], 1.2, 1e-12); /* in m/s */
+    assert_near(v->period_s, 0.4, 1e-12);
+    pf_velocity_free(v);
+  }
+}
+
+/* Bad velocity files: one error naming the file (and line), nothing read. */
+static void test_bad_velocity_files_are_refused(void **state) {
+  (void)state;
+  struct pf_velocity_beat *v = NULL;
+  struct pf_error err;
+  const char *cases[][2] = {
+      {"t,u\n0,0\n0.1,5\n0.2,6\n0.3,4\n", "could be m/s or cm/s"},  /* ambiguous */
+      {"t,u (km/h)\n0,0\n0.1,1\n0.2,2\n0.3,1\n", "unknown velocity unit 'km/h'"},
+      {"t,u_m_s\n0,0\n0.1,50\n0.2,120\n0.3,40\n", "not an arterial mean velocity"},
+      {"t,u\n0,0\n0.1,0.5\n0.1,1\n0.3,0.4\n", "is not after"},
+      {"t,u\n0,0\n0.1,abc\n", "not a finite number"},
+      {"t,u\n0,0\n0.1,0.5\n", "at least 4"},
+      {"time_s,pressure_mmHg\n0,80\n0.1,90\n0.2,100\n0.3,90\n", "no velocity column"},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    const char *path = write_tmp("bad.csv", cases[i][0]);
+    enum pf_status st = pf_velocity_read(path, &v, &err);
+    if (st == PF_OK) fail_msg("case %zu read", i);
+    assert_null(v);
+    if (strstr(err.msg, cases[i][1]) == NULL) fail_msg("case %zu: '%s'", i, err.msg);
+  }
+  /* The CLI: the one-line error, exit 3 (invalid input), nothing written. */
+  char bad[160], ppath[160], out[200], varg[200];
+  snprintf(bad, sizeof bad, "%s", write_tmp("amb.csv", cases[0][0]));
+  snprintf(ppath, sizeof ppath, "%s", write_tmp("P0.csv", ""));
+  struct pf_params *p = load();
+  struct pf_beat *b = NULL;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 1, &b, &err), PF_OK);
+  assert_int_equal(pf_beat_write_csv(b, ppath, &err), PF_OK);
+  snprintf(out, sizeof out, "%s.out", bad);
+  snprintf(varg, sizeof varg, "aorta.u=%s", bad);
+  struct pf_run r = pf_run_cli("fit", ppath, varg, "--params", RECOVERY, "-o", out, "--profile",
+                               "off", NULL);
+  assert_int_equal(r.status, 3);
+  assert_non_null(strstr(r.err, "amb.csv"));
+  assert_non_null(strstr(r.err, "could be m/s or cm/s"));
+  assert_int_equal(access(out, F_OK), -1); /* nothing written, the folder removed */
+  pf_run_free(&r);
+  /* A velocity recording of a site without a pressure recording. */
+  r = pf_run_cli("fit", "radial.u=x.csv", "--params", RECOVERY, "-o", out, NULL);
+  assert_int_equal(r.status, 2);
+  pf_run_free(&r);
+  pf_beat_free(b);
+  free(p);
+}
+
+/* pulsefit fit P.csv aorta.u=U.csv: the report, the residual columns and
+ * the terminal line of the velocity channel. */
+static void test_cli_fit_with_a_velocity_recording(void **state) {
+  (void)state;
+  struct pf_params *p = weak_flow();
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 11, &b, &err), PF_OK);
+  enum { NV = 102 };
+  double t[NV], u[NV];
+  velocity_of(p, 128, 0, NV, 0.03, 13, t, u);
+  char *text = malloc(64 * NV + 64);
+  size_t len = (size_t)sprintf(text, "time (ms),velocity (cm/s)\n");
+  for (int j = 0; j < NV; j++) len += (size_t)sprintf(text + len, "%.6f,%.6f\n", 1e3 * t[j], 100 * u[j]);
+  char vpath[160], ppath[160], ipath[160], outdir[200], varg[200], res[260];
+  snprintf(vpath, sizeof vpath, "%s", write_tmp("U.csv", text));
+  snprintf(ppath, sizeof ppath, "%s", write_tmp("P.csv", ""));
+  assert_int_equal(pf_beat_write_csv(b, ppath, &err), PF_OK);
+  snprintf(ipath, sizeof ipath, "%s", write_tmp("weak.ini", ""));
+  FILE *f = fopen(ipath, "w");
+  assert_int_equal(pf_params_write(p, f), PF_OK);
+  fclose(f);
+  snprintf(outdir, sizeof outdir, "%s.out", ipath);
+  snprintf(varg, sizeof varg, "aorta.u=%s", vpath);
+  struct pf_run r = pf_run_cli("fit", ppath, varg, "--params", ipath, "-o", outdir, "--profile",
+                               "off", "--starts", "4", NULL);
+  if (r.status != 0 && r.status != 4) fail_msg("exit %d: %s", r.status, r.err);
+  assert_non_null(strstr(r.out, "velocity: 1 recording, 102 samples"));
+  pf_run_free(&r);
+  snprintf(res, sizeof res, "%s/P.residuals.csv", outdir);
+  f = fopen(res, "r");
+  assert_non_null(f);
+  char line[256];
+  assert_non_null(fgets(line, sizeof line, f));
+  assert_string_equal(line, "t_s,site,measured_mmHg,fitted_mmHg,residual_mmHg,measured_m_s,"
+                            "fitted_m_s,residual_m_s\n");
+  int nu = 0;
+  while (fgets(line, sizeof line, f)) nu += strncmp(strchr(line, ',') + 1, "aorta.u,", 8) == 0;
+  fclose(f);
+  assert_int_equal(nu, NV);
+  snprintf(res, sizeof res, "%s/P.json", outdir);
+  f = fopen(res, "r");
+  assert_non_null(f);
+  static char json[200000];
+  size_t got = fread(json, 1, sizeof json - 1, f);
+  json[got] = '\0';
+  fclose(f);
+  assert_non_null(strstr(json, "\"velocity_rmse_m_s\""));
+  assert_non_null(strstr(json, "\"unit\":\t\"cm/s\""));
+  free(text);
+  free(p);
+  pf_beat_free(b);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_rows_match_the_forward_model_and_the_weighted_objective),
       cmocka_unit_test(test_velocity_channel_pins_u_c),
       cmocka_unit_test(test_bad_velocity_data_is_refused),
       cmocka_unit_test(test_random_case_with_a_velocity_channel),
+      cmocka_unit_test(test_velocity_units_are_detected),
+      cmocka_unit_test(test_bad_velocity_files_are_refused),
+      cmocka_unit_test(test_cli_fit_with_a_velocity_recording),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

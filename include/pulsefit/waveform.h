@@ -128,6 +128,30 @@ PF_API void pf_recording_free(struct pf_recording *r); /* NULL is harmless */
 PF_API struct pf_beat *pf_beat_alloc(size_t n, double rate_hz);
 PF_API void pf_beat_free(struct pf_beat *b); /* NULL is harmless */
 
+/* One measured flow-velocity beat (pulsefit fit SITE.u=FILE): a CSV/TSV of
+ * time and the cross-section mean velocity, in m/s or cm/s (from the
+ * column name, else from the magnitude; docs/formats.md, "Velocity
+ * recordings"). Times are shifted so that t_s[0] = 0: the beat's first
+ * sample is put at the pressure beat's foot. */
+struct pf_velocity_beat {
+  size_t n;          /* samples, >= 4 */
+  double rate_hz;    /* mean rate (n - 1) / (t_s[n-1] - t_s[0]) */
+  double period_s;   /* beat length n / rate_hz, s */
+  double *t_s;       /* n times, s, increasing, t_s[0] = 0 */
+  double *u_m_s;     /* n velocities, m/s */
+  char unit[8];      /* the unit read: "m/s" or "cm/s" */
+  int unit_from_magnitude; /* 1: no unit in the file, taken from the values' size */
+};
+
+/* Reads path as one velocity beat. On failure *out is NULL and err names
+ * the file and line: PF_ERR_IO (cannot open), PF_ERR_PARSE (a bad cell),
+ * PF_ERR_INVALID (no velocity or time column, an unknown or ambiguous
+ * unit, times not increasing, fewer than 4 samples). The caller frees
+ * *out with pf_velocity_free. */
+PF_API enum pf_status pf_velocity_read(const char *path, struct pf_velocity_beat **out,
+                                       struct pf_error *err);
+PF_API void pf_velocity_free(struct pf_velocity_beat *v); /* NULL is harmless */
+
 /* Reads path as a uniformly sampled recording (validated, jitter
         * resampled, windowed by from_s/to_s, in mmHg). opts may be NULL. rep (may
         * be NULL) receives format, signal, rate, duration and warnings. On failure

@@ -30,11 +30,13 @@ static int handle(void *user, int id, const char *arg);
 
 const struct cli_command cmd_fit = {
     "fit", "fit the model to a recording or an aortic-radial pair",
-    "[SITE=]FILE [SITE=FILE] --params P.ini -o OUTDIR [OPTIONS]",
+    "[SITE=]FILE [SITE=FILE] [SITE.u=VELOCITY.csv] --params P.ini -o OUTDIR [OPTIONS]",
     "Fits the free parameters of P.ini (those marked 'fit LO HI') to the\n"
     "representative beat of FILE (see 'pulsefit inspect'). With several\n"
     "SITE=FILE arguments the sites are fitted jointly: they share the solitary\n"
-    "pulse P_s and P_ref, and keep their own terms and u_c. Writes\n"
+    "pulse P_s and P_ref, and keep their own terms and u_c. SITE.u=FILE adds a\n"
+    "measured flow-velocity beat of SITE (m/s or cm/s), fitted as the model's\n"
+    "mean velocity (Eq. 60; --velocity-noise-m-s). Writes\n"
     "OUTDIR/STEM.json, STEM.ini, STEM.residuals.csv and STEM.png.\n"
     "Exit status 0 ok, 3 invalid input, 4 not converged or not fittable\n"
     "(the report is still written).",
@@ -92,6 +94,39 @@ static int handle(void *user, int id, const char *arg) {
   }
   const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};
   return cli_fit_opt(&cmd_fit, &t, id, arg);
+}
+
+/* 1 when arg is "SITE.u=FILE" (a velocity recording), not a file of that
+ * name. */
+static int is_velocity_arg(const char *arg) {
+  const char *eq = strchr(arg, '=');
+  struct stat sb;
+  return eq != NULL && eq - arg >= 3 && eq[-2] == '.' && eq[-1] == 'u' && stat(arg, &sb) != 0;
+}
+
+/* Resolves "SITE.u=FILE" into v. Returns an exit code. */
+static int resolve_velocity(const struct pf_params *p, const char *arg,
+                            struct pf_job_velocity *v) {
+  const char *eq = strchr(arg, '=');
+  char name[PF_NAME_MAX];
+  size_t len = (size_t)(eq - arg) - 2;
+  if (len >= sizeof name)
+    return cli_usage_error(&cmd_fit, "%s: no such site", arg);
+  memcpy(name, arg, len);
+  name[len] = '\0';
+  v->site = pf_params_site_index(p, name);
+  v->path = eq + 1;
+  v->beat = NULL;
+  if (v->site < 0)
+    return cli_usage_error(&cmd_fit, "%s has no site '%s' for the velocity recording %s",
+                           p->file, name, v->path);
+  if (strcmp(v->path, "-") == 0)
+    return cli_usage_error(&cmd_fit, "a velocity recording cannot be read from standard input");
+  int rc = cli_check_recording(v->path);
+  if (rc != CLI_EXIT_OK) return rc;
+  struct pf_error err = {0};
+  enum pf_status st = pf_fit_job_load_velocity(v, &err);
+  return st == PF_OK ? CLI_EXIT_OK : cli_fail(st, &err);
 }
 
 /* Resolves "[SITE=]FILE" against the sites of p. -1 after a usage error. */
@@ -188,6 +223,10 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
     fprintf(f, "site %-8s RMSE %.3f mmHg, max |res| %.3f, dense-grid max dev %.3f, R² %.4f\n",
             res->fitted.site[s->site].name, s->rmse_mmhg, s->max_abs_residual_mmhg,
             s->dense_max_dev_mmhg, s->r2);
+    if (s->n_velocity > 0)
+      fprintf(f, "         velocity: %d recording%s, %zu samples, RMSE %.4f m/s, max |res| "
+                 "%.4f m/s\n", s->n_velocity, s->n_velocity == 1 ? "" : "s", s->velocity_n,
+              s->velocity_rmse_m_s, s->velocity_max_abs_residual_m_s);
     if (s->u_c_n_sets > 0) {
       fprintf(f, "         u_c 95%% set (%s profile)", s->u_c_profile_mode == PF_FIT_PROFILE_GLOBAL ? "global" : "local");
       for (int k = 0; k < s->u_c_n_sets; k++)
@@ -232,7 +271,7 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
 /* Fits and writes (pf_fit_job_fit_write); the inputs are loaded. Returns
  * the exit code. */
 static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct pf_job_input *in,
-                         int n) {
+                         int n, const struct pf_job_velocity *vel, int nv) {
   struct pf_fit_job *job = calloc(1, sizeof *job);
   struct pf_fit_result *res = pf_fit_result_alloc();
   struct pf_error err = {0};
@@ -245,6 +284,8 @@ static int fit_and_write(struct fit_args *a, const struct pf_params *p, struct p
                                .tool_version = PF_VERSION, .n_inputs = n,
                                .stop = &stop_requested, .writing = &writing_outputs};
     memcpy(job->input, in, (size_t)n * sizeof *in);
+    job->n_velocity = nv;
+    if (nv > 0) memcpy(job->velocity, vel, (size_t)nv * sizeof *vel);
     enum pf_status st = pf_fit_job_fit_write(job, res, &stage, &err);
     if (stop_requested) {
       cli_error(st == PF_OK ? "interrupted after the outputs were written"
@@ -333,7 +374,20 @@ static int run_fit(int argc, char **argv) {
   a.plot_fmt = PF_PLOT_PNG;
   int first, r = cli_parse(&cmd_fit, argc, argv, &a, &first);
   if (r >= 0) return r;
-  int n = argc - first;
+  /* Pressure recordings first, velocity ones ("SITE.u=FILE") apart. */
+  char *pargs[PF_FIT_MAX_DATA + PF_JOB_MAX_VELOCITY], *vargs[PF_JOB_MAX_VELOCITY];
+  int n = 0, nv = 0;
+  for (int i = first; i < argc; i++) {
+    if (is_velocity_arg(argv[i])) {
+      if (nv == PF_JOB_MAX_VELOCITY)
+        return cli_usage_error(&cmd_fit, "at most %d velocity recordings", PF_JOB_MAX_VELOCITY);
+      vargs[nv++] = argv[i];
+    } else if (n < PF_FIT_MAX_DATA + PF_JOB_MAX_VELOCITY) {
+      pargs[n++] = argv[i];
+    } else {
+      n++;
+    }
+  }
   if (a.params == NULL) return cli_usage_error(&cmd_fit, "--params FILE is required");
   if (a.outdir == NULL) return cli_usage_error(&cmd_fit, "-o OUTDIR is required");
   if (strcmp(a.outdir, "-") == 0)
@@ -344,15 +398,18 @@ static int run_fit(int argc, char **argv) {
   struct pf_params *p = malloc(sizeof *p);
   struct pf_job_input in[PF_FIT_MAX_DATA] = {0};
   char stdin_path[4200] = "";
-  int made = 0, rc = p ? spool_stdin(&a, argv + first, n, stdin_path, sizeof stdin_path)
+  struct pf_job_velocity vel[PF_JOB_MAX_VELOCITY] = {0};
+  int made = 0, rc = p ? spool_stdin(&a, pargs, n, stdin_path, sizeof stdin_path)
                        : CLI_EXIT_RUNTIME;
   if (rc == CLI_EXIT_OK) rc = cli_read_params(a.params, p);
   if (rc == CLI_EXIT_OK) catch_signals(); /* before the output folder exists */
   if (rc == CLI_EXIT_OK) rc = prepare_outdir(a.outdir, &made);
-  if (rc == CLI_EXIT_OK) rc = load_all(&a, p, argv + first, n, stdin_path, in);
-  if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n);
+  if (rc == CLI_EXIT_OK) rc = load_all(&a, p, pargs, n, stdin_path, in);
+  for (int k = 0; k < nv && rc == CLI_EXIT_OK; k++) rc = resolve_velocity(p, vargs[k], &vel[k]);
+  if (rc == CLI_EXIT_OK) rc = fit_and_write(&a, p, in, n, vel, nv);
   if (made && rc != CLI_EXIT_OK && rc != CLI_EXIT_NOCONV) rmdir(a.outdir); /* only if empty */
   for (int i = 0; i < n; i++) pf_beat_free(in[i].beat);
+  for (int k = 0; k < nv; k++) pf_velocity_free(vel[k].beat);
   if (stdin_path[0] != '\0') cli_stdin_release(stdin_path);
   free(p);
   return rc;

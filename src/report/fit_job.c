@@ -39,6 +39,11 @@ enum pf_status pf_fit_job_load(struct pf_job_input *in, const struct pf_read_opt
   return PF_OK;
 }
 
+enum pf_status pf_fit_job_load_velocity(struct pf_job_velocity *v, struct pf_error *err) {
+  v->beat = NULL;
+  return pf_velocity_read(v->path, &v->beat, err);
+}
+
 void pf_fit_job_make_stem(const struct pf_job_input *in, int n, char *stem, size_t size) {
   stem[0] = '\0';
   for (int i = 0; i < n; i++) {
@@ -91,12 +96,25 @@ static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result 
   info->opt = job->fo;
   info->n_inputs = job->n_inputs;
   enum pf_status st = pf_sha256_file(job->params_path, info->params_sha256, err);
+  /* The velocity recordings, grouped by the data set of their site. */
+  struct pf_fit_velocity vel[PF_JOB_MAX_VELOCITY];
+  int nv = 0;
   for (int i = 0; i < job->n_inputs && st == PF_OK; i++) {
     struct pf_job_input *in = &job->input[i];
-    data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep, 0, NULL};
+    data[i] = (struct pf_fit_data){in->site, in->beat, &in->rep, 0, vel + nv};
     info->input[i] = (struct pf_fit_input){in->path, "", in->site, in->beat, &in->rep};
     st = pf_recording_sha256(in->path, info->input[i].sha256, err); /* .dat files too */
+    for (int k = 0; k < job->n_velocity && st == PF_OK; k++) {
+      const struct pf_job_velocity *v = &job->velocity[k];
+      if (v->site != in->site) continue;
+      vel[nv] = (struct pf_fit_velocity){v->beat->n, v->beat->t_s, v->beat->u_m_s};
+      info->velocity[nv] = (struct pf_fit_velocity_input){v->path, "", v->site, v->beat};
+      st = pf_sha256_file(v->path, info->velocity[nv].sha256, err);
+      nv++;
+      data[i].n_velocity++;
+    }
   }
+  info->n_velocity = nv;
   if (st == PF_OK) st = pf_fit_run(job->params, data, job->n_inputs, job->fo, res, err);
   return st;
 }
@@ -104,7 +122,10 @@ static enum pf_status hash_and_fit(struct pf_fit_job *job, struct pf_fit_result 
 /* A joint fit is of one heartbeat at two sites: beat periods more than
  * 10 % apart mean a beat was misread (a dicrotic wave taken for a beat) or
  * the files are not of one recording. */
+static enum pf_status check_velocity(struct pf_fit_job *job, struct pf_error *err);
 static enum pf_status check_joint_periods(struct pf_fit_job *job, struct pf_error *err) {
+  enum pf_status vs = check_velocity(job, err);
+  if (vs != PF_OK) return vs;
   for (int i = 1; i < job->n_inputs; i++) {
     double a = job->input[0].beat->period_s, b = job->input[i].beat->period_s;
     if (fmax(a, b) > PF_JOINT_PERIOD_TOL * fmin(a, b))
@@ -113,6 +134,37 @@ static enum pf_status check_joint_periods(struct pf_fit_job *job, struct pf_erro
                           "%.0f/min): more than 10 %% apart, so not one heartbeat at two "
                           "sites; check both recordings with `pulsefit inspect`",
                           b, 60 / b, job->input[0].path, a, 60 / a);
+  }
+  return PF_OK;
+}
+
+/* A velocity recording belongs to a site with a pressure recording, at
+ * most PF_FIT_MAX_VELOCITY per site, and is a beat of the same length as
+ * that site's pressure beat within 10% (docs/fitting.md, "A velocity
+ * channel": both start at t = 0, the pressure beat's foot). */
+static enum pf_status check_velocity(struct pf_fit_job *job, struct pf_error *err) {
+  for (int k = 0; k < job->n_velocity; k++) {
+    const struct pf_job_velocity *v = &job->velocity[k];
+    const struct pf_job_input *in = NULL;
+    int count = 0;
+    for (int i = 0; i < job->n_inputs; i++)
+      if (job->input[i].site == v->site) in = &job->input[i];
+    for (int j = 0; j <= k; j++) count += job->velocity[j].site == v->site;
+    const char *site = job->params->site[v->site].name;
+    if (in == NULL)
+      return pf_error_set(err, PF_ERR_INVALID, v->path, 0,
+                          "a velocity recording of site %s, but no pressure recording of %s "
+                          "is given (write %s=PRESSURE.csv too)", site, site, site);
+    if (count > PF_FIT_MAX_VELOCITY)
+      return pf_error_set(err, PF_ERR_INVALID, v->path, 0,
+                          "more than %d velocity recordings of site %s", PF_FIT_MAX_VELOCITY,
+                          site);
+    double a = in->beat->period_s, b = v->beat->period_s;
+    if (fmax(a, b) > PF_JOINT_PERIOD_TOL * fmin(a, b))
+      return pf_error_set(err, PF_ERR_INVALID, v->path, 0,
+                          "its velocity beat lasts %.3f s, the pressure beat of %s %.3f s: "
+                          "more than 10 %% apart, so not one heartbeat (a velocity file is "
+                          "one beat from its foot; docs/formats.md)", b, in->path, a);
   }
   return PF_OK;
 }
@@ -173,6 +225,14 @@ enum pf_status pf_fit_file_job(struct pf_fit_job *job, struct pf_fit_result *res
       return st;
     }
   }
+  for (int k = 0; k < job->n_velocity; k++) {
+    enum pf_status st = pf_fit_job_load_velocity(&job->velocity[k], err);
+    if (st != PF_OK) {
+      pf_fit_job_make_stem(job->input, job->n_inputs, job->stem, sizeof job->stem);
+      if (stage) *stage = PF_JOB_READ;
+      return st;
+    }
+  }
   return pf_fit_job_fit_write(job, res, stage, err);
 }
 
@@ -180,5 +240,9 @@ void pf_fit_file_job_release(struct pf_fit_job *job) {
   for (int i = 0; i < job->n_inputs; i++) {
     pf_beat_free(job->input[i].beat);
     job->input[i].beat = NULL;
+  }
+  for (int k = 0; k < job->n_velocity; k++) {
+    pf_velocity_free(job->velocity[k].beat);
+    job->velocity[k].beat = NULL;
   }
 }

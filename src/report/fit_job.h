@@ -32,6 +32,14 @@ struct pf_job_input {
   struct pf_input_report rep;  /* what the reader found */
 };
 
+/* One velocity recording of a job (`pulsefit fit SITE.u=FILE`). */
+struct pf_job_velocity {
+  const char *path;                /* the file (caller-owned) */
+  int site;                        /* its site index (a site with a pressure input) */
+  struct pf_velocity_beat *beat;   /* once loaded (job-owned) */
+};
+#define PF_JOB_MAX_VELOCITY (PF_FIT_MAX_DATA * PF_FIT_MAX_VELOCITY)
+
 /* One fit: what to read, how to fit and where to write. */
 struct pf_fit_job {
   const char *params_path;           /* the parameter file (hashed) */
@@ -44,6 +52,8 @@ struct pf_fit_job {
   const char *tool_version;          /* for the report */
   int n_inputs;                      /* 1 .. PF_FIT_MAX_DATA */
   struct pf_job_input input[PF_FIT_MAX_DATA]; /* the recordings */
+  int n_velocity;                    /* velocity recordings, 0 .. PF_JOB_MAX_VELOCITY */
+  struct pf_job_velocity velocity[PF_JOB_MAX_VELOCITY]; /* in argument order */
   struct pf_fit_run_info info;       /* hashes and inputs, filled by the run */
   char stem[512];                    /* STEM of the outputs, filled by the run */
   const volatile sig_atomic_t *stop; /* NULL, or set by a signal handler: publish nothing */
@@ -60,6 +70,9 @@ double pf_fit_job_target_rate(double resample_hz, double rate_hz);
 enum pf_status pf_fit_job_load(struct pf_job_input *in,
                                const struct pf_read_opts *ro,
                                double resample_hz, struct pf_error *err);
+
+/* Reads v->path into v->beat (pf_velocity_read). v->beat is NULL on failure. */
+enum pf_status pf_fit_job_load_velocity(struct pf_job_velocity *v, struct pf_error *err);
 
 /* STEM: each input's name without directory and extension, joined by
  * '+' for a joint fit. */

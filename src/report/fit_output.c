@@ -157,6 +157,14 @@ static enum pf_status add_sites(struct pf_json *root, const struct pf_fit_result
     if (st == PF_OK) st = pf_json_add_number(o, "dbp_error_mmHg", s->dbp_err_mmhg);
     if (st == PF_OK) st = pf_json_add_number(o, "pp_error_mmHg", s->pp_err_mmhg);
     if (st == PF_OK) st = add_uc_set(o, s);
+    if (st == PF_OK && s->n_velocity > 0) { /* the velocity channel (docs/fitting.md) */
+      st = pf_json_add_number(o, "velocity_recordings", s->n_velocity);
+      if (st == PF_OK) st = pf_json_add_number(o, "velocity_samples", (double)s->velocity_n);
+      if (st == PF_OK) st = pf_json_add_number(o, "velocity_rmse_m_s", s->velocity_rmse_m_s);
+      if (st == PF_OK)
+        st = pf_json_add_number(o, "velocity_max_abs_residual_m_s",
+                                s->velocity_max_abs_residual_m_s);
+    }
     if (st == PF_OK) st = pf_json_add(sites, res->fitted.site[s->site].name, o);
     else pf_json_free(o);
   }
@@ -309,7 +317,29 @@ static enum pf_status add_inputs(struct pf_json *root, const struct pf_fit_run_i
     if (st == PF_OK) st = pf_json_add(arr, NULL, o);
     else pf_json_free(o);
   }
-  if (st == PF_OK) return pf_json_add(root, "inputs", arr);
+  if (st == PF_OK) st = pf_json_add(root, "inputs", arr);
+  else pf_json_free(arr);
+  if (st != PF_OK || info->n_velocity == 0) return st;
+  /* The velocity recordings: file, hash, unit and how it was found. */
+  arr = pf_json_array();
+  if (arr == NULL) return PF_ERR_NOMEM;
+  for (int k = 0; k < info->n_velocity && st == PF_OK; k++) {
+    const struct pf_fit_velocity_input *v = &info->velocity[k];
+    struct pf_json *o = pf_json_object();
+    if (o == NULL) { st = PF_ERR_NOMEM; break; }
+    st = pf_json_add_string(o, "site", p->site[v->site].name);
+    if (st == PF_OK) st = pf_json_add_string(o, "path", v->path);
+    if (st == PF_OK) st = pf_json_add_string(o, "sha256", v->sha256);
+    if (st == PF_OK) st = pf_json_add_string(o, "unit", v->beat->unit);
+    if (st == PF_OK)
+      st = pf_json_add_string(o, "unit_from", v->beat->unit_from_magnitude ? "magnitude" : "header");
+    if (st == PF_OK) st = pf_json_add_number(o, "samples", (double)v->beat->n);
+    if (st == PF_OK) st = pf_json_add_number(o, "rate_hz", v->beat->rate_hz);
+    if (st == PF_OK) st = pf_json_add_number(o, "period_s", v->beat->period_s);
+    if (st == PF_OK) st = pf_json_add(arr, NULL, o);
+    else pf_json_free(o);
+  }
+  if (st == PF_OK) return pf_json_add(root, "velocity_inputs", arr);
   pf_json_free(arr);
   return st;
 }
@@ -383,10 +413,43 @@ enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
   return st;
 }
 
+/* The velocity rows of the residuals CSV: "SITE.u" (the site's first
+ * recording), "SITE.u2", ...; the pressure cells empty. */
+static enum pf_status velocity_residuals(FILE *f, const struct pf_fit_result *res,
+                                         const struct pf_fit_run_info *info) {
+  for (int k = 0; k < info->n_velocity; k++) {
+    const struct pf_fit_velocity_input *v = &info->velocity[k];
+    int nth = 1;
+    for (int j = 0; j < k; j++) nth += info->velocity[j].site == v->site;
+    char name[PF_NAME_MAX + 16];
+    snprintf(name, sizeof name, nth > 1 ? "%s.u%d" : "%s.u", res->fitted.site[v->site].name, nth);
+    struct pf_model m;
+    double *u = malloc(sizeof(double) * v->beat->n);
+    if (u == NULL) return PF_ERR_NOMEM;
+    struct pf_model_out out = {.u_m_s = u};
+    enum pf_status st = pf_model_init(&m, &res->fitted, v->site, NULL);
+    if (st == PF_OK) st = pf_model_eval(&m, v->beat->t_s, v->beat->n, &out);
+    for (size_t j = 0; j < v->beat->n && st == PF_OK; j++) {
+      pf_csv_put_number(f, v->beat->t_s[j], 1);
+      pf_csv_put_text(f, name, 0);
+      for (int e = 0; e < 3; e++) pf_csv_put_text(f, "", 0);
+      pf_csv_put_number(f, v->beat->u_m_s[j], 0);
+      pf_csv_put_number(f, u[j], 0);
+      pf_csv_put_number(f, u[j] - v->beat->u_m_s[j], 0);
+      pf_csv_end_row(f);
+    }
+    free(u);
+    if (st != PF_OK) return st;
+  }
+  return PF_OK;
+}
+
 enum pf_status pf_fit_write_residuals(FILE *f, const struct pf_fit_result *res,
                                       const struct pf_fit_run_info *info) {
-  const char *head[] = {"t_s", "site", "measured_mmHg", "fitted_mmHg", "residual_mmHg"};
-  for (int i = 0; i < 5; i++) pf_csv_put_text(f, head[i], i == 0);
+  const char *head[] = {"t_s", "site", "measured_mmHg", "fitted_mmHg", "residual_mmHg",
+                        "measured_m_s", "fitted_m_s", "residual_m_s"};
+  int nh = info->n_velocity > 0 ? 8 : 5;
+  for (int i = 0; i < nh; i++) pf_csv_put_text(f, head[i], i == 0);
   pf_csv_end_row(f);
   for (int i = 0; i < info->n_inputs; i++) {
     const struct pf_beat *b = info->input[i].beat;
@@ -402,11 +465,14 @@ enum pf_status pf_fit_write_residuals(FILE *f, const struct pf_fit_result *res,
       pf_csv_put_number(f, b->p_mmhg[j], 0);
       pf_csv_put_number(f, P[j], 0);
       pf_csv_put_number(f, P[j] - b->p_mmhg[j], 0);
+      for (int e = 0; e < nh - 5; e++) pf_csv_put_text(f, "", 0);
       pf_csv_end_row(f);
     }
     free(P);
     if (st != PF_OK) return st;
   }
+  enum pf_status vs = velocity_residuals(f, res, info);
+  if (vs != PF_OK) return vs;
   return ferror(f) ? PF_ERR_IO : PF_OK;
 }
 
@@ -593,6 +659,47 @@ enum pf_status pf_fit_write_profile_plot(const char *path, enum pf_plot_format f
   return profile_plot(NULL, path, fmt, res, info, err);
 }
 
+/* The velocity panel of a site with velocity recordings (docs/formats.md,
+ * "The plot"): each recording's samples, the fitted mean velocity <u>
+ * (Eq. 60) on the dense grid, and each recording's residuals, all in m/s.
+ * Appends it to pan (*np panels so far); *vres gets the residual arrays. */
+static enum pf_status velocity_panel(const struct pf_fit_result *res,
+                                     const struct pf_fit_run_info *info, int site,
+                                     struct site_curves *c, struct pf_plot_series *sv,
+                                     double **vres, struct pf_plot_panel *pan, int *np) {
+  size_t total = 0;
+  int nk = 0;
+  for (int k = 0; k < info->n_velocity; k++)
+    if (info->velocity[k].site == site) total += info->velocity[k].beat->n;
+  if (total == 0 || *np >= PF_PLOT_MAX_PANELS) return PF_OK;
+  double *r = *vres = malloc(sizeof(double) * total);
+  if (r == NULL) return PF_ERR_NOMEM;
+  struct pf_model m;
+  enum pf_status st = pf_model_init(&m, &res->fitted, site, NULL);
+  int ns = 0;
+  static const char *const meas[PF_FIT_MAX_VELOCITY] = {
+      "velocity measured", "velocity measured (2)", "velocity measured (3)",
+      "velocity measured (4)"};
+  static const char *const resid[PF_FIT_MAX_VELOCITY] = {
+      "velocity residual", "velocity residual (2)", "velocity residual (3)",
+      "velocity residual (4)"};
+  sv[ns++] = (struct pf_plot_series){"fitted mean velocity", c->td, c->u, c->nd, PF_PLOT_LINE, 1};
+  for (int k = 0; k < info->n_velocity && st == PF_OK && nk < PF_FIT_MAX_VELOCITY; k++) {
+    const struct pf_velocity_beat *v = info->velocity[k].beat;
+    if (info->velocity[k].site != site) continue;
+    struct pf_model_out out = {.u_m_s = r};
+    st = pf_model_eval(&m, v->t_s, v->n, &out);
+    for (size_t j = 0; j < v->n && st == PF_OK; j++) r[j] -= v->u_m_s[j];
+    sv[ns++] = (struct pf_plot_series){meas[nk], v->t_s, v->u_m_s, v->n, PF_PLOT_POINTS, -1};
+    sv[ns++] = (struct pf_plot_series){resid[nk], v->t_s, r, v->n, PF_PLOT_POINTS, 3 + nk};
+    r += v->n;
+    nk++;
+  }
+  if (st != PF_OK) return st;
+  pan[(*np)++] = (struct pf_plot_panel){NULL, "velocity (m/s)", sv, ns, 1.6, 0};
+  return PF_OK;
+}
+
 /* The picture of the fit into out (staged: pf_plot_write_staged), or
  * written in place when out is NULL. */
 static enum pf_status fit_plot(struct pf_out *out, const char *path, enum pf_plot_format fmt,
@@ -600,21 +707,28 @@ static enum pf_status fit_plot(struct pf_out *out, const char *path, enum pf_plo
                                const struct pf_fit_run_info *info, struct pf_error *err) {
   struct site_curves c[2] = {0};
   struct pf_model m[2];
-  struct pf_plot_series s[2][PF_PLOT_MAX_SERIES];
-  struct pf_plot_panel pan[8];
-  int n = info->n_inputs < 2 ? info->n_inputs : 2;
+  struct pf_plot_series s[2][PF_PLOT_MAX_SERIES], sv[2][2 * PF_FIT_MAX_VELOCITY + 1];
+  struct pf_plot_panel pan[PF_PLOT_MAX_PANELS];
+  double *vres[2] = {NULL, NULL};
+  int n = info->n_inputs < 2 ? info->n_inputs : 2, np = 0;
   enum pf_status st = PF_OK;
   for (int i = 0; i < n && st == PF_OK; i++) {
     st = site_curves(res, &info->input[i], &c[i], &m[i]);
-    if (st == PF_OK) site_panels(res, &info->input[i], &c[i], &m[i], s[i], pan + 4 * i);
+    if (st == PF_OK) site_panels(res, &info->input[i], &c[i], &m[i], s[i], pan + np);
+    if (st == PF_OK) np += 4;
+    if (st == PF_OK) st = velocity_panel(res, info, info->input[i].site, &c[i], sv[i], &vres[i],
+                                         pan, &np);
   }
   char title[400];
   fit_title(title, sizeof title, res, info);
   if (st == PF_OK)
-    st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, 4 * n, err)
-                     : pf_plot_write(path, fmt, title, pan, 4 * n, err);
+    st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, np, err)
+                     : pf_plot_write(path, fmt, title, pan, np, err);
   else pf_error_set(err, st, path, 0, "cannot evaluate the fitted model for the plot");
-  for (int i = 0; i < 2; i++) free(c[i].block);
+  for (int i = 0; i < 2; i++) {
+    free(c[i].block);
+    free(vres[i]);
+  }
   return st;
 }
 

@@ -25,6 +25,14 @@ struct pf_fit_input {
   const struct pf_input_report *rep; /* what the input layer found (may be NULL) */
 };
 
+/* One velocity recording of a fit, as the report describes it. */
+struct pf_fit_velocity_input {
+  const char *path;                  /* the file */
+  char sha256[PF_SHA256_HEX];        /* its hash */
+  int site;                          /* site index in the params */
+  const struct pf_velocity_beat *beat; /* what was fitted (times from 0, m/s) */
+};
+
 /* What the report says about the run besides the result. */
 struct pf_fit_run_info {
   const char *tool_version;          /* e.g. "0.1.0" */
@@ -33,6 +41,8 @@ struct pf_fit_run_info {
   const struct pf_fit_options *opt;  /* options used */
   int n_inputs;                      /* inputs */
   struct pf_fit_input input[PF_FIT_MAX_DATA]; /* one per site */
+  int n_velocity;                    /* velocity recordings */
+  struct pf_fit_velocity_input velocity[PF_FIT_MAX_DATA * PF_FIT_MAX_VELOCITY];
 };
 
 #define PF_FIT_CORR_LISTED 0.9 /* |r| above which a pair is listed (report, terminal) */
@@ -48,7 +58,9 @@ const char *pf_fit_term_model_status(const struct pf_fit_term_model *t);
 enum pf_status pf_fit_write_report(FILE *f, const struct pf_fit_result *res,
                                    const struct pf_fit_run_info *info);
 
-/* t_s,site,measured_mmHg,fitted_mmHg,residual_mmHg for every sample. */
+/* t_s,site,measured_mmHg,fitted_mmHg,residual_mmHg for every sample; with
+ * velocity recordings also measured_m_s,fitted_m_s,residual_m_s, filled on
+ * their rows (site "SITE.u", "SITE.u2", ...; docs/formats.md). */
 enum pf_status pf_fit_write_residuals(FILE *f, const struct pf_fit_result *res,
                                       const struct pf_fit_run_info *info);
 

@@ -10,7 +10,7 @@
 
 #include "pulsefit/status.h"
 
-#define PF_PLOT_MAX_PANELS 8   /* panels in one figure */
+#define PF_PLOT_MAX_PANELS 10  /* panels in one figure (a fit: 4 per site, +1 with velocity) */
 #define PF_PLOT_MAX_SERIES 24  /* series in one panel */
 #define PF_PLOT_N_COLORS 10    /* distinct series colours before they repeat */
 
