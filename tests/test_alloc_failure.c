@@ -261,7 +261,7 @@ static void test_every_failed_allocation_of_the_fit_writers_leaves_no_partial_fi
   struct pf_error err;
   assert_non_null(r);
   assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
-  struct pf_fit_run_info info = {"test", RECOVERY, "", &o, 1, {{0}}};
+  struct pf_fit_run_info info = {"test", RECOVERY, "", &o, 1, {{0}}, 0, {{0}}};
   info.input[0] = (struct pf_fit_input){"synthetic.csv", "", 0, b, NULL};
   const char *dir = pf_test_temp_dir();
   assert_non_null(dir);
