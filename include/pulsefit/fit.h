@@ -116,13 +116,15 @@ enum pf_fit_flag {
   PF_FIT_FLAG_DEGENERATE = 1u << 1,  /* flat parameters: |r| >= 0.99 or a vanishing singular value */
   PF_FIT_FLAG_AT_BOUND = 1u << 2,    /* a free parameter at a bound (the kappa cap on u_c is one) */
   PF_FIT_FLAG_DENSE = 1u << 3,       /* between samples the model strays > 1 mmHg beyond the largest residual */
-  PF_FIT_FLAG_PERIODS = 1u << 4      /* a joint fit's beat lengths differ by more than 10% */
+  PF_FIT_FLAG_PERIODS = 1u << 4,     /* a joint fit's beat lengths differ by more than 10% */
+  PF_FIT_FLAG_PAST_BOUND = 1u << 5   /* at a bound, the sum of squares falls past it: the fit
+                                      * wanted to go there (pf_fit_param.wanted_past_bound) */
 };
-#define PF_FIT_N_FLAGS 5
+#define PF_FIT_N_FLAGS 6
 #define PF_FIT_CONFIRM 2        /* starts that must agree on the best optimum */
 
-/* "unconfirmed", "degenerate", "at_bound", "dense_grid", "periods_differ"
- * for one bit; "" for another value. */
+/* "unconfirmed", "degenerate", "at_bound", "dense_grid", "periods_differ",
+ * "past_bound" for one bit; "" for another value. */
 PF_API const char *pf_fit_flag_name(unsigned bit);
 
 /* The status of a result: "ok" (converged, no flag), "flagged" (converged,
@@ -146,9 +148,17 @@ struct pf_fit_param {
   double profile_lo, profile_hi; /* profile-likelihood 95% interval of a linear
                                   * parameter (u_c, P_ref); NaN when not computed */
   double lo, hi;                /* bounds */
-  int at_bound;                 /* 1 when within 1e-6 of a bound (relative) */
-  int outside_bounds;           /* 1 when the mapped value left its bounds (flagged at_bound) */
+  int at_bound;                 /* 1 when within 1e-6 of a bound (of the range, in the
+                                 * coordinate's scale: log for gamma, kappa, t_b, ...) */
+  int outside_bounds;           /* 1 when the value left its bounds: never in a reported
+                                 * fit (pf_fit_run fails such a fit; docs/fitting.md) */
   int at_cap;                   /* u_c: at the kappa-reality cap (Eq. 24), a bound too */
+  int at_edge;                  /* at_bound at the edge of the search box of the shape
+                                 * coordinate standing for it (T, w, t_b, the peak flow;
+                                 * docs/fitting.md), inside the declared bounds */
+  int bound_side;               /* at_bound: -1 the lower side, +1 the upper, 0 not */
+  int wanted_past_bound;        /* at a bound: -1 / +1 when the sum of squares falls past
+                                 * the lower / upper one (the fit wanted to go there), 0 not */
   const struct pf_key_info *info; /* key description (units) */
   double init;                  /* initial value: the parameter file's (the first start) */
 };
@@ -236,6 +246,9 @@ struct pf_fit_result {
   int n_term_models;            /* --terms auto: candidates fitted (0: not asked) */
   struct pf_fit_term_model term_model[PF_FIT_MAX_TERM_MODELS]; /* in fitting order */
   int term_model_kept;          /* the index of the kept one (the lowest BIC) */
+  double free_rmse_mmhg;        /* RMSE of the search's optimum where it mapped a c, gamma or
+                                 * kappa past its bounds, before the fit was held inside them
+                                 * (what the bounds cost); NaN when it stayed inside */
 };
 
 PF_API struct pf_fit_result *pf_fit_result_alloc(void);

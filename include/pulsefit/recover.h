@@ -100,6 +100,8 @@ struct pf_recover_case {
   int confirmed_by;             /* its optimum_confirmed_by */
   unsigned flags;               /* its flags */
   int tries;                    /* its runs (tries, or confirmation runs) */
+  double free_rmse_mmhg;        /* its free_rmse_mmhg: the search's optimum, where it mapped
+                                 * c, gamma or kappa past its bounds (NaN: it did not) */
   int n_param;                  /* free parameters reported */
   struct pf_fit_param param[PF_FIT_MAX_FREE]; /* as reported by the fit */
   double truth[PF_FIT_MAX_FREE];              /* the true value of each */

@@ -203,12 +203,22 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK) st = pf_batch_row_put(row, "status", o->status);
   if (st == PF_OK) st = pf_batch_row_put(row, "message", o->message);
   if (st == PF_OK) { /* why a converged fit is not plain ok, ';'-separated (docs/cli.md) */
-    char flags[160] = "";
-    for (int b = 0; o->res && b < PF_FIT_N_FLAGS; b++)
-      if (o->res->flags & (1u << b)) {
-        size_t len = strlen(flags);
-        snprintf(flags + len, sizeof flags - len, "%s%s", len ? ";" : "", pf_fit_flag_name(1u << b));
+    char flags[1024] = "";
+    for (int b = 0; o->res && b < PF_FIT_N_FLAGS; b++) {
+      if (!(o->res->flags & (1u << b))) continue;
+      if ((1u << b) == PF_FIT_FLAG_PAST_BOUND) { /* past_bound:NAME:lower|upper per parameter */
+        for (int i = 0; i < o->res->n_free; i++) {
+          const struct pf_fit_param *e = &o->res->param[i];
+          size_t len = strlen(flags);
+          if (e->wanted_past_bound)
+            snprintf(flags + len, sizeof flags - len, "%s%s:%s:%s", len ? ";" : "",
+                     pf_fit_flag_name(1u << b), e->qname, e->wanted_past_bound < 0 ? "lower" : "upper");
+        }
+        continue;
       }
+      size_t len = strlen(flags);
+      snprintf(flags + len, sizeof flags - len, "%s%s", len ? ";" : "", pf_fit_flag_name(1u << b));
+    }
     st = pf_batch_row_put(row, "flags", flags);
   }
   if (st == PF_OK) st = pf_batch_row_set_match(row, o->match, &changed);

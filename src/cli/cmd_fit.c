@@ -213,6 +213,19 @@ static void print_correlations(FILE *f, const struct pf_fit_result *res) {
     }
 }
 
+/* The note after a parameter's row: at a bound, the kappa cap, and the
+ * side the fit wanted to go past (docs/cli.md, "Fit status"). */
+static const char *bound_note(const struct pf_fit_param *p) {
+  if (p->at_cap) return p->wanted_past_bound ? "  (at bound: the kappa cap; wanted above)" : "  (at bound: the kappa cap)";
+  if (!p->at_bound) return "";
+  if (p->at_edge)
+    return p->wanted_past_bound < 0 ? "  (at bound: its search box; wanted below)"
+           : p->wanted_past_bound > 0 ? "  (at bound: its search box; wanted above)"
+                                      : "  (at bound: its search box)";
+  return p->wanted_past_bound < 0 ? "  (at bound: wanted below)"
+         : p->wanted_past_bound > 0 ? "  (at bound: wanted above)" : "  (at bound)";
+}
+
 /* The terminal summary: status, quality, parameters with CIs. */
 static void print_summary(FILE *f, const struct pf_fit_result *res, const char *outdir,
                           const char *stem, enum pf_plot_format plot_fmt) {
@@ -244,12 +257,20 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
   for (int i = 0; i < res->n_free; i++) {
     const struct pf_fit_param *p = &res->param[i];
     fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %12.5g %s%s\n", p->qname, p->value,
-            p->stderr_, p->ci95_lo, p->ci95_hi, p->init, p->info->si_unit, p->outside_bounds ? "  (outside its bounds: flagged at_bound)" : p->at_cap ? "  (at bound: the kappa cap)" : p->at_bound ? "  (at bound)" : "");
+            p->stderr_, p->ci95_lo, p->ci95_hi, p->init, p->info->si_unit, bound_note(p));
   }
   print_correlations(f, res);
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
-  for (int b = 0; b < PF_FIT_N_FLAGS; b++)
-    if (res->flags & (1u << b)) fprintf(f, "flag: %s\n", pf_fit_flag_name(1u << b));
+  for (int b = 0; b < PF_FIT_N_FLAGS; b++) {
+    if (!(res->flags & (1u << b))) continue;
+    fprintf(f, "flag: %s", pf_fit_flag_name(1u << b));
+    /* past_bound names each parameter and the side it wanted to go */
+    for (int i = 0, n = 0; (1u << b) == PF_FIT_FLAG_PAST_BOUND && i < res->n_free; i++)
+      if (res->param[i].wanted_past_bound)
+        fprintf(f, "%s%s %s", n++ ? ", " : ": ", res->param[i].qname,
+                res->param[i].wanted_past_bound < 0 ? "below" : "above");
+    fprintf(f, "\n");
+  }
   if (res->flag_detail[0]) fprintf(f, "warning: %s\n", res->flag_detail);
   if (res->tries > 1) {
     fprintf(f, "tries %d, RMSE of each:", res->tries);

@@ -252,6 +252,15 @@ static void pcol_relerr(const struct pf_recover_case *c, int n, int k, char *buf
   free(e);
 }
 
+/* " held (free RMSE X mmHg)" when the fit's search mapped a c, gamma or
+ * kappa past its bounds and the fit was held inside them, else "". */
+static const char *held_note(const struct pf_recover_case *c) {
+  static _Thread_local char buf[64];
+  if (!isfinite(c->free_rmse_mmhg)) return "";
+  snprintf(buf, sizeof buf, " held (free RMSE %.4g mmHg)", c->free_rmse_mmhg);
+  return buf;
+}
+
 /* The parameter table, one row per free parameter. */
 static const struct param_col PARAM_COLS[] = {
     {"wald95", 13, pcol_wald},
@@ -315,9 +324,9 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
     }
     if (show_cases)
       printf("case %3d: %-9s ssr %.4g ref %.4g ratio %.4f starts_at_best %d confirmed_by %d "
-             "runs %d %.3f s", i, c[i].optimum ? "optimum" : "missed", c[i].ssr_fit,
+             "runs %d %.3f s%s", i, c[i].optimum ? "optimum" : "missed", c[i].ssr_fit,
              c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best, c[i].confirmed_by,
-             c[i].tries, c[i].time_s);
+             c[i].tries, c[i].time_s, held_note(&c[i]));
     if (show_cases && c[i].terms_auto)
       printf(" terms %d kept %d", c[i].terms_truth, c[i].terms_found);
     if (show_cases) printf("\n"), fflush(stdout);

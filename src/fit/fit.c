@@ -47,6 +47,7 @@ const char *pf_fit_flag_name(unsigned bit) {
     case PF_FIT_FLAG_AT_BOUND: return "at_bound";
     case PF_FIT_FLAG_DENSE: return "dense_grid";
     case PF_FIT_FLAG_PERIODS: return "periods_differ";
+    case PF_FIT_FLAG_PAST_BOUND: return "past_bound";
     default: return "";
   }
 }
@@ -207,6 +208,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
   double t0 = pf_now_s();
   memset(res, 0, sizeof *res);
   res->fitted = *start;
+  res->free_rmse_mmhg = NAN;
   if (!pf_optim_known(opt->algorithm))
     return pf_error_set(err, PF_ERR_INVALID, NULL, 0, "unknown algorithm '%s' (known: %s)",
                         opt->algorithm, pf_optim_list());
@@ -238,6 +240,7 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
     if (final && k > 1) {
       memset(res, 0, sizeof *res);
       res->fitted = *start;
+      res->free_rmse_mmhg = NAN;
     }
     s = run_stage_retrying(sub, is_new, k, final, data, n_data, opt, res, &evals, &f_prev, err);
     if (s == PF_OK && !final && res->status == PF_FIT_FAILED) break;
@@ -364,20 +367,22 @@ const char *pf_fit_result_status(const struct pf_fit_result *r) {
   return "failed";
 }
 
-/* Values the fit mapped past their bounds (c, gamma and kappa come from
- * the shape coordinates, whose box is set at the start's P_ref and u_c):
- * flagged at_bound with the value. They are reported where the fit went:
- * clamping them to the bound was measured to wreck the fit (a 2-term
- * benchmark case went from RMSE 0.49 to 3.1 mmHg with R1.kappa moved from
- * 3.5e-4 to its bound 5e-4), and making such points infeasible in the
- * search to miss the optimum inside the bounds more often. */
-static void flag_outside(struct pf_fit_result *res) {
+/* A value outside its bounds is never reported (issue 12): the search
+ * holds c, gamma and kappa inside theirs (search.c keep_inside;
+ * fit_problem.c: the linear solve follows the bounds of gamma and kappa,
+ * a term's amplitude is held where c reaches its own), so one here is a
+ * defect; the fit fails and says which. */
+static int refuse_outside(struct pf_fit_result *res) {
   for (int k = 0; k < res->n_free; k++) {
     const struct pf_fit_param *e = &res->param[k];
-    if (e->outside_bounds)
-      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g: the fit went past its bound [%.4g, %.4g]",
-               e->qname, e->value, e->lo, e->hi);
+    if (!e->outside_bounds) continue;
+    res->status = PF_FIT_FAILED;
+    snprintf(res->message, sizeof res->message,
+             "internal error: %s = %.6g left its bounds [%.6g, %.6g]; not reported", e->qname,
+             e->value, e->lo, e->hi);
+    return 1;
   }
+  return 0;
 }
 
 /* The flags of a converged fit (docs/cli.md, "Fit status"): the optimum
@@ -395,7 +400,16 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
   if (res->status == PF_FIT_FAILED) return PF_OK;
   (void)n_data;
   (void)dense;
-  flag_outside(res);
+  if (refuse_outside(res)) return PF_OK;
+  if (isfinite(res->free_rmse_mmhg)) { /* the search's optimum lay past a bound */
+    double rows = 0, ss = result_ssr(res);
+    for (int d = 0; d < res->n_sites; d++) rows += (double)res->site[d].n;
+    size_t len = strlen(res->message);
+    snprintf(res->message + len, sizeof res->message - len,
+             "%sthe search's optimum (RMSE %.4g mmHg) mapped a c, gamma or kappa past its bounds; "
+             "the fit was held inside them (RMSE %.4g mmHg)", len ? "; " : "",
+             res->free_rmse_mmhg, sqrt(ss / fmax(rows, 1)));
+  }
   if (res->optimum_confirmed_by < PF_FIT_CONFIRM)
     add_flag(res, PF_FIT_FLAG_UNCONFIRMED, "the best optimum was reached by %d start%s (%d "
              "needed)", res->optimum_confirmed_by, res->optimum_confirmed_by == 1 ? "" : "s",
@@ -411,13 +425,24 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
     }
   for (int k = 0; k < p; k++) {
     const struct pf_fit_param *e = &res->param[k];
-    if (!e->at_bound || e->outside_bounds) continue;
+    if (!e->at_bound) continue;
     if (e->at_cap)
       add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at the kappa-reality cap (Eq. 24)",
                e->qname, e->value);
+    else if (e->at_edge)
+      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at the %s edge of its search box (its "
+               "shape coordinate's, set at the start; inside its bounds [%.4g, %.4g])", e->qname,
+               e->value, e->bound_side < 0 ? "lower" : "upper", e->lo, e->hi);
     else
       add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at its bound [%.4g, %.4g]", e->qname,
                e->value, e->lo, e->hi);
+    /* The sum of squares falls past the bound: the fit wanted to go there. */
+    if (e->wanted_past_bound)
+      add_flag(res, PF_FIT_FLAG_PAST_BOUND, "%s: the fit wanted %s its %s %.4g", e->qname,
+               e->wanted_past_bound < 0 ? "below" : "above",
+               e->at_cap ? "kappa-reality cap" : e->at_edge ? "search box's edge"
+               : e->wanted_past_bound < 0 ? "lower bound" : "upper bound",
+               e->at_cap || e->at_edge ? e->value : e->wanted_past_bound < 0 ? e->lo : e->hi);
   }
   for (int d = 0; d < res->n_sites; d++) {
     const struct pf_fit_site *s = &res->site[d];

@@ -92,7 +92,8 @@ static enum pf_status add_structured(struct fit_problem *fp, int i,
   const struct pf_param *c = &t->p[PF_TERM_C], *kap = &t->p[PF_TERM_KAPPA];
   /* The amplitude is searched as the term's peak flow (m/s), which keeps
    * it apart from the shape; |peak| <= A_PEAK_MAX. The bounds of c are
-   * checked on the result (outside_bounds). */
+   * kept by the objective (c_inside), those of gamma and kappa by the
+   * linear solve (solve_linear). */
   (void)c;
   double a_lo = -A_PEAK_MAX, a_hi = A_PEAK_MAX;
   double w_lo = fmax(omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0), W_MIN);
@@ -472,6 +473,60 @@ double pf_fp_u_c_cap(const struct fit_problem *fp, int d) {
   return cap;
 }
 
+/* The range of |u_c| of data set d that keeps every structured term's
+ * kappa inside its bounds [kappa_lo, kappa_hi] at the current shapes
+ * (issue 12: a value outside its bounds is never reported). Inverting
+ * Eq. (24), kappa = R0/(2 u_b t_b) sqrt(eps_b^2 + 1 - u_c^2/u_b^2):
+ *   kappa >= kappa_lo  <=>  u_c^2 <= u_b^2 (eps_b^2 + 1) - (2 u_b^2 t_b kappa_lo/R0)^2,
+ *   kappa <= kappa_hi  <=>  u_c^2 >= u_b^2 (eps_b^2 + 1) - (2 u_b^2 t_b kappa_hi/R0)^2,
+ * and the kappa-reality cap (pf_fp_u_c_cap). Returns 0 when no u_c
+ * gives every term a kappa inside its bounds. */
+int pf_fp_u_c_range(const struct fit_problem *fp, int d, double *floor_m_s, double *cap_m_s) {
+  double lo = 0, hi = pf_fp_u_c_cap(fp, d);
+  for (int i = 0; i < fp->n_terms; i++) {
+    const struct fp_term *t = &fp->term[i];
+    if (t->data != d || !t->structured) continue;
+    const struct pf_term *pt = &fp->p.term[fp->term_index[i]];
+    double z = pt->p[PF_TERM_Z].value, R0 = pt->p[PF_TERM_R0].value;
+    const struct pf_param *kap = &pt->p[PF_TERM_KAPPA];
+    double ub = z / t->T, eps = 2.0 * t->w * t->t_b, Q = ub * ub * (1.0 + eps * eps);
+    double m_lo = 2.0 * ub * ub * t->t_b * kap->lo / R0, m_hi = 2.0 * ub * ub * t->t_b * kap->hi / R0;
+    double top = Q - m_lo * m_lo, bottom = Q - m_hi * m_hi;
+    if (!(top > 0)) return 0;
+    hi = fmin(hi, sqrt(top));
+    if (bottom > 0) lo = fmax(lo, sqrt(bottom));
+  }
+  *floor_m_s = lo;
+  *cap_m_s = hi;
+  return lo <= hi;
+}
+
+/* The range of P_ref that keeps every structured term's gamma inside its
+ * bounds at the current front arrivals T: Eq. (58) with u_b = z/T gives
+ * gamma = h P_ref sigma0 T^2 / (12 R0 rho z^2), linear in P_ref. A joint
+ * fit shares P_ref, so every fitted term counts. */
+static void p_ref_range(const struct fit_problem *fp, double *lo, double *hi) {
+  *lo = -INFINITY;
+  *hi = INFINITY;
+  for (int i = 0; i < fp->n_terms; i++) {
+    const struct fp_term *t = &fp->term[i];
+    if (!t->structured) continue;
+    const struct pf_term *pt = &fp->p.term[fp->term_index[i]];
+    double rho = fp->data[t->data].rho, z = pt->p[PF_TERM_Z].value;
+    double kg = pt->p[PF_TERM_H].value * pt->p[PF_TERM_SIGMA0].value * t->T * t->T /
+                (12.0 * pt->p[PF_TERM_R0].value * rho * z * z);
+    const struct pf_param *g = &pt->p[PF_TERM_GAMMA];
+    *lo = fmax(*lo, g->lo / kg);
+    *hi = fmin(*hi, g->hi / kg);
+  }
+}
+
+/* 1 when x lies in [lo, hi] up to rounding. */
+static int inside(double x, double lo, double hi) {
+  double tol = 1e-12 * fmax(fabs(lo), fabs(hi));
+  return x >= lo - tol && x <= hi + tol;
+}
+
 /* The normal equations of the linear parameters over all of them, free
  * or not: G = D^T D (n_lin x n_lin, row-major) and c = D^T y0, with D's
  * columns those of fill_column and y0 = P_data + rho u^2/2 (Eq. 21 less
@@ -526,7 +581,44 @@ static void normal_equations(struct fit_problem *fp, double *G, double *c) {
   }
 }
 
-/* Variable projection: solves the free linear parameters. */
+/* Held inside the bounds (fp->bounded), P_ref and u_c are solved inside
+ * the ranges that keep the structured terms' gamma and kappa inside their
+ * bounds (p_ref_range, pf_fp_u_c_range): the paper's parameters follow
+ * their own bounds, so the point never maps a value past one (issue 12).
+ * Narrows [*lo, *hi] of linear parameter l; PF_ERR_DOMAIN where no P_ref
+ * or u_c does (or a fixed one lies outside). */
+static enum pf_status bounded_range(const struct fit_problem *fp, const struct fp_linear *l,
+                                    double *lo, double *hi) {
+  if (l->kind == FL_PREF) {
+    double pr_lo, pr_hi;
+    p_ref_range(fp, &pr_lo, &pr_hi);
+    if (!l->free) return inside(l->value, pr_lo, pr_hi) ? PF_OK : PF_ERR_DOMAIN;
+    *lo = fmax(*lo, pr_lo);
+    *hi = fmin(*hi, pr_hi);
+    return *lo <= *hi ? PF_OK : PF_ERR_DOMAIN;
+  }
+  if (l->kind != FL_UC) return PF_OK;
+  double fl, cap;
+  if (!pf_fp_u_c_range(fp, l->data, &fl, &cap)) return PF_ERR_DOMAIN;
+  if (!l->free) return inside(fabs(l->value), fl, cap) ? PF_OK : PF_ERR_DOMAIN;
+  /* |u_c| in [fl, cap]: the positive piece, or the negative one when the
+   * bounds allow only it or the last solve was there. */
+  double a = *lo, b = *hi;
+  int pos_ok = fmax(a, fl) <= fmin(b, cap), neg_ok = fmax(a, -cap) <= fmin(b, -fl);
+  if (pos_ok && (!neg_ok || l->value >= 0)) {
+    *lo = fmax(a, fl);
+    *hi = fmin(b, cap);
+  } else if (neg_ok) {
+    *lo = fmax(a, -cap);
+    *hi = fmin(b, -fl);
+  } else {
+    return PF_ERR_DOMAIN;
+  }
+  return PF_OK;
+}
+
+/* Variable projection: solves the free linear parameters (inside the
+ * bounds of gamma and kappa when fp->bounded: bounded_range). */
 static enum pf_status solve_linear(struct fit_problem *fp) {
   double lo[16], hi[16], z[16], G[16 * 16], c[16];
   int fr[16];
@@ -546,6 +638,7 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
     lo[k] = l->lo;
     hi[k] = l->kind == FL_UC ? fmin(l->hi, cap) : l->hi;
     z[k] = l->value;
+    if (fp->bounded && bounded_range(fp, l, &lo[k], &hi[k]) != PF_OK) return PF_ERR_DOMAIN;
   }
   normal_equations(fp, G, c);
   if (pf_lsq_bounded_normal(G, c, fp->n_lin, fr, lo, hi, z) != PF_OK) return PF_ERR_DOMAIN;
@@ -564,6 +657,89 @@ static enum pf_status solve_linear(struct fit_problem *fp) {
 }
 
 static enum pf_status residuals(struct fit_problem *fp, const double *y, double *r);
+/* Within rounding of [lo, hi] (relative to the bound itself): 1e-9. */
+#define SNAP_REL 1e-9
+static int within(double v, const struct pf_param *q) {
+  return v >= q->lo - SNAP_REL * fabs(q->lo) && v <= q->hi + SNAP_REL * fabs(q->hi);
+}
+
+/* A mapped value within rounding of its bounds is put on them: the
+ * linear solve puts P_ref or u_c exactly where gamma or kappa reaches its
+ * bound, and the mapping back may miss it by an ulp. */
+static double snap(double v, const struct pf_param *q) {
+  return !q->is_free ? v : v < q->lo && within(v, q) ? q->lo : v > q->hi && within(v, q) ? q->hi : v;
+}
+
+static enum pf_status map_term(const struct fit_problem *fp, int i, struct pf_params *out);
+
+/* The c of structured term i at the current point (after the linear
+ * solve): c = A / (u_A e^(k eta_b/eps_b)) (Eq. 38), which depends on u_c
+ * and P_ref through kappa and gamma. The term, its site's P_ref and u_c
+ * are mapped in place in fp->p and restored. NaN where no real c exists. */
+static double term_c(struct fit_problem *fp, int i) {
+  struct pf_term *pt = &fp->p.term[fp->term_index[i]];
+  struct pf_site *s = &fp->p.site[pt->site];
+  double keep_t[PF_TERM_NKEYS], keep_pr = s->p[PF_SITE_P_REF].value, keep_uc = s->p[PF_SITE_U_C].value;
+  for (int k = 0; k < PF_TERM_NKEYS; k++) keep_t[k] = pt->p[k].value;
+  for (int k = 0; k < fp->n_lin; k++) {
+    const struct fp_linear *l = &fp->lin[k];
+    if (l->kind == FL_PREF) s->p[PF_SITE_P_REF].value = l->value;
+    if (l->kind == FL_UC && l->data == fp->term[i].data) s->p[PF_SITE_U_C].value = l->value;
+  }
+  double c = map_term(fp, i, &fp->p) == PF_OK ? pt->p[PF_TERM_C].value : NAN;
+  for (int k = 0; k < PF_TERM_NKEYS; k++) pt->p[k].value = keep_t[k];
+  s->p[PF_SITE_P_REF].value = keep_pr;
+  s->p[PF_SITE_U_C].value = keep_uc;
+  return c;
+}
+
+static int c_inside(struct fit_problem *fp, int i) {
+  double c = term_c(fp, i);
+  return isfinite(c) && within(c, &fp->p.term[fp->term_index[i]].p[PF_TERM_C]);
+}
+
+/* The flow pulse of every data set from the terms' amplitudes A and shapes g. */
+static void sum_flow(struct fit_problem *fp) {
+  for (int d = 0; d < fp->n_data; d++) {
+    struct fp_data *fd = &fp->data[d];
+    for (size_t j = 0; j < fd->n; j++) {
+      double u = 0;
+      for (int i = 0; i < fp->n_terms; i++)
+        if (fp->term[i].data == d) u += fp->term[i].A * fp->term[i].g[j];
+      fd->u[j] = u;
+    }
+  }
+}
+
+/* Held inside the bounds (fp->bounded), a term whose c would leave its
+ * bounds has its amplitude A scaled back to the bound: c is proportional
+ * to A at a given u_c and P_ref, but those are solved from the flow, so
+ * the flow and the linear solve are redone, up to C_ROUNDS times, until
+ * every c is inside (within SNAP_REL). The peak-flow coordinate past that
+ * point is flat, as a coordinate past its box is. Returns PF_ERR_DOMAIN
+ * when it does not settle. */
+#define C_ROUNDS 6
+static enum pf_status hold_c(struct fit_problem *fp) {
+  for (int round = 0; round < C_ROUNDS; round++) {
+    int moved = 0;
+    for (int i = 0; i < fp->n_terms; i++) {
+      if (!fp->term[i].structured) continue;
+      const struct pf_param *cp = &fp->p.term[fp->term_index[i]].p[PF_TERM_C];
+      double c = term_c(fp, i);
+      if (!isfinite(c)) return PF_ERR_DOMAIN;
+      if (within(c, cp)) continue;
+      double target = c < cp->lo ? cp->lo : cp->hi;
+      fp->term[i].A *= target / c;
+      moved = 1;
+    }
+    if (!moved) return PF_OK;
+    sum_flow(fp);
+    if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
+  }
+  for (int i = 0; i < fp->n_terms; i++)
+    if (fp->term[i].structured && !c_inside(fp, i)) return PF_ERR_DOMAIN;
+  return PF_OK;
+}
 
 enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *r) {
   enum pf_status st = residuals(fp, y, r);
@@ -584,17 +760,10 @@ static enum pf_status residuals(struct fit_problem *fp, const double *y, double 
       fp->term[i].A = gm > 0 ? fp->term[i].a_peak / gm : 0.0;
     }
   }
-  for (int d = 0; d < fp->n_data; d++) {
-    struct fp_data *fd = &fp->data[d];
-    for (size_t j = 0; j < fd->n; j++) {
-      double u = 0;
-      for (int i = 0; i < fp->n_terms; i++)
-        if (fp->term[i].data == d) u += fp->term[i].A * fp->term[i].g[j];
-      fd->u[j] = u;
-    }
-  }
+  sum_flow(fp);
   update_basis(fp);
   if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
+  if (fp->bounded && hold_c(fp) != PF_OK) return PF_ERR_DOMAIN;
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];
     /* Eq. (21) with Eq. (59): the columns of fill_column, summed in place. */
@@ -770,6 +939,9 @@ static int analytic_coord(const struct fit_problem *fp, int i) {
   /* Velocity rows (fit_velocity.c) sit at their own times: no formula
    * here, every column by differences. */
   if (!fp->lin_eligible || fp->vel != NULL) return 0;
+  /* Held inside the bounds, the linear parameters' boxes move with the
+   * shape and c may hold a term's amplitude: every column by differences. */
+  if (fp->bounded) return 0;
   if (c->kind == FP_AMP || c->kind == FP_TB || c->kind == FP_FRONT || c->kind == FP_OMEGA)
     return 1;
   return c->kind == FP_PAPER &&
@@ -857,12 +1029,13 @@ static enum pf_status map_term(const struct fit_problem *fp, int i,
   pt->p[PF_TERM_Q].value = t->q;
   pt->p[PF_TERM_T_B].value = t->t_b;
   pt->p[PF_TERM_GAMMA].value =
-      h * P_ref * pt->p[PF_TERM_SIGMA0].value / (12.0 * R0 * rho * u_b * u_b);
-  pt->p[PF_TERM_KAPPA].value = R0 / (2.0 * u_b * t->t_b) * sqrt(kk);
+      snap(h * P_ref * pt->p[PF_TERM_SIGMA0].value / (12.0 * R0 * rho * u_b * u_b),
+           &pt->p[PF_TERM_GAMMA]);
+  pt->p[PF_TERM_KAPPA].value = snap(R0 / (2.0 * u_b * t->t_b) * sqrt(kk), &pt->p[PF_TERM_KAPPA]);
   pt->p[PF_TERM_C].value = 1.0;
   struct pf_term_derived d;
   if (pf_term_derive(out, fp->term_index[i], &d, NULL) != PF_OK) return PF_ERR_DOMAIN;
-  pt->p[PF_TERM_C].value = t->A / (d.u_A_m_s * exp(d.k * d.eta_b / d.eps_b));
+  pt->p[PF_TERM_C].value = snap(t->A / (d.u_A_m_s * exp(d.k * d.eta_b / d.eps_b)), &pt->p[PF_TERM_C]);
   return isfinite(pt->p[PF_TERM_C].value) ? PF_OK : PF_ERR_DOMAIN;
 }
 
@@ -883,4 +1056,20 @@ enum pf_status pf_fp_write_params(struct fit_problem *fp, struct pf_params *out)
   for (int i = 0; i < fp->n_terms; i++)
     if (fp->term[i].structured && map_term(fp, i, out) != PF_OK) return PF_ERR_DOMAIN;
   return PF_OK;
+}
+
+int pf_fp_mapped_inside(struct fit_problem *fp) {
+  double pr_lo, pr_hi;
+  p_ref_range(fp, &pr_lo, &pr_hi);
+  for (int k = 0; k < fp->n_lin; k++) {
+    const struct fp_linear *l = &fp->lin[k];
+    double fl, cap;
+    if (l->kind == FL_PREF && !inside(l->value, pr_lo, pr_hi)) return 0;
+    if (l->kind == FL_UC &&
+        (!pf_fp_u_c_range(fp, l->data, &fl, &cap) || !inside(fabs(l->value), fl, cap)))
+      return 0;
+  }
+  for (int i = 0; i < fp->n_terms; i++)
+    if (fp->term[i].structured && !c_inside(fp, i)) return 0;
+  return 1;
 }

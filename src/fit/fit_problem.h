@@ -102,6 +102,8 @@ struct fit_problem {
   double *jac;                              /* n_rows x (n_coord + 2), Jacobian scratch */
   double gram[4][4];                        /* normal equations of b1..b3, P_ref (basis block) */
   int gram_valid;                           /* 1 while gram holds the current basis' */
+  int bounded;                              /* 1: c, gamma, kappa held inside their bounds
+                                             * (solve_linear, hold_c); 0: the free search */
 };
 
 /* Builds the problem. Allocates its arrays (pf_fp_free releases them). */
@@ -135,6 +137,15 @@ enum pf_status pf_fp_jacobian(struct fit_problem *fp, const double *y, double *J
  * stays real at the current shapes (Eq. 24: eps_b^2 + 1 - (u_c/u_b)^2 > 0,
  * kept 0.1% inside); +inf without a structured term. */
 double pf_fp_u_c_cap(const struct fit_problem *fp, int d);
+
+/* The range [*floor_m_s, *cap_m_s] of |u_c| of data set d that keeps
+ * every structured term's kappa inside its bounds and real at the
+ * current shapes (Eq. 24); 0 when there is none. */
+int pf_fp_u_c_range(const struct fit_problem *fp, int d, double *floor_m_s, double *cap_m_s);
+
+/* 1 when the current point (after pf_fp_residuals) maps every structured
+ * term's c, gamma and kappa inside their bounds. */
+int pf_fp_mapped_inside(struct fit_problem *fp);
 
 /* Writes the current point (after pf_fp_residuals at y) into p's paper
  * parameters: c, gamma, kappa of structured terms, P_ref, u_c, b1..b3.

@@ -385,6 +385,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     out->confirmed_by = fr->optimum_confirmed_by;
     out->flags = fr->flags;
     out->tries = fr->tries;
+    out->free_rmse_mmhg = fr->free_rmse_mmhg;
     out->n_param = fr->n_free;
     memcpy(out->param, fr->param, sizeof(struct pf_fit_param) * (size_t)fr->n_free);
     for (int k = 0; k < fr->n_free; k++) {

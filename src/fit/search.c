@@ -215,7 +215,8 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
   }
   if (s == PF_OK) s = pf_run_uncertainty(res, &R->fp, data, n_data, fb);
   /* Nor may it map more parameters past their bounds than the search's
-   * optimum (they would be reported clamped, with another fit quality). */
+   * optimum (none should: the objective keeps them inside, and pf_fit_run
+   * fails a fit that left one). */
   int out_new = 0, out_old = 0;
   for (int k = 0; k < res->n_free; k++) out_new += res->param[k].outside_bounds;
   for (int k = 0; k < old->n_free; k++) out_old += old->param[k].outside_bounds;
@@ -265,6 +266,57 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
   return PF_OK;
 }
 
+/* Holds the fit inside the bounds (issue 12: a value outside its bounds
+ * is never reported). The search runs free: c, gamma and kappa come from
+ * the shape coordinates and P_ref and u_c, and may map past their bounds.
+ * When the optimum y does, the problem is switched to bounded (the linear
+ * solve keeps gamma and kappa inside, a term's amplitude is held where c
+ * reaches its bounds; fit_problem.c) and the stage is polished again from every start
+ * and from y, re-scored there, and from the starts of a global stage run
+ * again bounded. Searching bounded from the start was measured
+ * to find worse optima where no bound binds (the random starts and the
+ * local runs meet walls), so the free search stays and a fit whose optimum
+ * lies inside its bounds is unchanged. *f_free gets the free optimum's sum
+ * of squares (what the bounds cost), NaN when it was inside. */
+static enum pf_status keep_inside(struct run *R, struct start *st, int *n_starts, double *y,
+                                  double *f, double *f_free, struct pf_fit_result *res,
+                                  struct pf_error *err) {
+  *f_free = NAN;
+  if (!(*f < 1e29) || R->fp.n_coord == 0) return PF_OK;
+  R->use_coarse = 0;
+  if (pf_run_ssr(y, R) < 1e29 && pf_fp_mapped_inside(&R->fp)) return PF_OK;
+  *f_free = *f;
+  R->fp.bounded = R->coarse.bounded = 1;
+  R->fp.last_ok = R->coarse.last_ok = 0; /* the Jacobian's cached residuals were free ones */
+  int n = R->fp.n_coord, m = *n_starts < MAX_STARTS ? *n_starts : MAX_STARTS - 1;
+  memcpy(st[m].y, y, sizeof(double) * (size_t)n);
+  snprintf(st[m].result, sizeof st[m].result, "free optimum");
+  for (int k = 0; k <= m; k++) st[k].f = pf_run_ssr(st[k].y, R);
+  R->budget -= m + 1;
+  m++;
+  /* and a global stage held inside, from fresh screened starts: the free
+   * starts polished inside missed the bounded optimum of a truth-started
+   * fit (recover --random 10 --terms 2, case 0: 32.9 against 30.9) */
+  struct start *st2 = calloc(MAX_STARTS, sizeof *st2);
+  if (st2 == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  int m2 = 0;
+  enum pf_status s = global_stage(R, st2, &m2, err);
+  if (s != PF_OK) {
+    free(st2);
+    return s;
+  }
+  for (int k = 0; k < m && m2 < MAX_STARTS; k++) st2[m2++] = st[k];
+  qsort(st2, (size_t)m2, sizeof *st2, cmp_start);
+  memcpy(st, st2, sizeof *st * (size_t)m2);
+  free(st2);
+  m = m2;
+  *n_starts = m;
+  *f = INFINITY;
+  res->message[0] = '\0'; /* the free polish's outcome is replaced */
+  pf_run_polish_best(R, st, m, y, f, res);
+  return PF_OK;
+}
+
 /* One fit of params p (a stage, or the whole fit when final): global
  * stage, polish, and for the final stage the whole report. */
 enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, int first,
@@ -293,8 +345,10 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   R->final = final;
   int n_starts = 0;
   if (s == PF_OK) s = global_stage(R, st, &n_starts, err);
-  double y[PF_FIT_MAX_FREE], f = INFINITY;
+  double y[PF_FIT_MAX_FREE], f = INFINITY, f_free = NAN;
   if (s == PF_OK) pf_run_polish_best(R, st, n_starts, y, &f, res);
+  if (s == PF_OK && !R->nomem) s = keep_inside(R, st, &n_starts, y, &f, &f_free, res, err);
+  if (final) res->free_rmse_mmhg = sqrt(f_free / (double)R->fp.n_rows);
   if (s == PF_OK && R->nomem) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   if (s == PF_OK) {
     start_stats(res, st, n_starts, R->fp.n_rows);

@@ -4,6 +4,7 @@
  * correlations from the Jacobian in the paper's parameters; flat
  * directions. */
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -118,6 +119,59 @@ static void set_param(struct pf_params *p, struct pf_param *q, const struct pf_k
     for (int s = 0; s < p->n_sites; s++) p->site[s].p[PF_SITE_P_REF].value = v;
 }
 
+/* The coordinate of fp that moves free parameter q of p (a copy of
+ * fp->p), or -1 (a linear parameter). */
+static int coord_of(const struct fit_problem *fp, const struct pf_params *p,
+                    const struct pf_param *q) {
+  ptrdiff_t off = (const char *)q - (const char *)p;
+  for (int i = 0; i < fp->n_coord; i++)
+    if ((const char *)fp->coord[i].param - (const char *)&fp->p == off) return i;
+  return -1;
+}
+
+/* The current internal value of coordinate i (fp at the fitted point). */
+static double coord_value(const struct fit_problem *fp, int i) {
+  const struct fp_coord *c = &fp->coord[i];
+  const struct fp_term *t = c->term >= 0 ? &fp->term[c->term] : NULL;
+  switch (c->kind) {
+    case FP_AMP: return t->a_peak;
+    case FP_Q: return t->q;
+    case FP_TB: return t->t_b;
+    case FP_FRONT: return t->T;
+    case FP_OMEGA: return t->w;
+    case FP_PAPER: break;
+  }
+  return c->param->value;
+}
+
+/* -1 at the lower bound, +1 at the upper, 0 inside: within AT_BOUND_REL
+ * of the range in the coordinate's own scale (log: of ln(hi/lo)). */
+#define AT_BOUND_REL 1e-6
+static int bound_side(double v, double lo, double hi, int log_scale) {
+  if (log_scale && lo > 0 && v > 0) {
+    double tol = AT_BOUND_REL * log(hi / lo);
+    return log(v / lo) <= tol ? -1 : log(hi / v) <= tol ? +1 : 0;
+  }
+  double tol = AT_BOUND_REL * (hi - lo);
+  return v - lo <= tol ? -1 : hi - v <= tol ? +1 : 0;
+}
+
+/* 1 when the sum of squares falls past the bound on side (-1 lower, +1
+ * upper) of parameter k: its first-order change 2 r.J_k per unit step
+ * outwards is negative and not rounding (cosine of r and J_k below
+ * -1e-6). J's column at a bound is one-sided inwards, so this is the
+ * gradient the bound stops: the fit wanted to go past it. */
+static int wants_out(const double *J, const double *r, size_t n, int p, int k, int side) {
+  double g = 0, nr = 0, nj = 0;
+  for (size_t i = 0; i < n; i++) {
+    double j = J[i * (size_t)p + (size_t)k];
+    g += r[i] * j;
+    nr += r[i] * r[i];
+    nj += j * j;
+  }
+  return side * g < -1e-6 * sqrt(nr * nj);
+}
+
 /* Standard errors, CIs, correlations and flat directions from the
  * central-difference Jacobian of the forward model in the paper's
  * parameters. */
@@ -157,7 +211,7 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     if (!up && !down) degen[k] = 1;
     for (size_t i = 0; i < n; i++) J[i * (size_t)p + (size_t)k] = (rp[i] - rm[i]) / den;
   }
-  free(r0);
+  int jac_ok = st == PF_OK; /* J and r0 hold the Jacobian and the residuals */
   double s2 = res->dof > 0 ? ssr / res->dof : NAN;
   int flat[PF_FIT_MAX_FREE] = {0};
   if (st == PF_OK && res->dof > 0)
@@ -173,10 +227,31 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     fpp->hi = lst[k]->hi;
     fpp->info = info[k];
     fpp->profile_lo = fpp->profile_hi = NAN;
-    double tol = 1e-6 * (fpp->hi - fpp->lo);
-    fpp->at_bound = fabs(fpp->value - fpp->lo) <= tol || fabs(fpp->value - fpp->hi) <= tol;
-    fpp->outside_bounds = fpp->value < fpp->lo - tol || fpp->value > fpp->hi + tol;
+    /* At a bound: within 1e-6 of the range in the coordinate's own scale
+     * (log for gamma, kappa, t_b, t_s, ...: 1e-6 of the whole range was
+     * 10 times gamma's lower bound of 1e-7). */
+    int ci = coord_of(fp, &res->fitted, lst[k]);
+    const struct fp_coord *co = ci >= 0 ? &fp->coord[ci] : NULL;
+    int lg = co && (co->log || co->kind == FP_FRONT || co->kind == FP_OMEGA);
+    int side = bound_side(fpp->value, fpp->lo, fpp->hi, lg);
+    /* The edge of the coordinate's own box is a bound too (issue 12: no
+     * hidden bounds): T and w are boxed at the start's P_ref and u_c, w
+     * also at Nyquist/8, t_b at 1/(2 w_max), the peak flow at 5 m/s. The
+     * side is the paper parameter's: gamma grows with T, kappa with w, c
+     * with the peak flow times the sign of c/a. */
+    fpp->at_edge = 0;
+    if (side == 0 && co) {
+      double x = coord_value(fp, ci);
+      int e = bound_side(x, co->lo, co->hi, lg);
+      if (e != 0 && co->kind == FP_AMP) e = fpp->value / x > 0 ? e : -e;
+      side = e;
+      fpp->at_edge = e != 0;
+    }
+    fpp->at_bound = side != 0;
+    fpp->bound_side = side;
+    fpp->outside_bounds = fpp->value < fpp->lo || fpp->value > fpp->hi;
     fpp->at_cap = 0;
+    fpp->wanted_past_bound = side != 0 && jac_ok && wants_out(J, r0, n, p, k, side) ? side : 0;
     double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
     fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
     /* The Wald interval, clipped to the bounds (the parameter space). */
@@ -204,11 +279,14 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     for (int i = 0; i < p; i++) {
       struct pf_fit_param *e = &res->param[i];
       if (strcmp(e->qname, q) != 0 || !(cap < e->hi)) continue;
-      e->at_bound |= e->value >= cap - 1e-6 * (e->hi - e->lo);
       e->at_cap = e->value >= cap - 1e-6 * (e->hi - e->lo);
+      e->at_bound |= e->at_cap;
+      if (e->at_cap) e->bound_side = +1;
       e->ci95_hi = fmin(e->ci95_hi, cap);
+      if (e->at_cap && jac_ok && wants_out(J, r0, n, p, i, +1)) e->wanted_past_bound = +1;
     }
   }
+  free(r0);
   free(work);
   free(J);
   return st == PF_ERR_INVALID ? PF_OK : st;

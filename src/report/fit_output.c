@@ -54,7 +54,10 @@ static enum pf_status add_param(struct pf_json *params, const char *qname,
     if (st == PF_OK) st = add_pair(o, "bounds", f->lo, f->hi);
     if (st == PF_OK) st = pf_json_add_number(o, "init", f->init);
     if (st == PF_OK) st = pf_json_add_bool(o, "at_bound", f->at_bound);
-    if (st == PF_OK && f->outside_bounds) st = pf_json_add_bool(o, "outside_bounds", 1);
+    if (st == PF_OK)
+      st = f->wanted_past_bound
+               ? pf_json_add_string(o, "wanted_past_bound", f->wanted_past_bound < 0 ? "lower" : "upper")
+               : pf_json_add_null(o, "wanted_past_bound");
   }
   if (st == PF_OK) return pf_json_add(params, qname, o);
   pf_json_free(o);
@@ -385,6 +388,9 @@ static enum pf_status add_run(struct pf_json *root, const struct pf_fit_result *
     else pf_json_free(fl);
   }
   if (st == PF_OK) st = pf_json_add_string(root, "flag_detail", res->flag_detail);
+  if (st == PF_OK) /* the search's optimum past a bound, before the fit was held inside */
+    st = isfinite(res->free_rmse_mmhg) ? pf_json_add_number(root, "free_rmse_mmHg", res->free_rmse_mmhg)
+                                       : pf_json_add_null(root, "free_rmse_mmHg");
   if (st == PF_OK) st = pf_json_add_number_or_reason(root, "jacobian_condition", res->rank_cond,
                                                      "singular Jacobian");
   pf_json_free(pf);
@@ -738,25 +744,11 @@ enum pf_status pf_fit_write_plot(const char *path, enum pf_plot_format fmt,
   return fit_plot(NULL, path, fmt, res, info, err);
 }
 
-/* Widens the fit bounds of a free parameter whose fitted value left them
- * (a mapped c, gamma or kappa can: fitting.md), so the file stays a valid
- * input that regenerates the fitted curve; the report flags the value. */
-static void widen(struct pf_param *q) {
-  if (!q->is_free) return;
-  if (q->value < q->lo) q->lo = q->value;
-  if (q->value > q->hi) q->hi = q->value;
-}
-
 /* STEM.ini: the fitted parameters as a parameter file. */
 static enum pf_status write_fitted_ini(FILE *f, const struct pf_fit_result *res) {
   struct pf_params *p = malloc(sizeof *p);
   if (p == NULL) return PF_ERR_NOMEM;
-  *p = res->fitted;
-  for (int s = 0; s < p->n_sites; s++)
-    for (int k = 0; k < PF_SITE_NKEYS; k++) widen(&p->site[s].p[k]);
-  for (int k = 0; k < PF_SOL_NKEYS; k++) widen(&p->sol.p[k]);
-  for (int t = 0; t < p->n_terms; t++)
-    for (int k = 0; k < PF_TERM_NKEYS; k++) widen(&p->term[t].p[k]);
+  *p = res->fitted; /* every bound as declared: a fit never leaves them (docs/fitting.md) */
   enum pf_status st = pf_params_write(p, f);
   free(p);
   return st;
