@@ -360,6 +360,11 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
     int close = 0;
     for (int k = 0; k < n_starts; k++) close += st[k].f <= 1.02 * f;
     res->optimum_confirmed_by = close > R->cand_at_best ? close : R->cand_at_best;
+    /* A fit held inside its bounds is not confirmed by its own starts: they
+     * were re-polished inside and meet at the same bound (the tutorial's
+     * radial fit was "confirmed by 2" at 0.063 mmHg, where another run
+     * finds 0.005); only runs that agree confirm it (fit.c). */
+    if (isfinite(f_free) && res->optimum_confirmed_by > 1) res->optimum_confirmed_by = 1;
     if (!(f < 1e29) || pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) {
       res->status = PF_FIT_FAILED;
       snprintf(res->message, sizeof res->message, "no feasible point was found");
