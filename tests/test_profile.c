@@ -147,9 +147,46 @@ static void test_local_and_off_modes(void **state) {
   free(p);
 }
 
+/* The set rebuilt from a curve given by hand (what the whole-fit check
+ * does after lowering points): the threshold from the lowest point and
+ * GSL's F quantile, the pieces where the curve is below it, ends linear in
+ * the sum of squares, a piece that reaches a bound touching it. */
+static void test_set_rebuilt_from_a_curve(void **state) {
+  (void)state;
+  struct pf_fit_site *s = calloc(1, sizeof *s);
+  assert_non_null(s);
+  const double u[] = {0, 1, 2, 3, 4, 5, 6}, f[] = {30, 12, 10, 30, 11, 30, INFINITY};
+  s->u_c_n_profile = 7;
+  for (int i = 0; i < 7; i++) {
+    s->u_c_profile_u[i] = u[i];
+    s->u_c_profile_ssr[i] = f[i];
+  }
+  int dof = 40;
+  pf_pg_rebuild_set(s, 2.0, dof);
+  double thr = 10 * (1 + gsl_cdf_fdist_Pinv(0.95, 1, dof) / dof);
+  assert_close(s->u_c_profile_ssr_min, 10, 1e-12);
+  assert_close(s->u_c_profile_threshold, thr, 1e-9);
+  assert_int_equal(s->u_c_n_sets, 2); /* 12 is above the threshold (about 11.05) */
+  assert_true(thr < 12 && thr > 11);
+  assert_close(s->u_c_set[0][0], 1 + (12 - thr) / (12 - 10), 1e-9);
+  assert_close(s->u_c_set[0][1], 2 + (thr - 10) / (30 - 10), 1e-9);
+  assert_close(s->u_c_set[1][0], 3 + (30 - thr) / (30 - 11), 1e-9);
+  assert_int_equal(s->u_c_ident, PF_UC_MULTIMODAL);
+  /* Lowered at 1: one piece. */
+  s->u_c_profile_ssr[1] = 10.5;
+  s->u_c_profile_ssr[3] = 10.8;
+  pf_pg_rebuild_set(s, 2.0, dof);
+  assert_int_equal(s->u_c_n_sets, 1);
+  assert_true(s->u_c_set[0][0] < 1 && s->u_c_set[0][1] > 4);
+  assert_int_equal(s->u_c_set_touches_lo, 0);
+  assert_int_equal(s->u_c_ident, PF_UC_UNIDENTIFIED); /* wider than half of 2 */
+  free(s);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_verdict_rules),
+      cmocka_unit_test(test_set_rebuilt_from_a_curve),
       cmocka_unit_test(test_global_profile_identifies_a_pinned_u_c),
       cmocka_unit_test(test_global_profile_does_not_identify_a_hidden_u_c),
       cmocka_unit_test(test_local_and_off_modes),

@@ -64,20 +64,43 @@ static void test_truth_is_drawn_not_the_preset(void **state) {
   }
 }
 
+/* A pair: two sites of one beat length; with single, each site's beat is
+ * also fitted alone (its own fit of as many samples, a u_c inside the
+ * bounds); the profile at the true u_c from the truth is no worse than
+ * the truth itself. */
 static void test_pair_draws_two_sites(void **state) {
   (void)state;
-  struct pf_recover_case *c = run_case(2, 1, 1, 0);
+  struct pf_recover_random_opts o;
+  pf_recover_random_opts_init(&o);
+  o.terms = 2;
+  o.pair = 1;
+  o.single = 1;
+  o.fit.n_starts = 4;
+  o.fit.profile_u_c = 0;
+  struct pf_recover_case *c = malloc(sizeof *c);
+  assert_non_null(c);
+  struct pf_error err = {0};
+  assert_int_equal(pf_recover_random_case(&o, 0, c, &err), PF_OK);
   assert_int_equal(c->n_sites, 2);
   assert_int_equal(c->site[0].n, c->site[1].n); /* one beat length */
   assert_true(c->u_c_truth[0] > 0 && c->u_c_truth[1] > 0);
+  assert_int_equal(c->n_single, 2);
+  for (int d = 0; d < 2; d++) {
+    assert_int_equal(c->single_site[d].n, c->site[d].n);
+    assert_true(c->single_site[d].rmse_mmhg > 0);
+    assert_true(c->u_c_single[d] >= 0 && c->u_c_single[d] <= 10);
+    assert_true(c->ssr_u_c_truth[d] <= c->ssr_truth);
+  }
   free(c);
 }
 
 static void test_cli_prints_the_tables(void **state) {
   (void)state;
   struct pf_run r = pf_run_cli("recover", "--random", "2", "--terms", "1", "--seed", "3",
-                               "--cases", NULL);
+                               "--cases", "--rate", "100", "--noise-mmhg", "0.4", NULL);
   assert_int_equal(r.status, 0);
+  assert_non_null(strstr(r.out, "100 Hz, noise 0.4 mmHg")); /* the options reach the draws */
+  assert_non_null(strstr(r.out, "site 0: u_c true"));
   assert_non_null(strstr(r.out, "aorta, 1 term"));
   assert_non_null(strstr(r.out, "optimum"));
   assert_non_null(strstr(r.out, "u_c_within5%"));

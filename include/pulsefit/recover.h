@@ -75,6 +75,7 @@ struct pf_recover_random_opts {
                                * (Eq. 60) at the beat's times plus noise of this SD, fitted
                                * with sigma_P = noise_mmhg, sigma_u = this (caseN-SITE.u.csv
                                * in dump_dir); 0: pressure alone (the default) */
+  int single;                 /* with pair: also fit each site's beat alone (same options) */
 };
 
 /* Sets the defaults above (1 term, seed 1, 128 Hz, 0.5 mmHg, default fit,
@@ -114,6 +115,12 @@ struct pf_recover_case {
   int terms_found;              /* fit.terms_auto: the terms kept at the (radial) site, from 1 to
                                  * terms + 1 (the fit's file declares one more than the truth);
                                  * else terms */
+  double ssr_u_c_truth[PF_FIT_MAX_DATA];      /* the profile at the true u_c, found from the
+                                               * truth: a local fit from it with that site's
+                                               * u_c held (NaN when u_c is not free) */
+  int n_single;                               /* sites also fitted alone (single), else 0 */
+  struct pf_fit_site single_site[PF_FIT_MAX_DATA]; /* each site's own fit of the same beat */
+  double u_c_single[PF_FIT_MAX_DATA];         /* its fitted u_c, m/s */
 };
 
 /* Draws, synthesises and fits case `index` of the class o. Returns PF_OK

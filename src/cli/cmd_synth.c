@@ -15,7 +15,7 @@
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
                  SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM,
-                 SY_VELOCITY, SY_TERMS_AUTO };
+                 SY_VELOCITY, SY_TERMS_AUTO, SY_SINGLE };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -43,6 +43,7 @@ static const struct cli_opt recover_opts[] = {
     {SY_TERMS_AUTO, "terms-auto", 0, NULL, "with --random: fit with --terms auto from a file of K + 1 terms; "
      "prints the share that kept K"},
     {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
+    {SY_SINGLE, "single", 0, NULL, "with --random --pair: also fit each site's beat alone and compare"},
     {SY_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once (as pulsefit fit --no-stages)"},
     {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
     {SY_DUMP, "dump", 0, "DIR", "with --random: write each case's beats, truth and start to DIR"},
@@ -78,7 +79,7 @@ const struct cli_command cmd_recover = {
 /* Options of both commands. */
 struct synth_args {
   const char *site, *output;      /* --site, -o */
-  int random_n, terms, pair, cases; /* --random, --terms, --pair, --cases */
+  int random_n, terms, pair, cases, single; /* --random, --terms, --pair, --cases, --single */
   double velocity_noise;          /* --velocity-noise, m/s (0: none) */
   const char *dump;               /* --dump */
   struct pf_recover_opts ro;      /* rate, duration, noise, seed, trials, fit options */
@@ -111,6 +112,7 @@ static int handle(void *user, int id, const char *arg) {
     case SY_PAIR: a->pair = 1; return 0;
     case SY_TERMS_AUTO: a->ro.fit.terms_auto = 1; return 0;
     case SY_CASES: a->cases = 1; return 0;
+    case SY_SINGLE: a->single = 1; return 0;
     case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
     case SY_DUMP: a->dump = arg; return 0;
     case SY_VELOCITY:
@@ -248,13 +250,16 @@ static int run_recover(int argc, char **argv) {
     ro.terms = a.terms > 0 ? a.terms : 1;
     ro.pair = a.pair;
     ro.seed = a.ro.seed;
+    ro.rate_hz = a.ro.rate_hz;
+    ro.noise_mmhg = a.ro.noise_mmhg;
     ro.fit = a.ro.fit; /* the defaults, unless --starts, --no-stages, --tries, --no-profile */
     ro.dump_dir = a.dump;
     ro.velocity_noise_m_s = a.velocity_noise;
+    ro.single = a.single;
     return recover_random_main(&ro, a.random_n, a.cases);
   }
-  if (a.terms || a.pair || a.cases || a.velocity_noise > 0 || a.ro.fit.terms_auto)
-    return cli_usage_error(&cmd_recover, "--terms, --terms-auto, --pair, --cases and --velocity-noise need --random");
+  if (a.terms || a.pair || a.cases || a.velocity_noise > 0 || a.ro.fit.terms_auto || a.single)
+    return cli_usage_error(&cmd_recover, "--terms, --terms-auto, --pair, --single, --cases and --velocity-noise need --random");
   if (argc - first != 1) return cli_usage_error(&cmd_recover, "expected one parameter file");
   struct pf_params *p = malloc(sizeof *p);
   struct pf_recover_result *res = malloc(sizeof *res);

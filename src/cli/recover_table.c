@@ -16,6 +16,7 @@ struct class_col {
   const char *head;
   int width;
   void (*cell)(const struct pf_recover_case *c, int n, char *buf, size_t size);
+  int site_col;   /* 1: computed from the sites' sets and u_c alone (also for single-site fits) */
 };
 
 /* One column of the parameter table: a cell over parameter k of all cases. */
@@ -187,21 +188,46 @@ static void col_time(const struct pf_recover_case *c, int n, char *buf, size_t s
   free(t);
 }
 
+/* The cost of u_c's profile in fits: its evaluations over the fit's own
+ * (the fit's less every site's profile), per site; median / max. */
+static void col_profile_cost(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  double *v = malloc(sizeof(double) * (size_t)(2 * n > 0 ? 2 * n : 1)), mx = 0;
+  int m = 0;
+  if (v == NULL) {
+    snprintf(buf, size, "-");
+    return;
+  }
+  for (int i = 0; i < n; i++) {
+    long prof = 0;
+    for (int d = 0; d < c[i].n_sites; d++) prof += c[i].site[d].u_c_profile_evals;
+    double own = (double)(c[i].evaluations - prof);
+    for (int d = 0; d < c[i].n_sites && own > 0; d++)
+      if (c[i].site[d].u_c_profile_evals > 0) {
+        v[m] = (double)c[i].site[d].u_c_profile_evals / own;
+        mx = fmax(mx, v[m++]);
+      }
+  }
+  if (m == 0) snprintf(buf, size, "-");
+  else snprintf(buf, size, "%.1f/%.1f", median(v, m), mx);
+  free(v);
+}
+
 /* The class table, one row per run. */
 static const struct class_col CLASS_COLS[] = {
-    {"cases", 5, col_cases},
-    {"optimum", 13, col_optimum},
-    {"worst_ssr_ratio", 15, col_worst},
-    {"not_conv/failed", 15, col_not_ok},
-    {"wald95_all", 10, col_wald_all},
-    {"u_c_wald95", 13, col_uc_wald},
-    {"u_c_profile95", 13, col_uc_profile},
-    {"u_c_set95", 13, col_uc_set},
-    {"u_c_verdicts(I/Bb/Ba/M/U/-)", 27, col_uc_verdicts},
-    {"set95_if_identified", 19, col_uc_set_identified},
-    {"u_c_within5%", 13, col_uc_within5},
-    {"time_s_median/max", 17, col_time},
-    {"terms_right(-fewer,+more)", 25, col_terms},
+    {"cases", 5, col_cases, 0},
+    {"optimum", 13, col_optimum, 0},
+    {"worst_ssr_ratio", 15, col_worst, 0},
+    {"not_conv/failed", 15, col_not_ok, 0},
+    {"wald95_all", 10, col_wald_all, 0},
+    {"u_c_wald95", 13, col_uc_wald, 0},
+    {"u_c_profile95", 13, col_uc_profile, 0},
+    {"u_c_set95", 13, col_uc_set, 1},
+    {"u_c_verdicts(I/Bb/Ba/M/U/-)", 27, col_uc_verdicts, 1},
+    {"set95_if_identified", 19, col_uc_set_identified, 1},
+    {"u_c_within5%", 13, col_uc_within5, 1},
+    {"profile_fits_median/max", 23, col_profile_cost, 0},
+    {"time_s_median/max", 17, col_time, 0},
+    {"terms_right(-fewer,+more)", 25, col_terms, 0},
 };
 
 static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
@@ -287,6 +313,26 @@ static void print_tables(const struct pf_recover_random_opts *o, const struct pf
     CLASS_COLS[j].cell(c, n, cell, sizeof cell);
     printf(" %*s", CLASS_COLS[j].width, cell);
   }
+  int single = 0;
+  for (int i = 0; i < n; i++) single |= c[i].n_single > 0;
+  if (single) { /* the pair's beats, each site fitted alone: its site columns */
+    struct pf_recover_case *alone = malloc(sizeof *alone * (size_t)n);
+    if (alone != NULL) {
+      for (int i = 0; i < n; i++) {
+        alone[i] = c[i];
+        alone[i].n_sites = c[i].n_single;
+        memcpy(alone[i].site, c[i].single_site, sizeof c[i].site);
+        memcpy(alone[i].u_c_fit, c[i].u_c_single, sizeof c[i].u_c_fit);
+      }
+      printf("\n%-40s", "each site fitted alone (same beats)");
+      for (int j = 0; j < N_OF(CLASS_COLS); j++) {
+        if (CLASS_COLS[j].site_col) CLASS_COLS[j].cell(alone, n, cell, sizeof cell);
+        else snprintf(cell, sizeof cell, "-");
+        printf(" %*s", CLASS_COLS[j].width, cell);
+      }
+      free(alone);
+    }
+  }
   printf("\n\n%-20s", "parameter");
   for (int j = 0; j < N_OF(PARAM_COLS); j++) printf(" %*s", PARAM_COLS[j].width, PARAM_COLS[j].head);
   printf("\n");
@@ -329,17 +375,31 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
              c[i].tries, c[i].time_s, held_note(&c[i]));
     if (show_cases && c[i].terms_auto)
       printf(" terms %d kept %d", c[i].terms_truth, c[i].terms_found);
-    if (show_cases) printf("\n"), fflush(stdout);
-    for (int d = 0; show_cases && d < c[i].n_sites; d++) {
-      const struct pf_fit_site *st_ = &c[i].site[d];
-      printf("          site %d: u_c truth %.4g fit %.4g, 95%% set", d, c[i].u_c_truth[d],
-             c[i].u_c_fit[d]);
-      for (int k = 0; k < st_->u_c_n_sets; k++)
-        printf("%s[%.4g, %.4g]", k ? " u " : " ", st_->u_c_set[k][0], st_->u_c_set[k][1]);
-      printf(" %s", pf_uc_ident_name(st_->u_c_ident));
-      if (st_->velocity_n > 0) printf(", velocity RMSE %.4f m/s", st_->velocity_rmse_m_s);
-      printf("\n");
+    if (show_cases) printf("\n");
+    for (int d = 0; show_cases && d < c[i].n_sites; d++) { /* u_c's set against its truth */
+      const struct pf_fit_site *s = &c[i].site[d];
+      char set[256] = "";
+      size_t len = 0;
+      for (int k = 0; k < s->u_c_n_sets && len < sizeof set - 40; k++)
+        len += (size_t)snprintf(set + len, sizeof set - len, "%s[%.3g, %.3g]", k ? " " : "",
+                                s->u_c_set[k][0], s->u_c_set[k][1]);
+      double thr = s->u_c_profile_threshold;
+      printf("  site %d: u_c true %.4g fit %.4g set %s %s; PL_min %.4g thr %.4g "
+             "PL(true, from truth) %.4g%s; profile %ld evaluations\n",
+             d, c[i].u_c_truth[d], c[i].u_c_fit[d], len ? set : "-",
+             pf_uc_ident_name(s->u_c_ident), s->u_c_profile_ssr_min, thr, c[i].ssr_u_c_truth[d],
+             c[i].ssr_u_c_truth[d] <= thr ? " (below thr)" : "", s->u_c_profile_evals);
+      if (c[i].n_single > d) {
+        const struct pf_fit_site *a = &c[i].single_site[d];
+        len = 0;
+        for (int k = 0; k < a->u_c_n_sets && len < sizeof set - 40; k++)
+          len += (size_t)snprintf(set + len, sizeof set - len, "%s[%.3g, %.3g]", k ? " " : "",
+                                  a->u_c_set[k][0], a->u_c_set[k][1]);
+        printf("          alone: u_c fit %.4g set %s %s\n", c[i].u_c_single[d], len ? set : "-",
+               pf_uc_ident_name(a->u_c_ident));
+      }
     }
+    if (show_cases) fflush(stdout);
   }
   if (rc == CLI_EXIT_OK) print_tables(o, c, n);
   free(c);

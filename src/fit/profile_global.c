@@ -373,6 +373,42 @@ static void build_set(const struct ppt *pt, int n, double thr, double u_hat,
   s->u_c_ident = pf_pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
 }
 
+/* Sets up G for holding fp->lin[lin] (its data set, the coordinates of
+ * its site's shapes). */
+static void pg_setup(struct pg *G, struct fit_problem *fp, int lin, double *r) {
+  struct fp_linear *l = &fp->lin[lin];
+  *G = (struct pg){.fp = fp, .l = l, .d = l->data, .n = fp->n_coord, .r = r};
+  for (int i = 0; i < fp->n_terms; i++) G->front[i] = G->omega[i] = G->tb[i] = -1;
+  for (int i = 0; i < fp->n_coord; i++) {
+    const struct fp_coord *c = &fp->coord[i];
+    if (c->term < 0 || fp->term[c->term].data != l->data) continue;
+    if (c->kind == FP_FRONT) G->front[c->term] = i;
+    if (c->kind == FP_OMEGA) G->omega[c->term] = i;
+    if (c->kind == FP_TB) G->tb[c->term] = i;
+  }
+}
+
+double pf_pg_ssr_at(struct fit_problem *fp, int lin, double v, double *y, int iters) {
+  double *r = malloc(sizeof(double) * fp->n_rows);
+  struct pg *G = calloc(1, sizeof *G);
+  double f = INFINITY;
+  if (r != NULL && G != NULL) {
+    pg_setup(G, fp, lin, r);
+    int was_free = G->l->free;
+    double keep = G->l->param->value;
+    G->l->free = 0;
+    G->v = v;
+    project(G, y);
+    f = polish(G, y, iters);
+    G->l->free = was_free;
+    G->l->param->value = keep;
+    if (!(f < 1e29)) f = INFINITY;
+  }
+  free(G);
+  free(r);
+  return f;
+}
+
 enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *y0, double ssr0,
                                  const double *seeds, int n_seeds, int dof, unsigned long seed,
                                  struct pf_fit_site *site, struct pg_outcome *out) {
@@ -390,16 +426,8 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
     return PF_ERR_NOMEM;
   }
   struct fp_linear *l = &fp->lin[lin];
-  *G = (struct pg){.fp = fp, .l = l, .d = l->data, .n = fp->n_coord, .r = r};
+  pg_setup(G, fp, lin, r);
   pf_rng_seed(&G->rng, seed, PF_RNG_STREAM_PROFILE);
-  for (int i = 0; i < fp->n_terms; i++) G->front[i] = G->omega[i] = G->tb[i] = -1;
-  for (int i = 0; i < fp->n_coord; i++) {
-    const struct fp_coord *c = &fp->coord[i];
-    if (c->term < 0 || fp->term[c->term].data != l->data) continue;
-    if (c->kind == FP_FRONT) G->front[c->term] = i;
-    if (c->kind == FP_OMEGA) G->omega[c->term] = i;
-    if (c->kind == FP_TB) G->tb[c->term] = i;
-  }
   double keep = l->param->value, u_hat = l->value, lo = l->lo, hi = l->hi;
   size_t bytes = sizeof(double) * (size_t)G->n;
   l->free = 0;
@@ -500,4 +528,22 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
   free(pt);
   free(r);
   return nomem ? PF_ERR_NOMEM : PF_OK;
+}
+
+void pf_pg_rebuild_set(struct pf_fit_site *s, double u_hat, int dof) {
+  int n = s->u_c_n_profile;
+  if (n <= 0 || dof <= 0) return;
+  struct ppt *pt = malloc(sizeof *pt * (size_t)n);
+  if (pt == NULL) return; /* the set stays as it was */
+  double m = INFINITY;
+  for (int i = 0; i < n; i++) {
+    pt[i].u = s->u_c_profile_u[i];
+    pt[i].f = isfinite(s->u_c_profile_ssr[i]) ? s->u_c_profile_ssr[i] : 1e30;
+    m = fmin(m, pt[i].f);
+  }
+  double F = pf_lsq_f1_quantile(0.95, dof), thr = m * (1.0 + F / dof);
+  s->u_c_profile_threshold = thr;
+  s->u_c_profile_ssr_min = m;
+  build_set(pt, n, thr, u_hat, s);
+  free(pt);
 }

@@ -26,6 +26,19 @@ enum pf_status pf_pg_profile_u_c(struct fit_problem *fp, int lin, const double *
                                  const double *seeds, int n_seeds, int dof, unsigned long seed,
                                  struct pf_fit_site *site, struct pg_outcome *out);
 
+/* The profile's own point solver on its own: the sum of squares with
+ * fp->lin[lin] (an FL_UC) held at v and the coordinates re-fitted from y
+ * by an LM run of at most iters iterations (front arrivals kept inside the
+ * kappa cap); y gets the end point. INFINITY where no real model was
+ * found. fp is left with the parameter as it was. (The recovery benchmark
+ * uses it from the truth, as a diagnosis of the search.) */
+double pf_pg_ssr_at(struct fit_problem *fp, int lin, double v, double *y, int iters);
+
+/* The threshold, the 95% set and the verdict of site s again from its
+ * curve (u_c_profile_u/_ssr, after points were lowered or added), for the
+ * estimate u_hat and dof degrees of freedom. */
+void pf_pg_rebuild_set(struct pf_fit_site *s, double u_hat, int dof);
+
 /* The verdict of a set of n ascending intervals set[k] = [lo, hi] of an
  * estimate u_hat within bounds [lo, hi]; touch_lo/touch_hi: the set
  * reaches the lower/upper bound (or where the model stops being real). */

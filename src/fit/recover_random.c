@@ -15,6 +15,7 @@
 #include "base/util.h"
 #include "fit/fit_problem.h"
 #include "pulsefit/model.h"
+#include "fit/profile_global.h"
 #include "pulsefit/recover.h"
 #include "pulsefit/synth.h"
 #include "pulsefit/units.h"
@@ -353,6 +354,35 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     lo.terms_auto = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
+    /* The profile at the true u_c, in the true basin: the same local fit
+     * with that site's u_c held at its truth. The profile there is at most
+     * this, so a set that misses the truth while this lies below its
+     * threshold is a miss of the search, not of the statistics. */
+    for (int d = 0; d < PF_FIT_MAX_DATA; d++) out->ssr_u_c_truth[d] = NAN;
+    for (int d = 0; d < n_data && st == PF_OK; d++) {
+      struct pf_param *uc = &truth->site[d].p[PF_SITE_U_C];
+      if (!uc->is_free) continue;
+      uc->is_free = 0;
+      st = pf_fit_run(truth, data, n_data, &lo, ref, err);
+      uc->is_free = 1;
+      if (st == PF_OK) out->ssr_u_c_truth[d] = fmin(fit_ssr(ref, vw), out->ssr_truth);
+    }
+    /* ... and the profile's own point solver from the truth, which keeps
+     * the front arrivals inside the kappa cap (a plain fit at fixed u_c
+     * can stop at the cap's domain error). */
+    struct fit_problem *tfp = st == PF_OK ? calloc(1, sizeof *tfp) : NULL;
+    if (tfp != NULL && pf_fp_init(tfp, truth, data, n_data, w_max, err) == PF_OK) {
+      for (int k = 0; k < tfp->n_lin; k++) {
+        const struct fp_linear *l = &tfp->lin[k];
+        if (l->kind != FL_UC || !l->free) continue;
+        double y[PF_FIT_MAX_FREE];
+        pf_fp_start_unit(tfp, y);
+        double f = pf_pg_ssr_at(tfp, k, l->param->value, y, 200);
+        out->ssr_u_c_truth[l->data] = fmin(out->ssr_u_c_truth[l->data], f);
+      }
+      pf_fp_free(tfp);
+    }
+    free(tfp);
   }
   for (int d = 0; d < n_data && st == PF_OK && o->dump_dir; d++) { /* to reproduce a case */
     char path[4096];
@@ -399,6 +429,14 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     out->u_c_fit[0] = out->u_c_fit[1] = NAN;
     for (int d = 0; d < fr->n_sites; d++)
       out->u_c_fit[d] = fr->fitted.site[fr->site[d].site].p[PF_SITE_U_C].value;
+  }
+  /* The same beats, each site fitted alone (the pair against its parts). */
+  for (int d = 0; d < n_data && st == PF_OK && o->single && n_data > 1; d++) {
+    st = pf_fit_run(tp, &data[d], 1, &o->fit, fr, err);
+    if (st != PF_OK) break;
+    out->single_site[d] = fr->site[0];
+    out->u_c_single[d] = fr->fitted.site[data[d].site].p[PF_SITE_U_C].value;
+    out->n_single = d + 1;
   }
   for (int d = 0; d < 2; d++) {
     pf_beat_free(b[d]);
