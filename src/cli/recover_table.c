@@ -389,6 +389,7 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
              d, c[i].u_c_truth[d], c[i].u_c_fit[d], len ? set : "-",
              pf_uc_ident_name(s->u_c_ident), s->u_c_profile_ssr_min, thr, c[i].ssr_u_c_truth[d],
              c[i].ssr_u_c_truth[d] <= thr ? " (below thr)" : "", s->u_c_profile_evals);
+      if (s->velocity_n > 0) printf("          velocity RMSE %.4f m/s\n", s->velocity_rmse_m_s);
       if (c[i].n_single > d) {
         const struct pf_fit_site *a = &c[i].single_site[d];
         len = 0;
