@@ -140,7 +140,7 @@ valgrind: $(BIN) $(SO) $(TEST_BIN)
 # `make fuzz-smoke` is the 30-second run of CI. FUZZ_TARGETS=params runs one.
 FUZZ_BUILD   ?= $(BUILD)/fuzz
 FUZZ_SECONDS ?= 600
-FUZZ_TARGETS ?= params csv sphygmocor wfdb
+FUZZ_TARGETS ?= params csv sphygmocor wfdb velocity
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all
 FUZZ_BIN     := $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz_%)
 

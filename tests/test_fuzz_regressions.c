@@ -16,6 +16,7 @@
 #include "fuzz/fuzz_params.c"
 #include "fuzz/fuzz_sphygmocor.c"
 #include "fuzz/fuzz_wfdb.c"
+#include "fuzz/fuzz_velocity.c"
 
 /* Reads a whole (binary) file; *n receives its size. NULL on failure. */
 static uint8_t *read_bytes(const char *path, size_t *n) {
@@ -88,18 +89,24 @@ static void test_wfdb_regressions_fail_cleanly(void **state) {
   run_target("wfdb", pf_fuzz_wfdb_one);
 }
 
+static void test_velocity_regressions_fail_cleanly(void **state) {
+  (void)state;
+  run_target("velocity", pf_fuzz_velocity_one);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_params_regressions_fail_cleanly),
       cmocka_unit_test(test_csv_regressions_fail_cleanly),
       cmocka_unit_test(test_sphygmocor_regressions_fail_cleanly),
       cmocka_unit_test(test_wfdb_regressions_fail_cleanly),
+      cmocka_unit_test(test_velocity_regressions_fail_cleanly),
   };
   int failed = cmocka_run_group_tests(tests, NULL, NULL);
   /* the harnesses' scratch directory and its files */
-  const char *names[] = {"in.csv", "in_pwa.txt", "r.hea", "r.dat"};
+  const char *names[] = {"in.csv", "in_pwa.txt", "r.hea", "r.dat", "in_u.csv"};
   char path[256];
-  for (int i = 0; i < 4; i++) {
+  for (int i = 0; i < 5; i++) {
     snprintf(path, sizeof path, "%s/%s", pf_fuzz_dir(), names[i]);
     unlink(path);
   }

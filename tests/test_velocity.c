@@ -203,6 +203,8 @@ static void test_random_case_with_a_velocity_channel(void **state) {
   o.velocity_noise_m_s = 0.03;
   o.fit.profile_u_c = PF_FIT_PROFILE_OFF;
   o.fit.confirm_runs = 0;
+  o.fit.n_starts = 2; /* small under valgrind */
+  o.fit.staged = 0;
   struct pf_recover_case *c = malloc(sizeof *c);
   struct pf_error err;
   assert_int_equal(pf_recover_random_case(&o, 0, c, &err), PF_OK);
@@ -328,7 +330,7 @@ static void test_cli_fit_with_a_velocity_recording(void **state) {
   snprintf(outdir, sizeof outdir, "%s.out", ipath);
   snprintf(varg, sizeof varg, "aorta.u=%s", vpath);
   struct pf_run r = pf_run_cli("fit", ppath, varg, "--params", ipath, "-o", outdir, "--profile",
-                               "off", "--starts", "4", NULL);
+                               "off", "--starts", "2", "--confirm-runs", "0", "--no-stages", NULL);
   if (r.status != 0 && r.status != 4) fail_msg("exit %d: %s", r.status, r.err);
   assert_non_null(strstr(r.out, "velocity: 1 recording, 102 samples"));
   pf_run_free(&r);
