@@ -203,13 +203,13 @@ static void test_random_case_with_a_velocity_channel(void **state) {
   o.velocity_noise_m_s = 0.03;
   o.fit.profile_u_c = PF_FIT_PROFILE_OFF;
   o.fit.confirm_runs = 0;
-  o.fit.n_starts = 2; /* small under valgrind */
-  o.fit.staged = 0;
   struct pf_recover_case *c = malloc(sizeof *c);
   struct pf_error err;
   assert_int_equal(pf_recover_random_case(&o, 0, c, &err), PF_OK);
   assert_int_equal(c->site[0].n_velocity, 1);
   assert_true(c->site[0].velocity_n >= 80);
+  print_message("case 0: velocity RMSE %.4f m/s, status %d, ssr %.4g ref %.4g\n",
+                c->site[0].velocity_rmse_m_s, c->status, c->ssr_fit, c->ssr_ref);
   assert_true(c->site[0].velocity_rmse_m_s > 0.015 && c->site[0].velocity_rmse_m_s < 0.045);
   /* ssr_truth = pressure noise + (0.5/0.03)^2 velocity noise: about
    * n (0.25 + 0.25) mmHg^2, twice the pressure's alone. */
