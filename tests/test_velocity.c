@@ -151,6 +151,12 @@ static void test_velocity_channel_pins_u_c(void **state) {
   assert_int_equal(rv->site[0].velocity_n, NV);
   assert_true(rv->site[0].velocity_rmse_m_s > 0.02 && rv->site[0].velocity_rmse_m_s < 0.04);
   assert_true(isnan(rp->site[0].velocity_rmse_m_s));
+  /* The fit's own bookkeeping (tries, confirmation) is of the whole
+   * objective: pressure SSR + (sigma_P/sigma_u)^2 velocity SSR over all
+   * rows, not of the pressure alone. */
+  double w = 0.5 / 0.03, full = pow(rv->site[0].rmse_mmhg, 2) * (double)b->n +
+                                 w * w * pow(rv->site[0].velocity_rmse_m_s, 2) * NV;
+  assert_close(pow(rv->try_rmse_mmhg[0], 2) * (double)(b->n + NV), full, 1e-9);
   pf_fit_result_free(rp);
   pf_fit_result_free(rv);
   pf_beat_free(b);

@@ -255,12 +255,10 @@ static enum pf_status fit_once(const struct pf_params *start, const struct pf_fi
 }
 
 /* Sum of squares of a result over all sites (infinite when failed). */
-static double result_ssr(const struct pf_fit_result *r) {
-  if (r->status == PF_FIT_FAILED) return INFINITY;
-  double ss = 0;
-  for (int d = 0; d < r->n_sites; d++)
-    ss += r->site[d].rmse_mmhg * r->site[d].rmse_mmhg * (double)r->site[d].n;
-  return ss;
+/* The objective of a result (with velocity rows weighted by w: the
+ * comparison of tries uses the fit's whole objective). */
+static double result_ssr(const struct pf_fit_result *r, double w) {
+  return pf_fv_result_ssr(r, w);
 }
 
 /* 1 when try a (status sa, sum of squares fa) beats the best so far b: a
@@ -289,7 +287,8 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   int confirming = tries == 1 && opt->confirm_runs > 0;
   if (confirming) tries = 1 + (opt->confirm_runs < PF_FIT_MAX_TRIES - 1 ? opt->confirm_runs : PF_FIT_MAX_TRIES - 1);
   enum pf_status s = fit_once(start, data, n_data, opt, res, err);
-  double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res), rows = 0;
+  double vw = pf_fv_opt_weight(opt);
+  double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res, vw), rows = (double)pf_fv_rows(data, n_data);
   for (int d = 0; d < n_data; d++) rows += data[d].beat ? (double)data[d].beat->n : 0;
   try_rmse[0] = isfinite(best) ? sqrt(best / fmax(rows, 1)) : NAN;
   if (s != PF_OK || tries == 1 || res->status == PF_FIT_FAILED ||
@@ -325,7 +324,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     if (s != PF_OK) break;
     evals += spare->evaluations;
     time_s += spare->time_s;
-    double f = result_ssr(spare);
+    double f = result_ssr(spare, vw);
     try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
     if (better_try(spare->status, f, bestr->status, best)) {
       best = f;
@@ -402,7 +401,7 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
   (void)dense;
   if (refuse_outside(res)) return PF_OK;
   if (isfinite(res->free_rmse_mmhg)) { /* the search's optimum lay past a bound */
-    double rows = 0, ss = result_ssr(res);
+    double rows = 0, ss = result_ssr(res, 0); /* the pressure's RMSE */
     for (int d = 0; d < res->n_sites; d++) rows += (double)res->site[d].n;
     size_t len = strlen(res->message);
     snprintf(res->message + len, sizeof res->message - len,

@@ -238,3 +238,21 @@ enum pf_status pf_fv_site_quality(const struct pf_params *p, const struct pf_fit
   q->velocity_max_abs_residual_m_s = mx;
   return PF_OK;
 }
+
+double pf_fv_result_ssr(const struct pf_fit_result *r, double w) {
+  if (r->status == PF_FIT_FAILED) return INFINITY;
+  double ss = 0;
+  for (int d = 0; d < r->n_sites; d++) {
+    const struct pf_fit_site *s = &r->site[d];
+    ss += s->rmse_mmhg * s->rmse_mmhg * (double)s->n;
+    if (s->n_velocity > 0 && s->velocity_n > 0 && w > 0)
+      ss += w * w * s->velocity_rmse_m_s * s->velocity_rmse_m_s * (double)s->velocity_n;
+  }
+  return ss;
+}
+
+double pf_fv_opt_weight(const struct pf_fit_options *opt) {
+  return opt->pressure_noise_mmhg > 0 && opt->velocity_noise_m_s > 0
+             ? opt->pressure_noise_mmhg / opt->velocity_noise_m_s
+             : 0;
+}

@@ -51,6 +51,14 @@ enum pf_status pf_fv_residuals(struct fit_problem *fp, double *r);
 enum pf_status pf_fv_model_residuals(const struct pf_params *p, const struct pf_fit_data *data,
                                      int n_data, double w, double *r);
 
+/* The objective of a reported fit in mmHg^2 (fit_velocity.h's rows): each
+ * site's pressure SSR, plus w^2 times its velocity SSR (w = sigma_P /
+ * sigma_u of opt; 0 for the pressure alone). Infinite for a failed fit. */
+double pf_fv_result_ssr(const struct pf_fit_result *r, double w);
+
+/* sigma_P / sigma_u of opt (0 when either is not positive). */
+double pf_fv_opt_weight(const struct pf_fit_options *opt);
+
 /* Velocity RMSE and largest |residual| (m/s) of data set d at p into q. */
 enum pf_status pf_fv_site_quality(const struct pf_params *p, const struct pf_fit_data *d,
                                   struct pf_fit_site *q);

@@ -198,9 +198,14 @@ static enum pf_status adopt_better(struct run *R, struct pf_fit_result *res,
   if (s == PF_OK) s = pf_run_all_quality(res, data, n_data, dense);
   /* The forward model must agree with the problem's sum of squares there
    * (the reported fit is the forward model's): otherwise stay. */
-  double fwd = 0;
-  for (int d = 0; d < res->n_sites && s == PF_OK; d++)
+  /* (velocity rows weighted as in the problem: fit_velocity.h) */
+  double fwd = 0, vw = R->fp.vel ? pf_fv_weight(&R->fp) : 0;
+  for (int d = 0; d < res->n_sites && s == PF_OK; d++) {
     fwd += res->site[d].rmse_mmhg * res->site[d].rmse_mmhg * (double)res->site[d].n;
+    if (vw > 0 && res->site[d].velocity_n > 0)
+      fwd += vw * vw * res->site[d].velocity_rmse_m_s * res->site[d].velocity_rmse_m_s *
+             (double)res->site[d].velocity_n;
+  }
   if (s != PF_OK || !(fwd <= 1.01 * fb) || !(fwd < *f)) {
     if (s == PF_ERR_NOMEM) {
       free(keep);
