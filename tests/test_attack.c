@@ -5,8 +5,9 @@
  *   names summary.json (was a bare "pulsefit: error: input/output error"),
  *   with no summary.csv published without its summary.json;
  * - '-' where batch or merge needs a folder or a named file (batch -o -
- *   made a folder named '-'; batch - and --manifest - said "-: read
- *   error"): exit 2 naming the option, nothing made;
+ *   made a folder named '-'; batch - said "-: read error"): exit 2 naming
+ *   the option, nothing made; --manifest - reads the manifest from stdin
+ *   (was refused), its paths below the current directory;
  * - WFDB multi-segment headers that contradict themselves were read
  *   silently: a segment whose header has another length than the master
  *   gives it (read short), another frame rate (times off by the ratio), a
@@ -16,10 +17,12 @@
  * - a parameter file whose model is not finite over the beat (c = 1e300)
  *   was fitted, then failed as "cannot write output: model domain error"
  *   (fit: exit 1; batch: a write failure that every --resume refits). */
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "helpers.h"
@@ -94,8 +97,6 @@ static void test_dash_is_refused_where_a_folder_is_needed(void **state) {
   snprintf(path, sizeof path, "%s/out", tmp);
   expect_usage(pf_run_cli("batch", "-", "--params", "fits/aorta.ini", "-o", path, NULL),
                "DIR is a folder of recordings");
-  expect_usage(pf_run_cli("batch", "--manifest", "-", "--params", "fits/aorta.ini", "-o", path, NULL),
-               "--manifest takes a file name");
   expect_usage(pf_run_cli("batch", in, "--params", "-", "-o", path, NULL), "--params takes a file name");
   expect_usage(pf_run_cli("batch", in, "--params", "fits/aorta.ini", "--summary", "-", "-o", path, NULL),
                "--summary takes a file name");
@@ -104,6 +105,41 @@ static void test_dash_is_refused_where_a_folder_is_needed(void **state) {
   expect_usage(pf_run_cli("merge", "-", "-o", path, NULL), "'-' (stdin) is not one");
   assert_int_not_equal(access("-", F_OK), 0);
   assert_int_not_equal(access(path, F_OK), 0);
+}
+
+/* --manifest - reads the manifest from stdin (it was refused, exit 2):
+ * paths relative to the current directory, fitted as from a file; a bad
+ * row names "stdin" and its line (exit 3). */
+static void test_manifest_from_stdin(void **state) {
+  (void)state;
+  const char *tmp = pf_test_temp_dir();
+  char path[1200], bin[PATH_MAX], params[PATH_MAX], cmd[3 * PATH_MAX + 1400];
+  snprintf(path, sizeof path, "%s/in", tmp);
+  assert_int_equal(mkdir(path, 0755), 0);
+  snprintf(path, sizeof path, "%s/in/g.csv", tmp);
+  synth(path);
+  const char *pb = getenv("PULSEFIT");
+  assert_non_null(realpath(pb && *pb ? pb : "build/pulsefit", bin));
+  assert_non_null(realpath("fits/aorta.ini", params));
+  snprintf(cmd, sizeof cmd, "cd '%s' && printf 'id,aorta\\ng,in/g.csv\\n' | '%s' batch --manifest - "
+           "--params '%s' -o out --starts 2 --profile off --maxeval 3000 --quiet", tmp, bin, params);
+  char *out = NULL;
+  int rc = pf_test_sh(cmd, &out);
+  if (rc != 0) fail_msg("exit %d: %s", rc, out ? out : "");
+  free(out);
+  snprintf(path, sizeof path, "%s/out/summary.csv", tmp);
+  char *csv = pf_test_read_file(path);
+  assert_non_null(csv);
+  assert_non_null(strstr(csv, "\ng,g,in/g.csv,"));
+  free(csv);
+  snprintf(cmd, sizeof cmd, "cd '%s' && printf 'id,aorta\\ng,../g.csv\\n' | '%s' batch --manifest - "
+           "--params '%s' -o out2 --quiet", tmp, bin, params);
+  rc = pf_test_sh(cmd, &out);
+  assert_true(WIFEXITED(rc) && WEXITSTATUS(rc) == 3);
+  assert_non_null(out);
+  if (strstr(out, "stdin:2: path '../g.csv' is outside the manifest's directory") == NULL)
+    fail_msg("no stdin:2 in: %s", out);
+  free(out);
 }
 
 /* dir/NAME.hea with text. */
@@ -203,6 +239,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_full_disk_names_the_file_and_the_reason),
       cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed),
+      cmocka_unit_test(test_manifest_from_stdin),
       cmocka_unit_test(test_multi_segment_headers_that_disagree_are_refused),
       cmocka_unit_test(test_a_model_not_finite_at_the_start_is_bad_input)};
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -11,9 +11,11 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "inputs.h"
 #include "io/csvio.h"
+#include "io/spool.h"
 #include "io/hash.h"
 #include "pulsefit/waveform.h"
 
@@ -346,17 +348,28 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
 
 enum pf_status pf_batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err) {
-  struct manifest m = {.l = l, .path = path, .col = {-2, -1, -1}};
-  snprintf(m.base, sizeof m.base, "%s", path);
+  /* "-": the manifest on standard input, its paths relative to (and below)
+   * the current directory; read once through a private copy (spool.h),
+   * messages name it "stdin". */
+  int from_stdin = strcmp(path, "-") == 0;
+  const char *name = from_stdin ? "stdin" : path;
+  struct manifest m = {.l = l, .path = name, .col = {-2, -1, -1}};
+  snprintf(m.base, sizeof m.base, "%s", from_stdin ? "" : path);
   char *slash = strrchr(m.base, '/');
   if (slash) *slash = '\0';
   else m.base[0] = '\0';
   if (slash == m.base) snprintf(m.base, sizeof m.base, "/");
   if (realpath(m.base[0] ? m.base : ".", m.real_base) == NULL)
-    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  enum pf_status st = pf_csv_read(path, ',', 1, manifest_row, &m, err);
-  if (st == PF_OK && m.col[0] == -2) st = pf_error_set(err, PF_ERR_PARSE, path, 1, "empty manifest");
-  if (st == PF_OK) st = sort_unique(l, path, err);
+    return pf_error_set(err, PF_ERR_IO, name, 0, "cannot open: %s", strerror(errno));
+  char tmp[4096] = "";
+  enum pf_status st = from_stdin ? pf_spool_stream("/dev/stdin", tmp, sizeof tmp, err) : PF_OK;
+  if (st == PF_OK) st = pf_csv_read(from_stdin ? tmp : path, ',', 1, manifest_row, &m, err);
+  if (tmp[0]) unlink(tmp);
+  if (st != PF_OK && from_stdin && err != NULL &&
+      (strcmp(err->file, tmp) == 0 || strcmp(err->file, "/dev/stdin") == 0))
+    snprintf(err->file, sizeof err->file, "stdin");
+  if (st == PF_OK && m.col[0] == -2) st = pf_error_set(err, PF_ERR_PARSE, name, 1, "empty manifest");
+  if (st == PF_OK) st = sort_unique(l, name, err);
   return st;
 }
 

@@ -20,7 +20,7 @@ static const struct cli_opt batch_opts[] = {
     {BO_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
     {BO_PATTERN, "pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
     {BO_RECURSIVE, "recursive", 'r', NULL, "descend into subdirectories"},
-    {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR)"},
+    {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR; - reads it from stdin)"},
     {BO_SUMMARY, "summary", 0, "FILE", "SphygmoCor summary export: patient ids, brachial SBP/DBP (repeatable)"},
     {BO_NO_SUMMARY, "no-summary", 0, NULL, "do not read the summary exports found in DIR (--summary still is)"},
     {BO_PAIR_PARAMS, "pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
@@ -170,7 +170,8 @@ static void install_signals(void) {
 static int is_dash(const char *arg) { return arg != NULL && strcmp(arg, "-") == 0; }
 
 /* '-' where batch needs a folder or a named file: refused (a batch reads
- * its files by name, more than once, and hashes them for --resume).
+ * its files by name, more than once, and hashes them for --resume); but
+ * --manifest - is the manifest on stdin.
  * Returns -1 to go on, or an exit code. */
 static int check_dashes(const struct batch_args *a, char **pos, int n_pos) {
   if (is_dash(a->o.outdir))
@@ -180,7 +181,10 @@ static int check_dashes(const struct batch_args *a, char **pos, int n_pos) {
     if (is_dash(pos[i]))
       return cli_usage_error(&cmd_batch, "DIR is a folder of recordings; '-' (stdin) is not one "
                              "(fit one recording from stdin with 'pulsefit fit -')");
-  const char *what = is_dash(a->manifest) ? "--manifest" : is_dash(a->o.params_path) ? "--params"
+  /* --manifest - reads the manifest from stdin (its paths relative to the
+   * current directory): it is read once, and --resume hashes the inputs
+   * it names, not the manifest. */
+  const char *what = is_dash(a->o.params_path) ? "--params"
                    : is_dash(a->o.pair_params_path) ? "--pair-params" : NULL;
   for (int k = 0; k < a->n_summary && what == NULL; k++)
     if (is_dash(a->summary[k])) what = "--summary";

@@ -18,6 +18,7 @@
 #include "pulsefit/indices.h"
 #include "io/hash.h"
 #include "io/output.h"
+#include "io/spool.h"
 #include "pulsefit/waveform.h"
 #include "input/pchip.h"
 #include "input/readers.h"
@@ -357,49 +358,6 @@ static enum pf_status read_series(const char *path, enum pf_input_format f,
   return pf_error_set(err, PF_ERR_INTERNAL, path, 0, "no reader for the format");
 }
 
-#define SPOOL_MAX_BYTES (512L << 20) /* a piped recording is read up to 512 MiB */
-
-/* A text recording given as a pipe (`<(cat f.csv)`, /dev/stdin) can be
- * read only once, but detection and the readers each open it: its bytes
- * are copied once into a private temporary file (tmp, unlinked by the
- * caller) that the readers then read. */
-static enum pf_status spool(const char *path, char *tmp, size_t size, struct pf_error *err) {
-  FILE *in = fopen(path, "rb");
-  if (in == NULL)
-    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot open: %s", strerror(errno));
-  const char *dir = getenv("TMPDIR");
-  snprintf(tmp, size, "%s/pulsefit-in-XXXXXX", dir && *dir ? dir : "/tmp");
-  int fd = mkstemp(tmp);
-  FILE *out = fd >= 0 ? fdopen(fd, "wb") : NULL;
-  if (out == NULL) {
-    if (fd >= 0) close(fd);
-    fclose(in);
-    tmp[0] = '\0';
-    return pf_error_set(err, PF_ERR_IO, path, 0, "cannot make a temporary copy of the "
-                        "stream: %s", strerror(errno));
-  }
-  char buf[65536];
-  size_t got;
-  long total = 0;
-  enum pf_status st = PF_OK;
-  while (st == PF_OK && (got = fread(buf, 1, sizeof buf, in)) > 0) {
-    if (total == 0 && memchr(buf, '\0', got) != NULL)
-      st = pf_error_set(err, PF_ERR_PARSE, path, 1, "binary data (a NUL byte): not a text "
-                        "file");
-    total += (long)got;
-    if (st == PF_OK && total > SPOOL_MAX_BYTES)
-      st = pf_error_set(err, PF_ERR_INVALID, path, 0, "the stream is longer than %ld MiB",
-                        SPOOL_MAX_BYTES >> 20);
-    if (st == PF_OK && fwrite(buf, 1, got, out) != got)
-      st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot copy the stream: %s", strerror(errno));
-  }
-  if (st == PF_OK && ferror(in)) st = pf_error_set(err, PF_ERR_IO, path, 0, "read error");
-  fclose(in);
-  if (fclose(out) != 0 && st == PF_OK)
-    st = pf_error_set(err, PF_ERR_IO, path, 0, "cannot copy the stream: %s", strerror(errno));
-  return st;
-}
-
 static enum pf_status recording_read(const char *path, const struct pf_read_opts *opts,
                                      struct pf_recording **out,
                                      struct pf_input_report *rep, struct pf_error *err);
@@ -413,7 +371,7 @@ enum pf_status pf_recording_read(const char *path, const struct pf_read_opts *op
   if (!pipe_like) return recording_read(path, opts, out, rep, err);
   *out = NULL;
   char tmp[4096];
-  enum pf_status st = spool(path, tmp, sizeof tmp, err);
+  enum pf_status st = pf_spool_stream(path, tmp, sizeof tmp, err);
   if (st == PF_OK) {
     st = recording_read(tmp, opts, out, rep, err);
     if (st != PF_OK && err != NULL && strcmp(err->file, tmp) == 0)
