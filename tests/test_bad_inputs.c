@@ -47,6 +47,10 @@ static const struct bad_case cases[] = {
     /* the attack on issue 15's fixes (test_attack.c): hex was read as a number (0x43 = 67
      * mmHg), 1e301 mmHg gave a 300-digit SBP with exit 0, a step of 8e9 s "out of memory" */
     {"csv-hex-pressure.csv", INSPECT, 3, ":2: pressure_mmHg cell '0x43' is not a finite number"},
+    {"csv-unit-furlongs.csv", INSPECT, 3, ":1: pressure column 'pressure_furlongs': unknown pressure unit 'furlongs'"},
+    {"csv-unit-furlongs.csv", FIT, 3, ":1: pressure column 'pressure_furlongs': unknown pressure unit 'furlongs'"},
+    {"csv-unit-psi.csv", INSPECT, 3, ":1: pressure column 'P (psi)': unknown pressure unit 'psi'"},
+    {"csv-unit-fortnights.csv", INSPECT, 3, ":1: time column 'time_fortnights': unknown time unit 'fortnights'"},
     {"csv-pressure-1e301.csv", INSPECT, 3, ":2: pressure 4.35e+301 mmHg is beyond +-1e+06 mmHg"},
     {"csv-time-step-8e9s.csv", INSPECT, 3, "sampling step 8e+09 s (1.25e-10 Hz) is too slow"},
     {"csv-time-step-8e9s.csv", FIT, 3, "too slow to resolve a pulse"},

@@ -20,7 +20,11 @@
 struct colname {
   char base[64];        /* e.g. "time", "p", "pressure" */
   const char *unit;     /* canonical unit name, NULL when none */
+  char bad_unit[32];    /* a unit given that is none of unit_of's ("" = none) */
 };
+
+static int is_time_name(const struct colname *c);
+static int is_pressure_name(const struct colname *c);
 
 /* Canonical unit of text (case-insensitive), NULL when not a unit. */
 static const char *unit_of(const char *text) {
@@ -32,11 +36,32 @@ static const char *unit_of(const char *text) {
   return NULL;
 }
 
+/* 1 when the suffix of a time or pressure name reads as a unit: letters
+ * only, and not itself a name word ("aortic_pressure", "pressure_wave")
+ * or a common qualifier ("abp_mean", "p_raw"). */
+static int unit_like(const char *suffix) {
+  static const char *const words[] = {"wave", "waveform", "signal", "value", "avg", "average",
+                                      "mean", "raw", "filtered", "smoothed", "data", "trace",
+                                      "left", "right", "ch", "channel", "corrected",
+                                      "calibrated", "measured", "recorded", "sample", "samples"};
+  if (!*suffix) return 0;
+  for (const char *c = suffix; *c; c++)
+    if (!isalpha((unsigned char)*c)) return 0;
+  struct colname w = {{0}, NULL, {0}};
+  for (size_t i = 0; suffix[i] && i + 1 < sizeof w.base; i++)
+    w.base[i] = (char)tolower((unsigned char)suffix[i]);
+  if (is_time_name(&w) || is_pressure_name(&w)) return 0;
+  for (size_t i = 0; i < sizeof words / sizeof words[0]; i++)
+    if (strcmp(w.base, words[i]) == 0) return 0;
+  return 1;
+}
+
 /* Splits "time (ms)", "P [kPa]", "pressure_mmHg", "t" into base and unit. */
 static void split_name(const char *name, struct colname *c) {
   char buf[64];
   snprintf(buf, sizeof buf, "%s", name);
   c->unit = NULL;
+  c->bad_unit[0] = '\0';
   char *br = strpbrk(buf, "([");
   if (br != NULL) {
     char *close = strpbrk(br + 1, ")]");
@@ -44,6 +69,7 @@ static void split_name(const char *name, struct colname *c) {
     char *u = br + 1;
     while (*u == ' ') u++;
     c->unit = unit_of(u);
+    if (c->unit == NULL && *u) snprintf(c->bad_unit, sizeof c->bad_unit, "%s", u);
     *br = '\0';
   } else {
     char *sep = strrchr(buf, '_');
@@ -51,6 +77,15 @@ static void split_name(const char *name, struct colname *c) {
     if (sep != NULL && unit_of(sep + 1) != NULL) {
       c->unit = unit_of(sep + 1);
       *sep = '\0';
+    } else if (sep != NULL && sep[1] != '\0') {
+      /* "pressure_furlongs", "time_fortnights": a suffix after a time or
+       * pressure name is a unit, and not a known one (issue 12's chore:
+       * it was read as mmHg). A name of its own ("pressure_wave") is not. */
+      struct colname head = {{0}, NULL, {0}};
+      for (size_t i = 0; buf + i < sep && i + 1 < sizeof head.base; i++)
+        head.base[i] = (char)tolower((unsigned char)buf[i]);
+      if ((is_time_name(&head) || is_pressure_name(&head)) && unit_like(sep + 1))
+        snprintf(c->bad_unit, sizeof c->bad_unit, "%s", sep + 1);
     }
   }
   size_t n = strlen(buf);
@@ -115,6 +150,11 @@ static enum pf_status find_named(struct csv_state *st, const char *want,
                       "no column named '%s' in the header", want);
 }
 
+/* 1 for the pressure units of unit_of, 0 for its time units. */
+static int is_pressure_unit(const char *unit) {
+  return strcmp(unit, "s") != 0 && strcmp(unit, "ms") != 0;
+}
+
 /* Scale to mmHg (or s) of a canonical unit; default when NULL. */
 static double scale_of(const char *unit, int pressure) {
   if (unit == NULL) return 1.0;
@@ -148,10 +188,18 @@ static enum pf_status header_columns(struct csv_state *st, size_t n,
                         "pressure_mmHg, or use --pressure-col)");
   struct colname c;
   split_name(f[st->pcol], &c);
+  if (c.bad_unit[0] || (c.unit != NULL && !is_pressure_unit(c.unit)))
+    return pf_error_set(err, PF_ERR_INVALID, st->path, line,
+                        "pressure column '%s': unknown pressure unit '%s' (known: mmHg, kPa, "
+                        "Pa, cmH2O)", f[st->pcol], c.bad_unit[0] ? c.bad_unit : c.unit);
   st->p_scale = scale_of(c.unit, 1);
   snprintf(st->pname, sizeof st->pname, "%s", f[st->pcol]);
   if (st->tcol >= 0) {
     split_name(f[st->tcol], &c);
+    if (c.bad_unit[0] || (c.unit != NULL && is_pressure_unit(c.unit)))
+      return pf_error_set(err, PF_ERR_INVALID, st->path, line,
+                          "time column '%s': unknown time unit '%s' (known: s, ms)", f[st->tcol],
+                          c.bad_unit[0] ? c.bad_unit : c.unit);
     st->t_scale = scale_of(c.unit, 0);
     snprintf(st->tname, sizeof st->tname, "%s", f[st->tcol]);
   }
