@@ -1,5 +1,7 @@
 /* test_attack.c: failures found by attacking the hardened main (issue 15,
  * verification round; docs/reliability.md), each failing before its fix:
+ * - a full disk (/dev/full) under a PNG named only libpng's "Write
+ *   Error": now the file and the reason (No space left on device);
  * - a full disk (/dev/full) under a fit output names the file and the
  *   reason (was "cannot write input/output error"), and under summary.json
  *   names summary.json (was a bare "pulsefit: error: input/output error"),
@@ -74,6 +76,23 @@ static void test_full_disk_names_the_file_and_the_reason(void **state) {
   pf_run_free(&r);
   snprintf(path, sizeof path, "%s/summary.csv", out);
   assert_int_not_equal(access(path, F_OK), 0); /* no summary.csv without its .json */
+}
+
+/* A full disk under a PNG named only libpng's "Write Error": the line
+ * names the file and the reason, exit 1 (docs/cli.md). */
+static void test_full_disk_under_a_png_names_the_reason(void **state) {
+  (void)state;
+  if (!have_dev_full()) skip();
+  char path[600];
+  snprintf(path, sizeof path, "%s/curve.png", pf_test_temp_dir());
+  assert_int_equal(symlink("/dev/full", path), 0);
+  struct pf_run r = pf_run_cli("model", "fits/aorta.ini", "--plot", path, "-o", "/dev/null", NULL);
+  assert_int_equal(r.status, 1);
+  if (strstr(r.err, "curve.png: cannot write the PNG: No space left on device") == NULL)
+    fail_msg("no file and reason in: %s", r.err);
+  assert_null(strchr(strchr(r.err, '\n') ? strchr(r.err, '\n') + 1 : "", ':')); /* one line */
+  pf_run_free(&r);
+  assert_int_equal(unlink(path), 0);
 }
 
 static void expect_usage(struct pf_run r, const char *what) {
@@ -240,6 +259,7 @@ int main(void) {
       cmocka_unit_test(test_full_disk_names_the_file_and_the_reason),
       cmocka_unit_test(test_dash_is_refused_where_a_folder_is_needed),
       cmocka_unit_test(test_manifest_from_stdin),
+      cmocka_unit_test(test_full_disk_under_a_png_names_the_reason),
       cmocka_unit_test(test_multi_segment_headers_that_disagree_are_refused),
       cmocka_unit_test(test_a_model_not_finite_at_the_start_is_bad_input)};
   return cmocka_run_group_tests(tests, NULL, NULL);
