@@ -368,21 +368,28 @@ enum pf_status pf_cvms_sniff(const char *path, enum pf_cvms_kind *kind, long *li
     }
     size_t n = split_tabs(buf, f, MAX_SNIFF_FIELDS);
     seen++;
+    if (seen == 1 && n >= 2 && has_field(f, 1, pwm_session_labels)) {
+      *kind = PF_CVMS_PWM_SESSION;
+      where = lineno;
+      break;
+    }
+    if (seen > 1 && n == 1 && pf_streq_ci(f[0], "R to R Intervals")) {
+      *kind = PF_CVMS_HRV;
+      where = lineno;
+      break;
+    }
+    /* A line of wave titles: PWV's (its line is reported), or AtCor's: a
+     * block export on the first line, a PWA export below a title. */
+    if (has_field(f, n, pwv_wave_titles)) {
+      *kind = PF_CVMS_PWV;
+      where = lineno;
+      break;
+    }
+    if (has_field(f, n, atcor_wave_titles)) {
+      *kind = seen == 1 ? PF_CVMS_BLOCK : PF_CVMS_PWA;
+      break;
+    }
     if (seen == 1) {
-      if (n >= 2 && has_field(f, 1, pwm_session_labels)) {
-        *kind = PF_CVMS_PWM_SESSION;
-        where = lineno;
-        break;
-      }
-      if (has_field(f, n, pwv_wave_titles)) {
-        *kind = PF_CVMS_PWV;
-        where = lineno;
-        break;
-      }
-      if (has_field(f, n, atcor_wave_titles)) {
-        *kind = PF_CVMS_BLOCK;
-        break;
-      }
       title = has_field(f, n, title_marks) ||
               (has_field(f, n, sp_names) && has_field(f, n, dp_names));
       if (!title) break;
@@ -394,20 +401,6 @@ enum pf_status pf_cvms_sniff(const char *path, enum pf_cvms_kind *kind, long *li
       else if (has_field(f, n, hrv_marks)) *kind = PF_CVMS_HRV;
       if (*kind >= PF_CVMS_PWV) break;
       continue;
-    }
-    if (n == 1 && pf_streq_ci(f[0], "R to R Intervals")) {
-      *kind = PF_CVMS_HRV;
-      where = lineno;
-      break;
-    }
-    if (has_field(f, n, pwv_wave_titles)) {
-      *kind = PF_CVMS_PWV;
-      where = lineno;
-      break;
-    }
-    if (has_field(f, n, atcor_wave_titles)) {
-      *kind = PF_CVMS_PWA;
-      break;
     }
     if (*kind == PF_CVMS_NONE && numeric_fields(f, n)) break; /* hand-made waveform */
   }
