@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "helpers.h"
+#include "pulsefit/params.h"
 
 void pf_test_assert_close(double got, double want, double rtol, const char *expr,
                           const char *file, int line) {
@@ -138,4 +139,29 @@ int pf_test_sh(const char *cmd, char **out) {
   int rc = system(full);
   *out = pf_test_read_file(log);
   return rc;
+}
+
+void pf_test_synth(const char *path) {
+  struct pf_run r = pf_run_cli("synth", "fits/aorta.ini", "-o", path, NULL);
+  assert_int_equal(r.status, 0);
+  pf_run_free(&r);
+}
+
+void pf_test_study_dir(const char *tmp, const char *name, const char *file, char *in,
+                       size_t size) {
+  snprintf(in, size, "%s/%s", tmp, name);
+  assert_int_equal(mkdir(in, 0755), 0);
+  if (file == NULL) return;
+  char path[4096];
+  snprintf(path, sizeof path, "%s/%s", in, file);
+  pf_test_synth(path);
+}
+
+struct pf_params *pf_test_load_params(const char *path) {
+  struct pf_params *p = malloc(sizeof *p);
+  struct pf_error err;
+  assert_non_null(p);
+  if (pf_params_read_file(path, p, &err) != PF_OK) print_error("%s\n", err.msg);
+  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
+  return p;
 }

@@ -59,4 +59,19 @@ void pf_test_build_dir(char *buf, size_t size);
  * be NULL); returns system()'s status. */
 int pf_test_sh(const char *cmd, char **out);
 
+/* Writes a synthetic aortic beat (pulsefit synth fits/aorta.ini) to path;
+ * fails the test when it cannot. */
+void pf_test_synth(const char *path);
+
+/* The input folder of a batch test: tmp/name into in (size bytes), made;
+ * with file non-NULL, a synthetic beat (pf_test_synth) tmp/name/file in
+ * it. */
+void pf_test_study_dir(const char *tmp, const char *name, const char *file, char *in,
+                       size_t size);
+
+/* A parameter file read into a new pf_params (free it); fails the test,
+ * with the reader's message, when it cannot. */
+struct pf_params;
+struct pf_params *pf_test_load_params(const char *path);
+
 #endif

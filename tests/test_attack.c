@@ -31,11 +31,6 @@
 
 #define FAST "--starts", "2", "--profile", "off", "--maxeval", "3000", "-j", "2"
 
-static void synth(const char *path) {
-  struct pf_run r = pf_run_cli("synth", "fits/aorta.ini", "-o", path, NULL);
-  assert_int_equal(r.status, 0);
-  pf_run_free(&r);
-}
 
 static int have_dev_full(void) {
   struct stat st;
@@ -47,11 +42,8 @@ static void test_full_disk_names_the_file_and_the_reason(void **state) {
   if (!have_dev_full()) skip();
   const char *tmp = pf_test_temp_dir();
   char in[512], out[512], path[1200];
-  snprintf(in, sizeof in, "%s/in", tmp);
+  pf_test_study_dir(tmp, "in", "g0.csv", in, sizeof in);
   snprintf(out, sizeof out, "%s/out", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/g0.csv", in);
-  synth(path);
   assert_int_equal(mkdir(out, 0755), 0);
   snprintf(path, sizeof path, "%s/g0", out);
   assert_int_equal(mkdir(path, 0755), 0);
@@ -105,10 +97,7 @@ static void test_dash_is_refused_where_a_folder_is_needed(void **state) {
   (void)state;
   const char *tmp = pf_test_temp_dir();
   char in[512], path[1200];
-  snprintf(in, sizeof in, "%s/in", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/g.csv", in);
-  synth(path);
+  pf_test_study_dir(tmp, "in", "g.csv", in, sizeof in);
   assert_int_not_equal(access("-", F_OK), 0);
   expect_usage(pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", "-", FAST, NULL),
                "-o takes a folder");
@@ -133,10 +122,7 @@ static void test_manifest_from_stdin(void **state) {
   (void)state;
   const char *tmp = pf_test_temp_dir();
   char path[1200], bin[PATH_MAX], params[PATH_MAX], cmd[3 * PATH_MAX + 1400];
-  snprintf(path, sizeof path, "%s/in", tmp);
-  assert_int_equal(mkdir(path, 0755), 0);
-  snprintf(path, sizeof path, "%s/in/g.csv", tmp);
-  synth(path);
+  pf_test_study_dir(tmp, "in", "g.csv", path, sizeof path);
   const char *pb = getenv("PULSEFIT");
   assert_non_null(realpath(pb && *pb ? pb : "build/pulsefit", bin));
   assert_non_null(realpath("fits/aorta.ini", params));
@@ -231,7 +217,7 @@ static void test_a_model_not_finite_at_the_start_is_bad_input(void **state) {
   const char *params = pf_test_write_temp(ini, ".ini");
   free(ini);
   const char *tmp = pf_test_temp_dir();
-  char out[512], in[512], path[1200];
+  char out[512], in[512];
   snprintf(out, sizeof out, "%s/fit", tmp);
   struct pf_run r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "--params", params,
                                "-o", out, "--starts", "2", "--profile", "off", NULL);
@@ -239,10 +225,7 @@ static void test_a_model_not_finite_at_the_start_is_bad_input(void **state) {
     fail_msg("fit: exit %d: %s", r.status, r.err);
   pf_run_free(&r);
   assert_int_not_equal(access(out, F_OK), 0); /* nothing made */
-  snprintf(in, sizeof in, "%s/in", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/g.csv", in);
-  synth(path);
+  pf_test_study_dir(tmp, "in", "g.csv", in, sizeof in);
   snprintf(out, sizeof out, "%s/batch", tmp);
   r = pf_run_cli("batch", in, "--params", params, "-o", out, FAST, NULL);
   assert_int_equal(r.status, 4);

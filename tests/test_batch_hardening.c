@@ -20,11 +20,6 @@
 
 #define FAST "--starts", "2", "--profile", "off", "--maxeval", "3000", "-j", "2"
 
-static void synth(const char *path) {
-  struct pf_run r = pf_run_cli("synth", "fits/aorta.ini", "-o", path, NULL);
-  assert_int_equal(r.status, 0);
-  pf_run_free(&r);
-}
 
 static char *read_at(const char *dir, const char *name) {
   char p[1200];
@@ -42,11 +37,8 @@ static void test_write_failure_is_refitted_by_resume(void **state) {
   (void)state;
   const char *tmp = pf_test_temp_dir();
   char in[512], out[512], path[1200];
-  snprintf(in, sizeof in, "%s/in", tmp);
+  pf_test_study_dir(tmp, "in", "g0.csv", in, sizeof in);
   snprintf(out, sizeof out, "%s/out", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/g0.csv", in);
-  synth(path);
   snprintf(path, sizeof path, "%s/g0", out);
   assert_int_equal(mkdir(out, 0755), 0);
   assert_int_equal(mkdir(path, 0755), 0);
@@ -76,13 +68,10 @@ static void test_id_of_an_output_name_is_refused_before_any_fit(void **state) {
   (void)state;
   const char *tmp = pf_test_temp_dir();
   char in[512], out[512], path[1200];
-  snprintf(in, sizeof in, "%s/rs", tmp);
+  pf_test_study_dir(tmp, "rs", "summary.json.csv", in, sizeof in);
   snprintf(out, sizeof out, "%s/out", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/summary.json.csv", in);
-  synth(path);
   snprintf(path, sizeof path, "%s/a.csv", in);
-  synth(path);
+  pf_test_synth(path);
   struct pf_run r = pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", out, FAST, NULL);
   assert_int_equal(r.status, 3);
   assert_non_null(strstr(r.err, "input id 'summary.json'"));
@@ -110,9 +99,9 @@ static void test_recursive_visits_each_folder_once(void **state) {
   snprintf(path, sizeof path, "%s/sub", a);
   assert_int_equal(mkdir(path, 0755), 0);
   snprintf(path, sizeof path, "%s/sub/x.csv", a);
-  synth(path);
+  pf_test_synth(path);
   snprintf(path, sizeof path, "%s/g.csv", a);
-  synth(path);
+  pf_test_synth(path);
   snprintf(path, sizeof path, "%s/sub/up", a); /* a loop */
   assert_int_equal(symlink("..", path), 0);
   snprintf(path, sizeof path, "%s/sublink", a); /* a second way into sub */
@@ -130,9 +119,8 @@ static void test_newline_in_a_file_name_stays_on_one_progress_line(void **state)
   (void)state;
   const char *tmp = pf_test_temp_dir();
   char in[512], out[512], path[1200];
-  snprintf(in, sizeof in, "%s/nl", tmp);
+  pf_test_study_dir(tmp, "nl", NULL, in, sizeof in);
   snprintf(out, sizeof out, "%s/out", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
   snprintf(path, sizeof path, "%s/a\nb.csv", in);
   FILE *f = fopen(path, "w");
   assert_non_null(f);
@@ -150,12 +138,9 @@ static void test_newline_in_a_file_name_stays_on_one_progress_line(void **state)
 static void test_column_names_keep_times_and_per_apart(void **state) {
   (void)state;
   const char *tmp = pf_test_temp_dir();
-  char in[512], out[512], path[1200];
-  snprintf(in, sizeof in, "%s/in", tmp);
+  char in[512], out[512];
+  pf_test_study_dir(tmp, "in", "g.csv", in, sizeof in);
   snprintf(out, sizeof out, "%s/out", tmp);
-  assert_int_equal(mkdir(in, 0755), 0);
-  snprintf(path, sizeof path, "%s/g.csv", in);
-  synth(path);
   struct pf_run r = pf_run_cli("batch", in, "--params", "fits/aorta.ini", "-o", out, FAST, "-q", NULL);
   assert_int_equal(r.status, 0);
   pf_run_free(&r);

@@ -15,14 +15,6 @@
 
 #define RECOVERY "fits/recovery-aorta.ini"
 
-static struct pf_params *load(const char *path) {
-  struct pf_params *p = malloc(sizeof *p);
-  struct pf_error err;
-  assert_non_null(p);
-  if (pf_params_read_file(path, p, &err) != PF_OK) print_error("%s\n", err.msg);
-  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
-  return p;
-}
 
 static const struct pf_fit_param *param(const struct pf_fit_result *r, const char *q) {
   for (int i = 0; i < r->n_free; i++)
@@ -47,7 +39,7 @@ static struct pf_fit_result *fit_one(const struct pf_params *p, const struct pf_
 
 static void test_noise_free_beat_is_recovered_exactly_from_the_truth(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error err;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
@@ -65,7 +57,7 @@ static void test_noise_free_beat_is_recovered_exactly_from_the_truth(void **stat
 
 static void test_noisy_beat_gives_noise_level_rmse_and_a_ci_that_covers_u_c(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error err;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 7, &b, &err), PF_OK);
@@ -88,7 +80,7 @@ static void test_noisy_beat_gives_noise_level_rmse_and_a_ci_that_covers_u_c(void
 
 static void test_same_seed_gives_identical_parameters(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error err;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 3, &b, &err), PF_OK);
@@ -108,7 +100,7 @@ static void test_same_seed_gives_identical_parameters(void **state) {
 
 static void test_joint_fit_recovers_shared_solitary_pulse_and_both_u_c(void **state) {
   (void)state;
-  struct pf_params *p = load("fits/pair.ini");
+  struct pf_params *p = pf_test_load_params("fits/pair.ini");
   /* Make the truth identifiable: a visible flow pulse at both sites. */
   pf_params_find(p, "AF.c", NULL)->value = 0.01;
   pf_params_find(p, "AF.kappa", NULL)->value = 0.1;
@@ -141,7 +133,7 @@ static void test_joint_fit_recovers_shared_solitary_pulse_and_both_u_c(void **st
 
 static void test_flat_line_is_reported_failed_not_fitted(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = pf_beat_alloc(100, 128);
   for (size_t j = 0; j < b->n; j++) b->p_mmhg[j] = 90.0;
   struct pf_fit_result *r = fit_one(p, b, 2, 0);
@@ -154,7 +146,7 @@ static void test_flat_line_is_reported_failed_not_fitted(void **state) {
 
 static void test_pulmonary_pressure_is_not_systemic(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = pf_beat_alloc(100, 128);
   for (size_t j = 0; j < b->n; j++) b->p_mmhg[j] = 12 + 10 * sin(3.14159 * (double)j / 100);
   struct pf_fit_result *r = fit_one(p, b, 2, 0);
@@ -167,7 +159,7 @@ static void test_pulmonary_pressure_is_not_systemic(void **state) {
 
 static void test_no_free_parameter_is_invalid_input(void **state) {
   (void)state;
-  struct pf_params *p = load("fits/paper-aorta.ini");
+  struct pf_params *p = pf_test_load_params("fits/paper-aorta.ini");
   struct pf_beat *b = NULL;
   struct pf_error err;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
@@ -184,7 +176,7 @@ static void test_no_free_parameter_is_invalid_input(void **state) {
 
 static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   /* kappa >= 1 forces eps_b/(2 t_b) ~ u_b kappa/R0 ~ 360 rad/s > Nyquist/8. */
   struct pf_param *k = pf_params_find(p, "F.kappa", NULL);
   k->lo = 1.0;
@@ -208,7 +200,7 @@ static void test_kappa_bounds_above_the_data_rate_are_refused(void **state) {
  * its parameters not presented as recovered. */
 static void test_flat_direction_c_with_L_is_reported(void **state) {
   (void)state;
-  struct pf_params *truth = load(RECOVERY), *p = load(RECOVERY);
+  struct pf_params *truth = pf_test_load_params(RECOVERY), *p = pf_test_load_params(RECOVERY);
   struct pf_param *L = pf_params_find(p, "F.L", NULL);
   L->is_free = 1;
   L->lo = 0.2;
@@ -236,7 +228,7 @@ static void test_flat_direction_c_with_L_is_reported(void **state) {
  * basin must come out in the true one. Reference: the generating values. */
 static void test_fit_started_in_the_large_t_s_basin_finds_the_true_one(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY), *start = malloc(sizeof *start);
+  struct pf_params *p = pf_test_load_params(RECOVERY), *start = malloc(sizeof *start);
   assert_non_null(start);
   struct pf_beat *b = NULL;
   struct pf_error err;
@@ -288,7 +280,7 @@ static struct pf_fit_result *fit_seeded(const struct pf_params *p, const struct 
  * 041s01; the bar is the issue's 0.2 mmHg for ABP beats, per seed. */
 static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **state) {
   (void)state;
-  struct pf_params *p = load("fits/radial.ini");
+  struct pf_params *p = pf_test_load_params("fits/radial.ini");
   struct pf_beat *b = abp_beat();
   for (unsigned long seed = 1; seed <= 2; seed++) {
     struct pf_fit_result *r = fit_seeded(p, b, seed, 1);
@@ -308,7 +300,7 @@ static void test_staged_three_term_fit_of_an_abp_beat_does_not_stall(void **stat
  * bundled ABP beat, where seeds 1 and 2 end in different optima. */
 static void test_tries_keep_the_best_of_the_seeded_fits(void **state) {
   (void)state;
-  struct pf_params *p = load("fits/radial.ini");
+  struct pf_params *p = pf_test_load_params("fits/radial.ini");
   struct pf_beat *b = abp_beat();
   struct pf_fit_result *one[2];
   long evals = 0;
@@ -334,7 +326,7 @@ static void test_tries_keep_the_best_of_the_seeded_fits(void **state) {
  * (2 t_b < 1/w_max, 10 ms at 128 Hz) are refused as invalid input. */
 static void test_t_b_bounds_below_the_data_rate_are_refused(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error err;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.0, 1, &b, &err), PF_OK);
@@ -358,7 +350,7 @@ static void test_t_b_bounds_below_the_data_rate_are_refused(void **state) {
  * perturbed starts. The reference is the generating parameter set. */
 static void test_recovery_study_recovers_u_c_within_5_percent(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_recover_opts o = {.trials = 8, .rate_hz = 128, .duration_s = 0.8,
                               .noise_mmhg = 0.5, .seed = 1, .perturb = 0.2};
   pf_fit_options_init(&o.fit);

@@ -17,13 +17,6 @@
 
 #define RECOVERY "fits/recovery-aorta.ini"
 
-static struct pf_params *load(const char *path) {
-  struct pf_params *p = malloc(sizeof *p);
-  struct pf_error err;
-  assert_non_null(p);
-  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
-  return p;
-}
 
 /* Every point the fit problem accepts maps to paper parameters, with u_c
  * fixed high (10 m/s) or bounded to a narrow range near it: before the fix
@@ -66,7 +59,7 @@ static void check_accepted_points_map(struct pf_params *p) {
 
 static void test_fixed_u_c_points_map_to_parameters(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   p->site[0].p[PF_SITE_U_C].is_free = 0;
   p->site[0].p[PF_SITE_U_C].value = 10.0;
   check_accepted_points_map(p);
@@ -75,7 +68,7 @@ static void test_fixed_u_c_points_map_to_parameters(void **state) {
 
 static void test_narrow_u_c_points_map_to_parameters(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   p->site[0].p[PF_SITE_U_C].value = 9.9;
   p->site[0].p[PF_SITE_U_C].lo = 9.8;
   p->site[0].p[PF_SITE_U_C].hi = 10.0;
@@ -99,7 +92,7 @@ static struct pf_beat *synth(const struct pf_params *p, int site, double duratio
  * sum of squares.) */
 static void test_tries_prefers_a_converged_try(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error serr;
   assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 19, &b, &serr), PF_OK);
@@ -132,7 +125,7 @@ static void test_tries_prefers_a_converged_try(void **state) {
  * evaluations and reported ok. */
 static void test_maxeval_is_a_cap(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = synth(p, 0, 0.8);
   struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
@@ -157,7 +150,7 @@ static void test_maxeval_is_a_cap(void **state) {
  * 0.39 s radial beat and a 1.0 s aortic one were fitted and reported ok). */
 static void test_joint_beats_of_different_lengths(void **state) {
   (void)state;
-  struct pf_params *p = load("fits/pair.ini");
+  struct pf_params *p = pf_test_load_params("fits/pair.ini");
   struct pf_beat *a = synth(p, 0, 1.0), *r1 = synth(p, 1, 0.39), *r2 = synth(p, 1, 0.8),
                  *r3 = synth(p, 1, 0.95);
   struct pf_fit_result *r = pf_fit_result_alloc();

@@ -16,13 +16,6 @@
 
 #define RECOVERY "fits/recovery-aorta.ini"
 
-static struct pf_params *load(const char *path) {
-  struct pf_params *p = malloc(sizeof *p);
-  struct pf_error err;
-  assert_non_null(p);
-  assert_int_equal(pf_params_read_file(path, p, &err), PF_OK);
-  return p;
-}
 
 static const struct pf_fit_param *param(const struct pf_fit_result *r, const char *q) {
   for (int i = 0; i < r->n_free; i++)
@@ -94,7 +87,7 @@ static void test_verdict_rules(void **state) {
  * global profile finds one interval around the truth. */
 static void test_global_profile_identifies_a_pinned_u_c(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_fit_result *r = fit_synth(p, 0.5, 7, PF_FIT_PROFILE_GLOBAL);
   assert_int_equal(r->status, PF_FIT_OK);
   const struct pf_fit_site *s = &r->site[0];
@@ -115,7 +108,7 @@ static void test_global_profile_identifies_a_pinned_u_c(void **state) {
  * below the noise, so no value of u_c can be told apart. */
 static void test_global_profile_does_not_identify_a_hidden_u_c(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   pf_params_find(p, "F.c", NULL)->value = 0.002;
   struct pf_fit_result *r = fit_synth(p, 0.5, 3, PF_FIT_PROFILE_GLOBAL);
   assert_int_equal(r->status, PF_FIT_OK);
@@ -130,7 +123,7 @@ static void test_global_profile_does_not_identify_a_hidden_u_c(void **state) {
 /* --profile local keeps one interval around the estimate; off gives none. */
 static void test_local_and_off_modes(void **state) {
   (void)state;
-  struct pf_params *p = load(RECOVERY);
+  struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_fit_result *r = fit_synth(p, 0.5, 7, PF_FIT_PROFILE_LOCAL);
   const struct pf_fit_site *s = &r->site[0];
   assert_int_equal(s->u_c_profile_mode, PF_FIT_PROFILE_LOCAL);
