@@ -160,6 +160,16 @@ static enum pf_status too_many_free(const struct pf_params *p, const struct pf_f
                       "beat (--resample 0 keeps the recorded rate)", n_free, rows);
 }
 
+/* Keeping the best of several runs without copying a ~100 KB result: the
+ * best stays where *best points, each new run goes into *spare, and a
+ * better one is kept by swapping the two pointers (the caller copies the
+ * best into its result once at the end if it is not there). */
+static void keep_spare(struct pf_fit_result **best, struct pf_fit_result **spare) {
+  struct pf_fit_result *t = *best;
+  *best = *spare;
+  *spare = t;
+}
+
 /* A later stage that does not cut the last stage's sum of squares by
  * STALL_GAIN has stalled: the new term found no basin of its own (on the
  * bundled 041s01 ABP beat and the 041s01 record, stage 2 cut it by 79-90%
@@ -190,9 +200,7 @@ static enum pf_status run_stage_retrying(const struct pf_params *p, const unsign
     s = pf_run_stage(p, is_new, 0, final, data, n_data, &o, spare, evals, &fa, err);
     if (s == PF_OK && fa < f) {
       f = fa;
-      struct pf_fit_result *t = best;
-      best = spare;
-      spare = t;
+      keep_spare(&best, &spare);
     }
   }
   if (best != res) memcpy(res, best, sizeof *res);
@@ -328,9 +336,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
     if (better_try(spare->status, f, bestr->status, best)) {
       best = f;
-      struct pf_fit_result *t = bestr;
-      bestr = spare;
-      spare = t;
+      keep_spare(&bestr, &spare);
     }
     if (confirming) { /* two runs at the best optimum: confirmed */
       int agree = 0;
