@@ -4,7 +4,9 @@
  * RMSE with the best a fit with 8x the starts finds on the same beat. In
  * the same run it times one forward evaluation at the fitted parameters, so
  * a fit's cost is also given as a ratio (model evaluations) that does not
- * depend on how loaded the machine is.
+ * depend on how loaded the machine is, and the CPU time of the fit without
+ * the profile (np_cpu_s), which depends on the load much less than its
+ * wall time (noprof_s).
  * Usage: bench_fit REPEATS PRESET:BEAT.csv ... */
 #include <math.h>
 #include <stdio.h>
@@ -21,6 +23,15 @@
 static double now_s(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* CPU seconds of this process (the fitter is single-threaded): under a
+ * shared machine's load the wall time stretches by the CPU share the
+ * process gets, its CPU time much less. */
+static double cpu_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -81,9 +92,11 @@ static void bench_one(const struct pf_params *p, const struct pf_beat *b, const 
   big = on;
   struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_error err;
-  double t[64], tn[64];
+  double t[64], tn[64], cn[64];
   for (int k = 0; k < repeats && k < 64; k++) {
+    double c0 = cpu_s();
     pf_fit_run(p, &d, 1, &on, r, &err);
+    cn[k] = cpu_s() - c0;
     tn[k] = r->time_s;
     pf_fit_run(p, &d, 1, &o, r, &err);
     t[k] = r->time_s;
@@ -94,9 +107,9 @@ static void bench_one(const struct pf_params *p, const struct pf_beat *b, const 
   big.n_starts = 8 * (8 + 8 * nt);
   big.polish_count = 16;
   pf_fit_run(p, &d, 1, &big, r, &err);
-  double tm = median(t, repeats), tnm = median(tn, repeats);
-  printf("%-44s %5d %9.4f %9.4f %8.0f %8.3f %8.3f %10.1f %9.1f\n", name, nt, rmse,
-         r->site[0].rmse_mmhg, evals, tm, tnm, 1e6 * cost, tm / cost);
+  double tm = median(t, repeats), tnm = median(tn, repeats), cnm = median(cn, repeats);
+  printf("%-44s %5d %9.4f %9.4f %8.0f %8.3f %8.3f %8.3f %10.1f %9.1f\n", name, nt, rmse,
+         r->site[0].rmse_mmhg, evals, tm, tnm, cnm, 1e6 * cost, tm / cost);
 }
 
 int main(int argc, char **argv) {
@@ -108,8 +121,8 @@ int main(int argc, char **argv) {
   int repeats = atoi(argv[1]);
   struct pf_params *p = malloc(sizeof *p);
   struct pf_fit_result *r = pf_fit_result_alloc();
-  printf("%-44s %5s %9s %9s %8s %8s %8s %10s %9s\n", "beat", "terms", "rmse", "best8x",
-         "evals", "time_s", "noprof_s", "eval_us", "fit/eval");
+  printf("%-44s %5s %9s %9s %8s %8s %8s %8s %10s %9s\n", "beat", "terms", "rmse", "best8x",
+         "evals", "time_s", "noprof_s", "np_cpu_s", "eval_us", "fit/eval");
   for (int i = 2; i < argc; i++) {
     struct pf_beat *b = NULL;
     const char *name;
