@@ -71,6 +71,39 @@ static void test_csv_semicolon_decimal_comma_and_units_in_names(void **state) {
   pf_recording_free(r);
 }
 
+/* A word after a pressure name that is no unit is a name, read in mmHg as
+ * before (real exports name sites and channels so); a spaced unit counts
+ * ("mm Hg", "cm H2O"); a unit the column does not take is refused
+ * (tests/bad-inputs/csv-unit-*.csv). */
+static void test_csv_name_words_are_not_units(void **state) {
+  (void)state;
+  const char *names[] = {"time_s,pressure_aortic", "t,p_carotid", "t,P (radial)",
+                         "t,Pressure (mm Hg)", "time (sec),ABP_femoral"};
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+    char text[128];
+    snprintf(text, sizeof text, "%s\n0,80\n0.01,81\n0.02,83.5\n", names[i]);
+    struct pf_recording *r = read_rec(pf_test_write_temp(text, ".csv"), NULL, NULL);
+    assert_close(r->rate_hz, 100, 1e-9);
+    assert_close(r->p_mmhg[2], 83.5, 1e-12);
+    pf_recording_free(r);
+  }
+  struct pf_recording *r =
+      read_rec(pf_test_write_temp("t,P [cm H2O]\n0,100\n0.5,110\n1.0,120\n", ".csv"), NULL, NULL);
+  assert_close(r->p_mmhg[0], 100 * 98.0665 / 133.322387415, 1e-12);
+  pf_recording_free(r);
+  const char *bad[] = {"t,pressure_cm", "time_min,p", "t,P (bar)"};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+    char text[128];
+    snprintf(text, sizeof text, "%s\n0,80\n0.01,81\n0.02,83.5\n", bad[i]);
+    struct pf_error err = {0};
+    struct pf_recording *b = NULL;
+    assert_int_equal(pf_recording_read(pf_test_write_temp(text, ".csv"), NULL, &b, NULL, &err),
+                     PF_ERR_INVALID);
+    assert_non_null(strstr(err.msg, "unknown"));
+    assert_null(b);
+  }
+}
+
 static void test_csv_tab_headerless_two_columns_are_t_and_p(void **state) {
   (void)state;
   const char *p = pf_test_write_temp("0\t70\n0.004\t71\n0.008\t72\n", ".txt");
@@ -792,6 +825,7 @@ int main(void) {
       cmocka_unit_test(test_csv_tab_headerless_two_columns_are_t_and_p),
       cmocka_unit_test(test_csv_one_column_uses_rate),
       cmocka_unit_test(test_csv_column_overrides_and_cmh2o_pa),
+      cmocka_unit_test(test_csv_name_words_are_not_units),
       cmocka_unit_test(test_csv_small_jitter_is_resampled_and_reported),
       cmocka_unit_test(test_csv_window_from_to),
       cmocka_unit_test(test_csv_reader_reports_line_numbers),

@@ -23,12 +23,15 @@ struct colname {
   char bad_unit[32];    /* a unit given that is none of unit_of's ("" = none) */
 };
 
-static int is_time_name(const struct colname *c);
-static int is_pressure_name(const struct colname *c);
-
-/* Canonical unit of text (case-insensitive), NULL when not a unit. */
-static const char *unit_of(const char *text) {
+/* Canonical unit of text (case-insensitive, spaces ignored: "mm Hg"),
+ * NULL when not a unit. */
+static const char *unit_of(const char *written) {
   static const char *const units[] = {"mmHg", "kPa", "Pa", "cmH2O", "s", "ms"};
+  char text[32];
+  size_t k = 0;
+  for (const char *c = written; *c && k + 1 < sizeof text; c++)
+    if (*c != ' ') text[k++] = *c;
+  text[k] = '\0';
   for (size_t i = 0; i < sizeof units / sizeof units[0]; i++)
     if (pf_streq_ci(text, units[i])) return units[i];
   if (pf_streq_ci(text, "sec")) return "s";
@@ -36,24 +39,24 @@ static const char *unit_of(const char *text) {
   return NULL;
 }
 
-/* 1 when the suffix of a time or pressure name reads as a unit: letters
- * only, and not itself a name word ("aortic_pressure", "pressure_wave")
- * or a common qualifier ("abp_mean", "p_raw"). */
-static int unit_like(const char *suffix) {
-  static const char *const words[] = {"wave", "waveform", "signal", "value", "avg", "average",
-                                      "mean", "raw", "filtered", "smoothed", "data", "trace",
-                                      "left", "right", "ch", "channel", "corrected",
-                                      "calibrated", "measured", "recorded", "sample", "samples"};
-  if (!*suffix) return 0;
-  for (const char *c = suffix; *c; c++)
-    if (!isalpha((unsigned char)*c)) return 0;
-  struct colname w = {{0}, NULL, {0}};
-  for (size_t i = 0; suffix[i] && i + 1 < sizeof w.base; i++)
-    w.base[i] = (char)tolower((unsigned char)suffix[i]);
-  if (is_time_name(&w) || is_pressure_name(&w)) return 0;
+/* 1 when text names a unit that a recording's time or pressure column
+ * does not take: a unit of the parameter files' table (pf_unit_find: cm,
+ * m/s, Pa/s, ...; the ones a column takes are caught by unit_of first), or
+ * one of the other pressure, time, length and signal units below. Any
+ * other word is a name ("pressure_aortic", "p_carotid", "abp_mean"): a
+ * real export's column names are read as before, never refused for a word
+ * that is not a unit. */
+static int is_foreign_unit(const char *text) {
+  static const char *const words[] = {
+      "psi",  "bar",  "mbar",  "hPa",     "atm",     "torr",       "inHg",  "mmH2O", "inH2O",
+      "min",  "mins", "minute", "minutes", "h",      "hr",         "hour",  "hours", "day",
+      "days", "us",   "ns",    "fortnight", "fortnights", "furlong", "furlongs", "mV",
+      "V",    "uV",   "adu",   "counts",  "Hz",      "bpm",        "ft",    "in"};
+  if (*text == '\0') return 0;
+  if (pf_unit_find(text) != NULL) return 1;
   for (size_t i = 0; i < sizeof words / sizeof words[0]; i++)
-    if (strcmp(w.base, words[i]) == 0) return 0;
-  return 1;
+    if (pf_streq_ci(text, words[i])) return 1;
+  return 0;
 }
 
 /* Splits "time (ms)", "P [kPa]", "pressure_mmHg", "t" into base and unit. */
@@ -69,7 +72,7 @@ static void split_name(const char *name, struct colname *c) {
     char *u = br + 1;
     while (*u == ' ') u++;
     c->unit = unit_of(u);
-    if (c->unit == NULL && *u) snprintf(c->bad_unit, sizeof c->bad_unit, "%s", u);
+    if (c->unit == NULL && is_foreign_unit(u)) snprintf(c->bad_unit, sizeof c->bad_unit, "%s", u);
     *br = '\0';
   } else {
     char *sep = strrchr(buf, '_');
@@ -77,15 +80,10 @@ static void split_name(const char *name, struct colname *c) {
     if (sep != NULL && unit_of(sep + 1) != NULL) {
       c->unit = unit_of(sep + 1);
       *sep = '\0';
-    } else if (sep != NULL && sep[1] != '\0') {
-      /* "pressure_furlongs", "time_fortnights": a suffix after a time or
-       * pressure name is a unit, and not a known one (issue 12's chore:
-       * it was read as mmHg). A name of its own ("pressure_wave") is not. */
-      struct colname head = {{0}, NULL, {0}};
-      for (size_t i = 0; buf + i < sep && i + 1 < sizeof head.base; i++)
-        head.base[i] = (char)tolower((unsigned char)buf[i]);
-      if ((is_time_name(&head) || is_pressure_name(&head)) && unit_like(sep + 1))
-        snprintf(c->bad_unit, sizeof c->bad_unit, "%s", sep + 1);
+    } else if (sep != NULL && is_foreign_unit(sep + 1)) {
+      /* "pressure_furlongs", "time_min": a unit, and not one this column
+       * takes (it was read as mmHg / s). */
+      snprintf(c->bad_unit, sizeof c->bad_unit, "%s", sep + 1);
     }
   }
   size_t n = strlen(buf);
