@@ -112,6 +112,7 @@ struct pf_recover_case {
   double u_c_fit[PF_FIT_MAX_DATA];            /* fitted u_c per site, m/s */
   int terms_auto;               /* 1: fitted with fit.terms_auto (--terms auto) */
   int terms_truth;              /* terms of the truth at the (radial) site */
+  double bic_fit, bic_ref;      /* BIC of the fit under test and of the truth-started fit */
   int terms_found;              /* fit.terms_auto: the terms kept at the (radial) site, from 1 to
                                  * terms + 1 (the fit's file declares one more than the truth);
                                  * else terms */

@@ -74,6 +74,22 @@ static void col_terms(const struct pf_recover_case *c, int n, char *buf, size_t 
   snprintf(buf, size, "%s -%d +%d", sh, fewer, more);
 }
 
+/* --terms-auto: the cases whose kept fit has a BIC no higher than the
+ * truth-started fit's (the choice is then the criterion's, not a search
+ * that missed), and of those the ones that kept the truth's count. */
+static void col_bic(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int le = 0, right = 0, of = 0;
+  for (int i = 0; i < n; i++) {
+    if (!c[i].terms_auto) continue;
+    of++;
+    int ok = c[i].bic_fit <= c[i].bic_ref + 1e-9 * fabs(c[i].bic_ref);
+    le += ok;
+    right += ok && c[i].terms_found == c[i].terms_truth;
+  }
+  if (of == 0) snprintf(buf, size, "-");
+  else snprintf(buf, size, "%d/%d, right %d", le, of, right);
+}
+
 /* The worst ratio of the fit's sum of squares to the reference's. */
 static void col_worst(const struct pf_recover_case *c, int n, char *buf, size_t size) {
   double w = 0;
@@ -228,6 +244,7 @@ static const struct class_col CLASS_COLS[] = {
     {"profile_fits_median/max", 23, col_profile_cost, 0},
     {"time_s_median/max", 17, col_time, 0},
     {"terms_right(-fewer,+more)", 25, col_terms, 0},
+    {"bic<=ref(right)", 18, col_bic, 0},
 };
 
 static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
@@ -374,7 +391,8 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
              c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best, c[i].confirmed_by,
              c[i].tries, c[i].time_s, held_note(&c[i]));
     if (show_cases && c[i].terms_auto)
-      printf(" terms %d kept %d", c[i].terms_truth, c[i].terms_found);
+      printf(" terms %d kept %d bic %.2f ref %.2f", c[i].terms_truth, c[i].terms_found,
+             c[i].bic_fit, c[i].bic_ref);
     if (show_cases) printf("\n");
     for (int d = 0; show_cases && d < c[i].n_sites; d++) { /* u_c's set against its truth */
       const struct pf_fit_site *s = &c[i].site[d];

@@ -510,11 +510,104 @@ static void declared_terms(const struct pf_params *start, const struct pf_fit_da
   }
 }
 
+/* The start of a warm candidate: sub (m terms) with the values of the
+ * fit prev (m - 1 terms, same site) for the site, the solitary pulse and
+ * the terms they share, clamped into each free parameter's bounds; the
+ * new term keeps the file's values. */
+static void warm_start(struct pf_params *sub, const struct pf_params *prev) {
+  for (int s = 0; s < sub->n_sites; s++)
+    for (int k = 0; k < PF_SITE_NKEYS; k++) sub->site[s].p[k].value = prev->site[s].p[k].value;
+  for (int k = 0; k < PF_SOL_NKEYS; k++) sub->sol.p[k].value = prev->sol.p[k].value;
+  for (int t = 0; t < sub->n_terms; t++)
+    for (int u = 0; u < prev->n_terms; u++)
+      if (strcmp(sub->term[t].name, prev->term[u].name) == 0)
+        for (int k = 0; k < PF_TERM_NKEYS; k++) sub->term[t].p[k].value = prev->term[u].p[k].value;
+  struct pf_param *all[PF_MAX_SITES * PF_SITE_NKEYS + PF_SOL_NKEYS + PF_MAX_TERMS * PF_TERM_NKEYS];
+  int n = 0;
+  for (int s = 0; s < sub->n_sites; s++)
+    for (int k = 0; k < PF_SITE_NKEYS; k++) all[n++] = &sub->site[s].p[k];
+  for (int k = 0; k < PF_SOL_NKEYS; k++) all[n++] = &sub->sol.p[k];
+  for (int t = 0; t < sub->n_terms; t++)
+    for (int k = 0; k < PF_TERM_NKEYS; k++) all[n++] = &sub->term[t].p[k];
+  for (int i = 0; i < n; i++)
+    if (all[i]->is_free) all[i]->value = fmin(fmax(all[i]->value, all[i]->lo), all[i]->hi);
+}
+
+/* The state of --terms auto: the table, each candidate's best fit so far
+ * and its start, and the run with the lowest BIC overall (the kept). */
+struct terms_auto {
+  struct pf_fit_term_model tab[PF_FIT_MAX_TERM_MODELS];
+  int done[PF_FIT_MAX_TERM_MODELS];              /* 1: tab[i] holds a usable fit */
+  struct pf_params fit[PF_FIT_MAX_TERM_MODELS];  /* tab[i]'s fitted parameters */
+  struct pf_params kept_start;                   /* where the kept run started */
+  struct pf_fit_options kept_opt;                /* and its options */
+  int kept;                                      /* index of the kept run's count, -1: none */
+  double kept_bic;
+  struct pf_fit_result *best, *spare;            /* the kept run; the buffer of the next */
+  long evals;
+  double time_s;
+};
+
+/* Records the run in A->spare (count i, from start `from` with options
+ * `with`): tab[i] keeps the lower sum of squares of its runs, the kept
+ * run the lowest BIC (ties: the earlier, so the fewer terms). */
+static void consider(struct terms_auto *A, int i, const struct pf_params *from,
+                     const struct pf_fit_options *with) {
+  struct pf_fit_result *r = A->spare;
+  struct pf_fit_term_model *t = &A->tab[i];
+  A->evals += r->evaluations;
+  A->time_s += r->time_s;
+  int usable = r->status != PF_FIT_FAILED && isfinite(r->bic);
+  if (!A->done[i] && (usable || t->n_free == 0)) { /* the first run of i, or a failed one */
+    t->status = r->status;
+    t->flags = r->flags;
+    t->n_free = r->n_free;
+    t->ssr_mmhg2 = t->aic = t->bic = INFINITY;
+  }
+  if (usable && (!A->done[i] || r->ssr_mmhg2 < t->ssr_mmhg2)) {
+    t->status = r->status;
+    t->flags = r->flags;
+    t->n_free = r->n_free;
+    t->ssr_mmhg2 = r->ssr_mmhg2;
+    t->aic = r->aic;
+    t->bic = r->bic;
+    A->done[i] = 1;
+    A->fit[i] = r->fitted;
+  }
+  if (A->kept < 0 || (usable && r->bic < A->kept_bic)) {
+    A->kept = i;
+    A->kept_bic = usable ? r->bic : INFINITY;
+    A->kept_start = *from;
+    A->kept_opt = *with;
+    A->spare = A->best;
+    A->best = r;
+  }
+}
+
+/* The backward warm start of one site: sub (m terms) from the fit prev of
+ * m + 1 terms without its term `drop`: the site and solitary values, and
+ * the free values of prev's other terms, in order, into sub's terms;
+ * clamped into the bounds. */
+static void warm_start_drop(struct pf_params *sub, const struct pf_params *prev, int drop) {
+  struct pf_params p = *prev;
+  for (int u = drop; u + 1 < p.n_terms; u++) /* prev's terms but `drop`, renamed in order */
+    for (int k = 0; k < PF_TERM_NKEYS; k++)
+      if (p.term[u].p[k].is_free) p.term[u].p[k].value = p.term[u + 1].p[k].value;
+  if (drop < p.n_terms) p.n_terms--;
+  warm_start(sub, &p);
+}
+
 /* Fits every combination of 1..K[d] terms per data set (a joint fit
  * chooses the counts of its sites together, by the joint BIC) and keeps
- * the lowest BIC. The candidates run without the u_c profile; the kept
- * one is fitted again with the options as given when they ask for one.
- * A candidate refused as underdetermined is recorded as failed. */
+ * the lowest BIC. A one-site fit also runs warm candidates, all at once
+ * (one run each): m terms from the (m - 1)-term fit plus the file's new
+ * term (forward), then from the (m + 1)-term fit without each one of its
+ * terms in turn (backward); each count keeps its lowest sum of squares. The m-term model
+ * holds the (m - 1)-term one, and a trapped search must not make one count
+ * look worse than its neighbours' fits allow. The candidates run without
+ * the u_c profile; the kept run is repeated from its start with the
+ * profile the options ask for. A candidate refused as underdetermined is
+ * recorded as failed. */
 static enum pf_status fit_terms_auto(const struct pf_params *start,
                                      const struct pf_fit_data *data, int n_data,
                                      const struct pf_fit_options *opt,
@@ -531,23 +624,30 @@ static enum pf_status fit_terms_auto(const struct pf_params *start,
                           "combination of the sites' term counts, at most %d: declare fewer "
                           "terms", PF_FIT_MAX_TERM_MODELS);
   }
-  struct pf_fit_term_model tab[PF_FIT_MAX_TERM_MODELS];
-  struct pf_params *sub = malloc(sizeof *sub);
+  struct terms_auto *A = calloc(1, sizeof *A);
+  struct pf_params *sub = malloc(2 * sizeof *sub);
   struct pf_fit_result *a = pf_fit_result_alloc(), *b = pf_fit_result_alloc();
-  if (sub == NULL || a == NULL || b == NULL) {
+  if (A == NULL || sub == NULL || a == NULL || b == NULL) {
+    free(A);
     free(sub);
     pf_fit_result_free(a);
     pf_fit_result_free(b);
     return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   }
-  struct pf_fit_options o = *opt;
+  struct pf_params *warm = sub + 1;
+  struct pf_fit_options o = *opt, ow;
   o.terms_auto = 0;
   o.profile_u_c = PF_FIT_PROFILE_OFF;
-  struct pf_fit_result *best = a, *spare = b;
-  int kept = -1, kept_m[PF_FIT_MAX_DATA] = {0};
-  long evals = 0;
-  double time_s = 0;
+  ow = o;
+  ow.staged = 0;
+  ow.tries = 1;
+  ow.confirm_runs = 0;
+  A->best = a;
+  A->spare = b;
+  A->kept = -1;
   enum pf_status s = PF_OK;
+  /* pass 0: every count from the file's values, then (one site) warm
+   * forward within the same loop; pass 1: warm backward */
   for (int i = 0; i < n_models && s == PF_OK; i++) {
     for (int d = 0, r = i; d < n_data; d++) { /* the last data set's count runs fastest */
       int div = 1;
@@ -555,11 +655,11 @@ static enum pf_status fit_terms_auto(const struct pf_params *start,
       m[d] = 1 + (r / div) % K[d];
     }
     keep_terms(start, data, n_data, m, sub);
-    struct pf_fit_term_model *t = &tab[i];
-    memset(t, 0, sizeof *t);
+    struct pf_fit_term_model *t = &A->tab[i];
     memcpy(t->terms, m, sizeof m);
+    t->n_free = 0;
     struct pf_error e = {0};
-    s = fit_counted(sub, data, n_data, &o, spare, &e);
+    s = fit_counted(sub, data, n_data, &o, A->spare, &e);
     if (s == PF_ERR_INVALID) { /* e.g. more free parameters than samples */
       s = PF_OK;
       t->status = PF_FIT_FAILED;
@@ -567,53 +667,61 @@ static enum pf_status fit_terms_auto(const struct pf_params *start,
       t->n_free = count_free(sub, data, n_data);
       continue;
     }
-    if (s != PF_OK) {
-      if (err) *err = e;
-      break;
+    if (s == PF_OK) consider(A, i, sub, &o);
+    if (s == PF_OK && n_data == 1 && i > 0 && A->done[i - 1]) {
+      *warm = *sub;
+      warm_start(warm, &A->fit[i - 1]);
+      s = fit_counted(warm, data, n_data, &ow, A->spare, &e);
+      if (s == PF_OK) consider(A, i, warm, &ow);
+      else if (s != PF_ERR_NOMEM) s = PF_OK; /* a warm start that cannot be evaluated */
     }
-    evals += spare->evaluations;
-    time_s += spare->time_s;
-    t->status = spare->status;
-    t->flags = spare->flags;
-    t->n_free = spare->n_free;
-    int usable = spare->status != PF_FIT_FAILED && isfinite(spare->bic);
-    t->ssr_mmhg2 = usable ? spare->ssr_mmhg2 : INFINITY;
-    t->aic = usable ? spare->aic : INFINITY;
-    t->bic = usable ? spare->bic : INFINITY;
-    if (kept < 0 || (usable && !(tab[kept].bic <= t->bic))) {
-      kept = i;
-      memcpy(kept_m, m, sizeof m);
-      struct pf_fit_result *x = best;
-      best = spare;
-      spare = x;
+    if (s != PF_OK && err) *err = e;
+  }
+  for (int i = n_models - 2; i >= 0 && s == PF_OK && n_data == 1; i--) {
+    if (!A->done[i + 1] || A->tab[i].n_free == 0) continue;
+    m[0] = i + 1;
+    struct pf_params *up = &A->fit[i + 1];
+    for (int drop = 0; drop <= i + 1 && s == PF_OK; drop++) { /* without each of its terms */
+      keep_terms(start, data, n_data, m, warm);
+      warm_start_drop(warm, up, drop);
+      struct pf_error e = {0};
+      s = fit_counted(warm, data, n_data, &ow, A->spare, &e);
+      if (s == PF_OK) consider(A, i, warm, &ow);
+      else if (s != PF_ERR_NOMEM) s = PF_OK;
+      else if (err) *err = e;
     }
   }
-  if (s == PF_OK && kept < 0) /* every candidate refused: the full set's own error */
+  if (s == PF_OK && A->kept < 0) /* every candidate refused: the full set's own error */
     s = fit_counted(start, data, n_data, opt, res, err);
   else if (s == PF_OK && opt->profile_u_c != PF_FIT_PROFILE_OFF) {
-    keep_terms(start, data, n_data, kept_m, sub);
-    o.profile_u_c = opt->profile_u_c;
-    s = fit_counted(sub, data, n_data, &o, res, err);
+    A->kept_opt.profile_u_c = opt->profile_u_c;
+    s = fit_counted(&A->kept_start, data, n_data, &A->kept_opt, res, err);
     if (s == PF_OK) {
-      evals += res->evaluations;
-      time_s += res->time_s;
-      tab[kept].status = res->status;
-      tab[kept].flags = res->flags;
+      A->evals += res->evaluations;
+      A->time_s += res->time_s;
+      struct pf_fit_term_model *t = &A->tab[A->kept];
+      t->status = res->status;
+      t->flags = res->flags;
       if (res->status != PF_FIT_FAILED && isfinite(res->bic)) {
-        tab[kept].ssr_mmhg2 = res->ssr_mmhg2;
-        tab[kept].aic = res->aic;
-        tab[kept].bic = res->bic;
+        t->ssr_mmhg2 = res->ssr_mmhg2;
+        t->aic = res->aic;
+        t->bic = res->bic;
       }
     }
   } else if (s == PF_OK)
-    memcpy(res, best, sizeof *res);
-  if (s == PF_OK && kept >= 0) {
-    res->evaluations = evals;
-    res->time_s = time_s;
+    memcpy(res, A->best, sizeof *res);
+  if (s == PF_OK && A->kept >= 0) {
+    res->evaluations = A->evals;
+    res->time_s = A->time_s;
     res->n_term_models = n_models;
-    memcpy(res->term_model, tab, sizeof tab[0] * (size_t)n_models);
-    res->term_model_kept = kept;
+    memcpy(res->term_model, A->tab, sizeof A->tab[0] * (size_t)n_models);
+    res->term_model_kept = A->kept;
+    for (int k = 0; k < res->n_free; k++) { /* the initial values are the file's */
+      const struct pf_param *q = pf_params_find((struct pf_params *)start, res->param[k].qname, NULL);
+      res->param[k].init = q ? q->value : NAN;
+    }
   }
+  free(A);
   free(sub);
   pf_fit_result_free(a);
   pf_fit_result_free(b);

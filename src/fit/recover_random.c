@@ -354,6 +354,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     lo.terms_auto = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
+    out->bic_ref = st == PF_OK && ref->status != PF_FIT_FAILED ? ref->bic : NAN;
     /* The profile at the true u_c, in the true basin: the same local fit
      * with that site's u_c held at its truth. The profile there is at most
      * this, so a set that misses the truth while this lies below its
@@ -405,6 +406,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
   if (st == PF_OK) {
     out->terms_truth = out->terms_found = o->terms;
     out->terms_auto = o->fit.terms_auto;
+    out->bic_fit = fr->status != PF_FIT_FAILED ? fr->bic : NAN;
     if (fr->n_term_models > 0) out->terms_found = fr->term_model[fr->term_model_kept].terms[n_data - 1];
     out->status = fr->status;
     out->ssr_fit = fit_ssr(fr, vw);
