@@ -99,6 +99,8 @@ struct pf_fit_options {
   double noise_mmhg;            /* sigma of chi^2, mmHg (--noise-mmHg); 0 = none given: chi^2 is
                                  * the plain sum of squares and sigma is estimated from it */
   int terms_auto;               /* 1 (--terms auto): fit 1..K terms per site, keep the lowest BIC */
+  int profile_check;            /* 1 (default): the global profile is checked by whole fits at
+                                 * fixed u_c (docs/fitting.md); 0: the curve alone */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);

@@ -9,6 +9,7 @@
 
 #include "fit/optim.h"
 #include "fit/fit_velocity.h"
+#include "fit/profile_global.h"
 #include "fit/run.h"
 #include "base/util.h"
 #include "pulsefit/fit.h"
@@ -30,6 +31,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->staged = 1;
   o->tries = 1;
   o->confirm_runs = 3;
+  o->profile_check = 1;
   o->pressure_noise_mmhg = 0.5;
   o->velocity_noise_m_s = 0.03;
 }
@@ -465,6 +467,184 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
   return PF_OK;
 }
 
+/* The global profile's check by whole fits (docs/fitting.md). The
+ * profile's own re-fits at each u_c are short local runs from its
+ * neighbours and a few fresh starts; on two- and three-term beats they
+ * often miss the basin a whole fit at that u_c finds (issue 13: sets
+ * narrow around a wrong value). So at CHECK_SPREAD points spread along
+ * the curve and at the first point outside each end of the set, u_c is
+ * fixed and the fit's own search (stages and starts, one run, no
+ * profile) re-fits everything else; where it fits better, the curve is
+ * lowered there, and the set and verdict are rebuilt. Where the set has
+ * grown, its new outer neighbours are checked too (CHECK_ROUNDS). A
+ * whole fit better than the fit's optimum means the search missed it:
+ * the fit is run again from that point with u_c free (its own profile
+ * then rests on the lower optimum) and kept if it is better. The
+ * evaluations count as the profile's. */
+#define CHECK_SPREAD 4
+#define CHECK_ROUNDS 3
+#define CHECK_MAX 10 /* whole fits per site at most */
+
+/* Lowers the curve of site s at u to f (inserting u, kept ascending,
+ * where it is not a point of the curve yet and there is room). */
+static void curve_merge(struct pf_fit_site *s, double u, double f) {
+  int n = s->u_c_n_profile, i = 0;
+  while (i < n && s->u_c_profile_u[i] < u - 1e-9 * (1 + fabs(u))) i++;
+  if (i < n && fabs(s->u_c_profile_u[i] - u) <= 1e-9 * (1 + fabs(u))) {
+    if (f < s->u_c_profile_ssr[i]) s->u_c_profile_ssr[i] = f;
+    return;
+  }
+  if (n >= PF_FIT_PROFILE_MAX) return;
+  memmove(&s->u_c_profile_u[i + 1], &s->u_c_profile_u[i], sizeof(double) * (size_t)(n - i));
+  memmove(&s->u_c_profile_ssr[i + 1], &s->u_c_profile_ssr[i], sizeof(double) * (size_t)(n - i));
+  s->u_c_profile_u[i] = u;
+  s->u_c_profile_ssr[i] = f;
+  s->u_c_n_profile = n + 1;
+}
+
+/* The curve points of s to check: in the first round CHECK_SPREAD spread
+ * along the curve, and in every round the first point outside each end
+ * of the set (not a bound, not checked before). Returns how many went to
+ * u (at most max). */
+static int check_points(const struct pf_fit_site *s, int first, const double *done, int n_done,
+                        double *u, int max) {
+  int n = s->u_c_n_profile, m = 0;
+  double thr = s->u_c_profile_threshold;
+  int pick[PF_FIT_PROFILE_MAX] = {0};
+  for (int i = 0; i < n; i++) {
+    int in = s->u_c_profile_ssr[i] <= thr;
+    int next_in = (i > 0 && s->u_c_profile_ssr[i - 1] <= thr) ||
+                  (i + 1 < n && s->u_c_profile_ssr[i + 1] <= thr);
+    if (!in && next_in && isfinite(s->u_c_profile_ssr[i])) pick[i] = 1;
+  }
+  for (int j = 0; first && j < CHECK_SPREAD; j++) pick[(int)((j + 0.5) * n / CHECK_SPREAD)] = 1;
+  for (int i = 0; i < n && m < max; i++) {
+    if (!pick[i]) continue;
+    int seen = 0;
+    for (int k = 0; k < n_done && !seen; k++) seen = done[k] == s->u_c_profile_u[i];
+    if (!seen) u[m++] = s->u_c_profile_u[i];
+  }
+  return m;
+}
+
+/* Adds fit r's cost to site s's profile cost and to the fit's. */
+static void charge(struct pf_fit_result *res, int d, const struct pf_fit_result *r) {
+  res->site[d].u_c_profile_evals += r->evaluations;
+  res->site[d].u_c_profile_time_s += r->time_s;
+  res->evaluations += r->evaluations;
+  res->time_s += r->time_s;
+}
+
+static enum pf_status run_tries(const struct pf_params *start, const struct pf_fit_data *data,
+                                int n_data, const struct pf_fit_options *opt,
+                                struct pf_fit_result *res, struct pf_error *err);
+
+/* The check of site d's set (see above); res is the fit. */
+static enum pf_status check_site(const struct pf_params *start, const struct pf_fit_data *data,
+                                 int n_data, const struct pf_fit_options *opt, int d,
+                                 struct pf_fit_result *res, struct pf_error *err) {
+  struct pf_fit_site *s = &res->site[d];
+  int site = s->site;
+  if (!start->site[site].p[PF_SITE_U_C].is_free || s->u_c_profile_mode != PF_FIT_PROFILE_GLOBAL ||
+      s->u_c_n_profile <= 0 || res->dof <= 0 || res->status == PF_FIT_FAILED)
+    return PF_OK;
+  struct pf_params *p = malloc(sizeof *p);
+  struct pf_fit_result *r = pf_fit_result_alloc(), *r2 = NULL;
+  enum pf_status st = p && r ? PF_OK : PF_ERR_NOMEM;
+  struct pf_fit_options o = *opt;
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  o.confirm_runs = 0; /* one run per point: the points' seeds differ (diversity at a quarter of the cost) */
+  double vw = pf_fv_opt_weight(opt);
+  double done[CHECK_MAX], best_f = INFINITY, f_fit = result_ssr(res, vw);
+  int n_done = 0, moved = 0;
+  for (int round = 0; round < CHECK_ROUNDS && st == PF_OK && n_done < CHECK_MAX; round++) {
+    double u[CHECK_MAX];
+    int m = check_points(&res->site[d], round == 0, done, n_done, u, CHECK_MAX - n_done);
+    if (m == 0) break;
+    int grew = 0;
+    for (int k = 0; k < m && st == PF_OK; k++) {
+      *p = *start;
+      p->site[site].p[PF_SITE_U_C].is_free = 0;
+      p->site[site].p[PF_SITE_U_C].value = u[k];
+      o.seed = opt->seed + 101 + (unsigned long)n_done;
+      st = run_tries(p, data, n_data, &o, r, err);
+      if (st != PF_OK) {
+        if (st == PF_ERR_NOMEM) break;
+        st = PF_OK; /* a u_c at which no start can be evaluated: nothing learnt */
+        if (err) memset(err, 0, sizeof *err);
+        done[n_done++] = u[k];
+        continue;
+      }
+      done[n_done++] = u[k];
+      charge(res, d, r);
+      double f = result_ssr(r, vw);
+      double thr = res->site[d].u_c_profile_threshold;
+      int i = 0;
+      while (i < res->site[d].u_c_n_profile && res->site[d].u_c_profile_u[i] != u[k]) i++;
+      if (i < res->site[d].u_c_n_profile && f < res->site[d].u_c_profile_ssr[i]) {
+        grew |= f <= thr && res->site[d].u_c_profile_ssr[i] > thr;
+        curve_merge(&res->site[d], u[k], f);
+      }
+      if (f < best_f && f < f_fit * (1.0 - 1e-3) && !moved) { /* the search missed this one */
+        best_f = f;
+        if (r2 == NULL && (r2 = pf_fit_result_alloc()) == NULL) st = PF_ERR_NOMEM;
+        if (st == PF_OK) {
+          *p = r->fitted;
+          p->site[site].p[PF_SITE_U_C] = start->site[site].p[PF_SITE_U_C];
+          p->site[site].p[PF_SITE_U_C].value = u[k];
+          struct pf_fit_options o2 = *opt;
+          o2.seed = opt->seed + 201;
+          o2.staged = 0;       /* all terms at once: the start is the whole fit at u[k] (a */
+          o2.confirm_runs = 0; /* staged run would begin from its first term only) */
+          enum pf_status s2 = run_tries(p, data, n_data, &o2, r2, err);
+          if (s2 == PF_ERR_NOMEM) st = s2;
+          else if (s2 != PF_OK && err) memset(err, 0, sizeof *err);
+          if (s2 == PF_OK && result_ssr(r2, vw) < f_fit * (1.0 - 1e-3) &&
+              r2->site[d].u_c_n_profile > 0) {
+            /* the refit's own profile, with what the checks learnt so far */
+            struct pf_fit_site old = res->site[d];
+            long evals = res->evaluations + r2->evaluations;
+            double time_s = res->time_s + r2->time_s;
+            size_t len = strlen(r2->message);
+            *res = *r2;
+            res->evaluations = evals;
+            res->time_s = time_s;
+            /* the refit, its search too, is the check's cost */
+            res->site[d].u_c_profile_evals = old.u_c_profile_evals + r2->evaluations;
+            res->site[d].u_c_profile_time_s = old.u_c_profile_time_s + r2->time_s;
+            for (int j = 0; j < old.u_c_n_profile; j++)
+              if (isfinite(old.u_c_profile_ssr[j]))
+                curve_merge(&res->site[d], old.u_c_profile_u[j], old.u_c_profile_ssr[j]);
+            snprintf(res->message + len, sizeof res->message - len,
+                     "%sa whole fit at u_c = %.4g m/s (the profile's check) fitted better; the "
+                     "fit was run again from there", len ? "; " : "", u[k]);
+            f_fit = result_ssr(res, vw);
+            moved = 1;
+            grew = 1;
+          } else if (s2 == PF_OK) {
+            charge(res, d, r2);
+          }
+        }
+      }
+      pf_pg_rebuild_set(&res->site[d], res->fitted.site[site].p[PF_SITE_U_C].value, res->dof);
+    }
+    if (!grew && round > 0) break;
+  }
+  /* The estimate's entry carries the hull. */
+  char q[PF_NAME_MAX + 16];
+  snprintf(q, sizeof q, "%s.u_c", start->site[site].name);
+  for (int i = 0; i < res->n_free; i++)
+    if (strcmp(res->param[i].qname, q) == 0) {
+      res->param[i].profile_lo = res->site[d].u_c_profile_lo;
+      res->param[i].profile_hi = res->site[d].u_c_profile_hi;
+    }
+  free(p);
+  pf_fit_result_free(r);
+  pf_fit_result_free(r2);
+  if (st == PF_ERR_NOMEM) return pf_error_set(err, st, NULL, 0, "out of memory");
+  return st;
+}
+
 /* One fit of the terms start declares (pf_fit_run without --terms auto). */
 static enum pf_status fit_counted(const struct pf_params *start, const struct pf_fit_data *data,
                                   int n_data, const struct pf_fit_options *opt,
@@ -474,6 +654,9 @@ static enum pf_status fit_counted(const struct pf_params *start, const struct pf
   enum pf_status s = check_periods(start, data, n_data, &ratio, &lo_d, &hi_d, err);
   if (s == PF_OK) s = pf_fv_check(start, data, n_data, opt, err);
   if (s == PF_OK) s = run_tries(start, data, n_data, opt, res, err);
+  for (int d = 0; d < res->n_sites && s == PF_OK && opt->profile_u_c == PF_FIT_PROFILE_GLOBAL &&
+                  opt->profile_check; d++)
+    s = check_site(start, data, n_data, opt, d, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
   if (s == PF_OK) pf_run_statistics(res, start, opt);
