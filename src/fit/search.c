@@ -138,6 +138,62 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   return PF_OK;
 }
 
+/* Term hops (basin hopping, one term at a time): from the best point y
+ * (sum of squares *f), each term in turn is drawn afresh HOPS_PER_TERM
+ * times with the rest held (each draw the best of HOP_DRAWS screened
+ * points, with the peak-flow scan of a later stage: screen_point) and
+ * polished by a short LM run on all samples; a hop that lowers the sum of
+ * squares by HOP_GAIN moves y. A pass over the terms is repeated while it
+ * moved y, at most HOP_PASSES times. Returns the number of moves.
+ * Measured (docs/fitting.md, "Term hops"): the misses of the staged and
+ * the all-at-once search are mostly one term in a wrong basin (a spike at
+ * the t_b floor with an amplitude of 1e22, the others right), which no
+ * new start of the whole fit reliably finds and a redraw of that term
+ * does. */
+#define HOP_DRAWS 32
+#define HOPS_PER_TERM 3
+#define HOP_PASSES 2
+#define HOP_GAIN 1e-3
+static int hop_terms(struct run *R, double *y, double *f, struct pf_rng *rng) {
+  int n = R->fp.n_coord, moves = 0, fresh[PF_FIT_MAX_FREE], first = R->first;
+  int hops = HOPS_PER_TERM, passes = HOP_PASSES;
+  int iters = R->opt->polish_maxiter / 4 > 5 ? R->opt->polish_maxiter / 4 : 5;
+  memcpy(fresh, R->fresh, sizeof fresh);
+  R->use_coarse = 0;
+  R->first = 0; /* the peak-flow scan of screen_point */
+  for (int pass = 0; pass < passes; pass++) {
+    int moved = 0;
+    for (int t = 0; t < R->fp.n_terms; t++) {
+      for (int i = 0; i < n; i++) R->fresh[i] = R->fp.coord[i].term == t;
+      for (int h = 0; h < hops; h++) {
+        double yb[PF_FIT_MAX_FREE], yt[PF_FIT_MAX_FREE], fb = INFINITY;
+        for (int k = 0; k < HOP_DRAWS; k++) {
+          random_start(&R->fp, R->fresh, rng, yt);
+          for (int i = 0; i < n; i++)
+            if (!R->fresh[i]) yt[i] = y[i];
+          double ft = screen_point(R, yt);
+          if (ft < fb) {
+            fb = ft;
+            memcpy(yb, yt, sizeof(double) * (size_t)n);
+          }
+        }
+        if (!(fb < 1e29)) continue;
+        fb = pf_run_polish_point(R, yb, iters);
+        if (fb < (1 - HOP_GAIN) * *f) {
+          memcpy(y, yb, sizeof(double) * (size_t)n);
+          *f = fb;
+          moved = 1;
+          moves++;
+        }
+      }
+    }
+    if (!moved) break;
+  }
+  memcpy(R->fresh, fresh, sizeof fresh);
+  R->first = first;
+  return moves;
+}
+
 /* Start statistics of the local stage. */
 static void start_stats(struct pf_fit_result *res, const struct start *st, int n, size_t rows) {
   double rm[MAX_STARTS];
@@ -354,6 +410,42 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   if (s == PF_OK) pf_run_polish_best(R, st, n_starts, y, &f, res);
   if (s == PF_OK && !R->nomem) s = keep_inside(R, st, &n_starts, y, &f, &f_free, res, err);
   if (final) res->free_rmse_mmhg = sqrt(f_free / (double)R->fp.n_rows);
+  /* Term hops in the reported stage of a fit with more terms than sites
+   * (a one-term site's hop is a new start of the whole fit), after
+   * keep_inside: they search in the same (held or free) problem. */
+  if (s == PF_OK && !R->nomem && final && R->fp.n_terms > R->fp.n_data && f < 1e29 &&
+      !R->cap_hit) {
+    struct pf_rng hr;
+    pf_rng_seed(&hr, opt->seed ^ 0x9E3779B97F4A7C15ULL, PF_RNG_STREAM_FIT);
+    double yh[PF_FIT_MAX_FREE], fh = f;
+    memcpy(yh, y, sizeof(double) * (size_t)R->fp.n_coord);
+    if (hop_terms(R, yh, &fh, &hr) > 0) {
+      /* the hopped optimum gets the whole polish (and its status) */
+      struct start one;
+      memcpy(one.y, yh, sizeof one.y);
+      one.f = fh;
+      snprintf(one.result, sizeof one.result, "term hop");
+      int cand = R->cand_at_best;
+      double y2[PF_FIT_MAX_FREE], f2 = INFINITY;
+      struct pf_fit_result *keep = malloc(sizeof *keep);
+      if (keep == NULL) R->nomem = 1;
+      else {
+        memcpy(keep, res, sizeof *keep);
+        pf_run_polish_best(R, &one, 1, y2, &f2, res);
+        /* a free hop must map inside the bounds too (keep_inside) */
+        int inside = f2 < f && (R->fp.bounded || (R->use_coarse = 0, pf_run_ssr(y2, R) < 1e29 &&
+                                                  pf_fp_mapped_inside(&R->fp)));
+        if (inside) {
+          memcpy(y, y2, sizeof y2);
+          f = f2;
+        } else {
+          memcpy(res, keep, sizeof *keep);
+          R->cand_at_best = cand;
+        }
+        free(keep);
+      }
+    }
+  }
   if (s == PF_OK && R->nomem) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   if (s == PF_OK) {
     start_stats(res, st, n_starts, R->fp.n_rows);
