@@ -8,6 +8,8 @@
 # instead and ends with the median RMSE over all fits and the mean time:
 # the comparison docs/fitting.md and docs/performance.md quote for
 # changes to the one-term search (run it on two builds, back to back).
+# The column "SSR max/min" is the largest sum of squares of the seeds over
+# the smallest (issue 12's goal: at most 1.005 on every recording).
 # Usage: scripts/validate-seeds.sh [--aorta] [N]   (PULSEFIT, PULSEFIT_SHARED as for validate.sh)
 set -eu
 cd "$(dirname "$0")/.."
@@ -27,8 +29,8 @@ else
   preset=fits/radial.ini
 fi
 printf '| recording |'; for s in $(seq 1 "$n"); do printf ' seed %s |' "$s"; done
-printf ' range (mmHg) | evaluations | time (s) |\n|---|'; for s in $(seq 1 "$n"); do printf -- '---|'; done
-printf -- '---|---|---|\n'
+printf ' range (mmHg) | SSR max/min | evaluations | time (s) |\n|---|'; for s in $(seq 1 "$n"); do printf -- '---|'; done
+printf -- '---|---|---|---|\n'
 : >"$out/all"
 for f in "$@"; do
   sig=(); case $f in *.hea) sig=(--signal ABP) ;; esac
@@ -44,8 +46,8 @@ r, ev, t = [], 0, 0.0
 for s in range(1, n + 1):
     d = json.load(open("%s/%d/%s.json" % (out, s, stem)))
     r.append(next(iter(d["sites"].values()))["rmse_mmHg"]); ev += d["evaluations"]; t += d["time_s"]
-print("| %s | %s | %.3f–%.3f | %d | %.3f |" % (name, " | ".join("%.4f" % x for x in r),
-      min(r), max(r), ev / n, t / n))
+print("| %s | %s | %.3f–%.3f | %.4f | %d | %.3f |" % (name, " | ".join("%.4f" % x for x in r),
+      min(r), max(r), (max(r) / min(r)) ** 2, ev / n, t / n))
 with open(out + "/all", "a") as f:
     for x in r: f.write("%r %r\n" % (x, t / n))
 PY
