@@ -37,6 +37,8 @@ static const PLINT PALETTE_B[] = {255, 0, 225, 180, 14, 44, 40, 189, 75, 194, 12
 #define MARGIN_L 95.0        /* left margin (y numbers and label), px */
 #define MARGIN_R 25.0        /* right margin without a legend, px */
 #define MARGIN_T 50.0        /* top margin with a title, px */
+#define TITLE_LINE 22.0      /* height of a second title line, px */
+#define TITLE_CHAR_W 9.0     /* title text width per character, px (1.2 x the legend's) */
 #define MARGIN_T0 20.0       /* top margin without a title, px */
 #define MARGIN_B 65.0        /* bottom margin (x numbers and label), px */
 #define PANEL_GAP 24.0       /* gap between panels sharing x, px */
@@ -143,7 +145,39 @@ struct layout {
   struct range x[PF_PLOT_MAX_PANELS];     /* x range of each panel */
   struct range y[PF_PLOT_MAX_PANELS];     /* y range of each panel */
   int height;                             /* page height, px or pt */
+  int n_title;                            /* title lines: 0, 1 or 2 */
+  char title[2][256];                     /* the title, split to fit */
 };
+
+/* Splits title into lay->title: one line when it fits the width the
+ * plot's centre leaves on either side (the title is centred over the
+ * panels, which the legend pushes left), else two, broken at the "; " or
+ * ", " (else the space) that best balances them. A long title (file
+ * name, status, u_c with its set and verdict) ran off the page's left
+ * edge. */
+static void split_title(const char *title, struct layout *lay) {
+  lay->n_title = 0;
+  if (title == NULL) return;
+  double centre_px = 0.5 * (lay->x0 + lay->x1) * PAGE_W;
+  double half_px = fmin(centre_px, PAGE_W - centre_px) - 10.0;
+  size_t fit = half_px > 0 ? (size_t)(2.0 * half_px / TITLE_CHAR_W) : 0;
+  size_t n = strlen(title);
+  snprintf(lay->title[0], sizeof lay->title[0], "%s", title);
+  lay->n_title = 1;
+  if (n <= fit) return;
+  size_t best = 0, best_len = n;
+  for (int pass = 0; pass < 2 && best == 0; pass++)
+    for (size_t i = 1; i + 1 < n; i++) {
+      int brk = pass == 0 ? (title[i] == ' ' && (title[i - 1] == ';' || title[i - 1] == ','))
+                          : title[i] == ' ';
+      size_t longer = i > n - i - 1 ? i : n - i - 1;
+      if (brk && longer < best_len) best = i, best_len = longer;
+    }
+  if (best == 0) return;
+  snprintf(lay->title[0], sizeof lay->title[0], "%.*s", (int)best, title);
+  snprintf(lay->title[1], sizeof lay->title[1], "%s", title + best + 1);
+  lay->n_title = 2;
+}
 
 /* Longest legend label of the figure, in bytes; 0 when there is none. */
 static size_t longest_label(const struct pf_plot_panel *panels, int n_panels) {
@@ -180,7 +214,7 @@ static void compute_ranges(const struct pf_plot_panel *panels, int n_panels,
 
 /* Places the panels: heights by weight, gaps, legend room on the right. */
 static void compute_layout(const struct pf_plot_panel *panels, int n_panels,
-                           int has_title, struct layout *lay) {
+                           const char *title, struct layout *lay) {
   size_t lab = longest_label(panels, n_panels);
   lay->x0 = MARGIN_L / PAGE_W;
   lay->x1 = 1.0 - (MARGIN_R + (lab > 0 ? LEGEND_EXTRA + LEGEND_CHAR_W * (double)(lab < 40 ? lab : 40)
@@ -196,7 +230,8 @@ static void compute_layout(const struct pf_plot_panel *panels, int n_panels,
   }
   lay->height = 560 + 160 * (n_panels - 1);
   double h = lay->height;
-  double top = 1.0 - (has_title ? MARGIN_T : MARGIN_T0) / h;
+  split_title(title, lay);
+  double top = 1.0 - (lay->n_title > 0 ? MARGIN_T + TITLE_LINE * (lay->n_title - 1) : MARGIN_T0) / h;
   double avail = top - (MARGIN_B + gaps) / h;
   for (int p = 0; p < n_panels; p++) {
     if (p > 0) top -= (lay->numbered_x[p - 1] ? PANEL_GAP_OWN : PANEL_GAP) / h;
@@ -293,8 +328,7 @@ static double tick_step(double range, int n) {
 }
 
 /* Draws panel p of the figure. */
-static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layout *lay,
-                       const char *title) {
+static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layout *lay) {
   char buf[256];
   plvpor(lay->x0, lay->x1, lay->y0[p], lay->y1[p]);
   plwind(lay->x[p].lo, lay->x[p].hi, lay->y[p].lo, lay->y[p].hi);
@@ -312,9 +346,10 @@ static void draw_panel(const struct pf_plot_panel *pa, int p, const struct layou
   if (pa->xlabel != NULL && lay->numbered_x[p])
     plmtex("b", 2.8, 0.5, 0.5, plain(pa->xlabel, buf, sizeof buf));
   if (pa->ylabel != NULL) plmtex("l", 5.2, 0.5, 0.5, plain(pa->ylabel, buf, sizeof buf));
-  if (p == 0 && title != NULL) {
+  if (p == 0) {
     plschr(0, 1.2 * TEXT_SCALE);
-    plmtex("t", 1.3, 0.5, 0.5, plain(title, buf, sizeof buf));
+    for (int l = 0; l < lay->n_title; l++)
+      plmtex("t", 1.3 + 1.7 * (lay->n_title - 1 - l), 0.5, 0.5, plain(lay->title[l], buf, sizeof buf));
     plschr(0, TEXT_SCALE);
   }
   for (int s = 0; s < pa->n_series; s++) draw_series(&pa->series[s], s);
@@ -349,7 +384,7 @@ static PLINT open_stream(const char *tmp, unsigned char *rgb, enum pf_plot_forma
 /* Draws the whole figure (into rgb for PNG, tmp for SVG) under the PLplot
  * lock. */
 static enum pf_status draw_locked(const char *tmp, unsigned char *rgb, enum pf_plot_format fmt,
-                                  const char *title, const struct pf_plot_panel *panels,
+                                  const struct pf_plot_panel *panels,
                                   int n_panels, const struct layout *lay,
                                   struct pf_error *err) {
   const char *dev = fmt == PF_PLOT_PNG ? "memcairo" : "svgcairo";
@@ -360,7 +395,7 @@ static enum pf_status draw_locked(const char *tmp, unsigned char *rgb, enum pf_p
   char msg[1024] = "";
   if (open_stream(tmp, rgb, fmt, lay->height, &code, msg) < 0)
     return pf_error_set(err, PF_ERR_INTERNAL, NULL, 0, "PLplot: cannot create a stream");
-  for (int p = 0; p < n_panels && code == 0; p++) draw_panel(&panels[p], p, lay, title);
+  for (int p = 0; p < n_panels && code == 0; p++) draw_panel(&panels[p], p, lay);
   plend1();
   if (code != 0) {
     char *nl;
@@ -389,7 +424,7 @@ enum pf_status pf_plot_write_staged(struct pf_out *out, const char *path,
     return pf_error_set(err, PF_ERR_INVALID, path, 0, "an SVG plot needs a file, not '-'");
   struct layout lay;
   compute_ranges(panels, n_panels, &lay);
-  compute_layout(panels, n_panels, title != NULL, &lay);
+  compute_layout(panels, n_panels, title, &lay);
   struct pf_out o;
   if ((st = pf_out_open(&o, path, err)) != PF_OK) return st;
   size_t bytes = (size_t)PAGE_W * (size_t)lay.height * 3;
@@ -398,7 +433,7 @@ enum pf_status pf_plot_write_staged(struct pf_out *out, const char *path,
   if (rgb != NULL) memset(rgb, 255, bytes); /* memcairo draws over what is there: white */
   if (st == PF_OK) {
     pthread_mutex_lock(&plplot_lock);
-    st = draw_locked(o.tmp, rgb, fmt, title, panels, n_panels, &lay, err);
+    st = draw_locked(o.tmp, rgb, fmt, panels, n_panels, &lay, err);
     pthread_mutex_unlock(&plplot_lock);
   }
   if (st == PF_OK && rgb != NULL) st = pf_png_write_rgb(o.f, path, PAGE_W, lay.height, rgb, err);
