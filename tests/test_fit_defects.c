@@ -88,14 +88,15 @@ static struct pf_beat *synth(const struct pf_params *p, int site, double duratio
  * and some not, at about equal sums of squares: --tries 8 kept a
  * not-converged one and reported not_converged. (Since the analytic LM
  * Jacobian the beat of synth() converges with every seed; this one, noise
- * seed 19, ends converged with 2 of the 8 and not with 6, all at the same
- * sum of squares.) */
+ * seed 1, ends converged with 2 of the 8 and not with 6 since the seeds
+ * give unrelated starts (util.c; it was noise seed 19 before). The first
+ * assertion checks that the case still is a mix.) */
 static void test_tries_prefers_a_converged_try(void **state) {
   (void)state;
   struct pf_params *p = pf_test_load_params(RECOVERY);
   struct pf_beat *b = NULL;
   struct pf_error serr;
-  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 19, &b, &serr), PF_OK);
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 1, &b, &serr), PF_OK);
   struct pf_fit_data d = {0, b, NULL, 0, NULL};
   struct pf_fit_result *r = pf_fit_result_alloc();
   struct pf_error err;

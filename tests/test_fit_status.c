@@ -31,8 +31,9 @@ static void test_demo_beat_is_flagged_degenerate(void **state) {
   pf_run_free(&r);
 }
 
-/* PWDB subject 1518's aortic beat (../shared) with fits/aorta.ini ends
- * with u_c at the kappa-reality cap (the tutorial's radial fit, which did
+/* PWDB subject 0762's aortic beat (../shared) with fits/aorta.ini ends
+ * with u_c at the kappa-reality cap (seeds 1-3; 1518 did before the seeds
+ * gave unrelated starts, util.c) (the tutorial's radial fit, which did
  * with --confirm-runs 0, had R1.gamma = 9.995e-8 below its bound 1e-7 and
  * now fits elsewhere, inside its bounds). */
 static void test_kappa_cap_is_a_bound(void **state) {
@@ -40,7 +41,7 @@ static void test_kappa_cap_is_a_bound(void **state) {
   const char *out = pf_test_temp_dir();
   char beat[600];
   snprintf(beat, sizeof beat,
-           "%s/datasets/raw/pwdb-sample/per_subject/PWs_AorticRoot_P_sample_subj1518.csv",
+           "%s/datasets/raw/pwdb-sample/per_subject/PWs_AorticRoot_P_sample_subj0762.csv",
            pf_test_shared_dir());
   struct pf_run r = pf_run_cli("fit", beat, "--params", "fits/aorta.ini", "-o", out, "--profile",
                                "off", NULL);
@@ -167,8 +168,16 @@ static void test_at_bound_is_relative_and_names_the_search_box(void **state) {
   struct pf_run r = pf_run_cli("fit", beat, "--params", "fits/aorta.ini", "-o", out, "--profile",
                                "off", NULL);
   assert_int_equal(r.status, 0);
-  assert_non_null(strstr(r.out, "F.gamma = 1.057e-06 at the lower edge of its search box"));
-  assert_null(strstr(r.out, "F.gamma = 1.057e-06 at its bound"));
+  /* the value, 5-6% above the bound 1e-6 (1.057e-6 or 1.058e-6 with
+   * seeds 1-3), is named at its search box's edge, not at its bound */
+  const char *at = strstr(r.out, "F.gamma = 1.05");
+  assert_non_null(at);
+  double g = 0;
+  char where[64] = "";
+  assert_int_equal(sscanf(at, "F.gamma = %lf at the %63[a-z ]", &g, where), 2);
+  assert_true(g > 1.05e-6 && g < 1.065e-6);
+  assert_true(strncmp(where, "lower edge of its search box", 28) == 0);
+  assert_null(strstr(r.out, "at its bound [1e-06"));
   assert_non_null(strstr(r.out, "(at bound: its search box"));
   pf_run_free(&r);
 }

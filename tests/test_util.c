@@ -18,11 +18,27 @@ static void test_rng_is_splitmix64(void **state) {
   double u = pf_rng_uniform(&r);
   /* the top 53 bits of 0xE220A8397B1DCDAF, over 2^53 */
   assert_true(u == (double)(0xE220A8397B1DCDAFULL >> 11) / 9007199254740992.0);
-  /* the stream offsets the state: seed s, stream k is state s * golden + k */
+  /* neighbouring seeds give unrelated sequences: with the state
+   * s * golden + k, seed 4 was seed 3 shifted by one draw (each draw adds
+   * golden), so consecutive seeds and recover --random's cases drew the
+   * same numbers one place apart. No value of seed 4's first 200 draws
+   * occurs among seed 3's first 400, nor across streams. */
   struct pf_rng a, b;
+  double seq3[400];
   pf_rng_seed(&a, 3, PF_RNG_STREAM_SYNTH);
-  b.s = 3ULL * 0x9E3779B97F4A7C15ULL + PF_RNG_STREAM_SYNTH;
-  for (int i = 0; i < 5; i++) assert_true(pf_rng_uniform(&a) == pf_rng_uniform(&b));
+  for (int i = 0; i < 400; i++) seq3[i] = pf_rng_uniform(&a);
+  unsigned long long others[][2] = {{4, PF_RNG_STREAM_SYNTH}, {2, PF_RNG_STREAM_SYNTH},
+                                    {3, PF_RNG_STREAM_SYNTH + 1}, {3, PF_RNG_STREAM_FIT}};
+  for (size_t k = 0; k < sizeof others / sizeof others[0]; k++) {
+    pf_rng_seed(&b, others[k][0], others[k][1]);
+    for (int i = 0; i < 200; i++) {
+      double v = pf_rng_uniform(&b);
+      for (int j = 0; j < 400; j++) assert_false(v == seq3[j]);
+    }
+  }
+  /* and the same (seed, stream) the same sequence */
+  pf_rng_seed(&a, 3, PF_RNG_STREAM_SYNTH);
+  for (int i = 0; i < 400; i++) assert_true(pf_rng_uniform(&a) == seq3[i]);
   /* normals: mean 0, variance 1 within 4 standard errors over 20000 draws */
   double s1 = 0, s2 = 0;
   pf_rng_seed(&a, 1, PF_RNG_STREAM_FIT);

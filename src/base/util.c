@@ -19,15 +19,25 @@ double pf_now_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* splitmix64's output function (Steele, Lea, Flood 2014): a bijection of
+ * 64-bit words that scatters neighbouring inputs. */
+static unsigned long long mix64(unsigned long long z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+/* The state is a hash of (seed, stream). It was seed * 0x9E37... + stream,
+ * and since each draw adds 0x9E37..., seed s + 1 gave seed s's sequence
+ * shifted by one draw: consecutive seeds (a fit's --seed and its
+ * confirmation runs' seed + 1.., recover --random's cases) drew the same
+ * numbers, one place apart. */
 void pf_rng_seed(struct pf_rng *r, unsigned long long seed, unsigned long long stream) {
-  r->s = seed * 0x9E3779B97F4A7C15ULL + stream;
+  r->s = mix64(mix64(seed) ^ (stream * 0xD1B54A32D192ED03ULL));
 }
 
 double pf_rng_uniform(struct pf_rng *r) {
-  unsigned long long z = (r->s += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  z ^= z >> 31;
+  unsigned long long z = mix64(r->s += 0x9E3779B97F4A7C15ULL);
   return (double)(z >> 11) * (1.0 / 9007199254740992.0);
 }
 

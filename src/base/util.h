@@ -32,7 +32,8 @@ struct pf_rng {
 #define PF_RNG_STREAM_FIT 12345ULL        /* the fit's random starts */
 #define PF_RNG_STREAM_PROFILE 0x51EDULL   /* the global profile's fresh starts */
 
-/* State = seed * 0x9E3779B97F4A7C15 + stream (mod 2^64). */
+/* State = a hash of (seed, stream): different seeds, even neighbouring
+ * ones, give unrelated sequences. */
 void pf_rng_seed(struct pf_rng *r, unsigned long long seed, unsigned long long stream);
 double pf_rng_uniform(struct pf_rng *r);  /* in [0, 1), 53 random bits */
 double pf_rng_normal(struct pf_rng *r);   /* standard normal (one Box-Muller draw) */
