@@ -27,6 +27,7 @@
 extern "C" {
 #endif
 
+#define PF_FIT_PRESSURE_SIGMA_DEFAULT_MMHG 0.5 /* sigma_P of a velocity fit without --noise-mmHg */
 #define PF_FIT_STACK_BYTES (1u << 20) /* stack a thread running pf_fit_run needs */
 #define PF_FIT_MAX_FREE 96      /* free parameters of one fit */
 #define PF_FIT_MAX_DATA 4       /* data sets (sites) of one joint fit */
@@ -93,11 +94,13 @@ struct pf_fit_options {
   int tries;                    /* independent seeded fits (seed, seed+1, ...), best kept; <= 1: one */
   int confirm_runs;             /* tries <= 1: up to this many more runs (other seed, staged and
                                  * all-at-once alternately) while the optimum is unconfirmed */
-  double pressure_noise_mmhg;   /* sigma_P of the objective with a velocity channel (default 0.5) */
   double velocity_noise_m_s;    /* sigma_u of every velocity channel (default 0.03 m/s); the
                                  * objective is sum (r_P/sigma_P)^2 + sum (r_u/sigma_u)^2 */
-  double noise_mmhg;            /* sigma of chi^2, mmHg (--noise-mmHg); 0 = none given: chi^2 is
-                                 * the plain sum of squares and sigma is estimated from it */
+  double noise_mmhg;            /* sigma_P, the pressure noise, mmHg (--noise-mmHg): sigma of chi^2
+                                 * and, with a velocity channel, the pressure rows' sigma in the
+                                 * objective; 0 = none given: chi^2 is the plain sum of squares,
+                                 * sigma is estimated from it, and a velocity fit weighs the
+                                 * pressure with PF_FIT_PRESSURE_SIGMA_DEFAULT_MMHG */
   int terms_auto;               /* 1 (--terms auto): fit 1..K terms per site, keep the lowest BIC */
   int profile_check;            /* 1 (default): the global profile is checked by whole fits at
                                  * fixed u_c (docs/fitting.md); 0: the curve alone */

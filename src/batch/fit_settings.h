@@ -39,8 +39,9 @@
     "auto: fit 1 to K terms per site (K: the terms the parameter file declares) and keep the "   \
     "lowest BIC; all: the K terms (default)", "terms")                                           \
   X(NOISE, "noise-mmHg", "SD",                                                                    \
-    "noise sigma of chi^2 and its AIC/BIC, mmHg (default: none, chi^2 is the sum of squares "    \
-    "and sigma is estimated from the residual)", "noise_mmHg")                                   \
+    "the pressure noise sigma_P, mmHg: sigma of chi^2 and its AIC/BIC, and with a velocity "     \
+    "recording the pressure rows' sigma in the objective (default: none; chi^2 is the sum of "   \
+    "squares and sigma is estimated from the residual; a velocity fit uses 0.5)", "noise_mmHg")   \
   X(NOISE_LC, "noise-mmhg", "SD", "the same as --noise-mmHg", NULL)                               \
   X(RESAMPLE, "resample", "HZ",                                                                   \
     "resample beats to HZ (default 128 Hz when faster than 192 Hz; 0 = never)", "resample_hz")    \
@@ -54,8 +55,6 @@
   X(TO, "to", "TIME", "end of the window: seconds or hh:mm:ss", "to_s")                          \
   X(RATE, "rate", "HZ", "sampling rate of a one-column CSV", "rate_hz")                           \
   X(PLOT_FORMAT, "plot-format", "png|svg", "format of the plots (default png)", "plot_format") \
-  X(PRESSURE_NOISE, "pressure-noise-mmhg", "MMHG",                                               \
-    "with a velocity recording: sigma_P of the objective (default 0.5)", "pressure_noise_mmhg")   \
   X(VELOCITY_NOISE, "velocity-noise-m-s", "M_S",                                                 \
     "sigma_u of every velocity recording (default 0.03 m/s)", "velocity_noise_m_s")
 

@@ -55,7 +55,6 @@ static struct value setting_value(const struct pf_batch_options *a, enum setting
     case S_TO: return num(a->read.to_s);
     case S_RATE: return num(a->read.rate_hz);
     case S_PLOT_FORMAT: return text(a->plot_svg ? "svg" : "png");
-    case S_PRESSURE_NOISE: return num(o->pressure_noise_mmhg);
     case S_VELOCITY_NOISE: return num(o->velocity_noise_m_s);
     case S_LOCAL_MAXEVAL: return num(o->local_maxeval);
     case S_POLISH_COUNT: return num(o->polish_count);

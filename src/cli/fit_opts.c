@@ -98,8 +98,6 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
     case CLI_FIT_MAX_OMEGA: return real(cmd, "max-omega", arg, 0, &fo->max_omega_rad_s);
     case CLI_FIT_RESAMPLE: return real(cmd, "resample", arg, 1, t->resample_hz);
     case CLI_FIT_RATE: return real(cmd, "rate", arg, 0, &t->ro->rate_hz);
-    case CLI_FIT_PRESSURE_NOISE:
-      return real(cmd, "pressure-noise-mmhg", arg, 0, &fo->pressure_noise_mmhg);
     case CLI_FIT_VELOCITY_NOISE:
       return real(cmd, "velocity-noise-m-s", arg, 0, &fo->velocity_noise_m_s);
     case CLI_FIT_BEFORE_FIRST: break; /* no option */

@@ -32,7 +32,6 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->tries = 1;
   o->confirm_runs = 3;
   o->profile_check = 1;
-  o->pressure_noise_mmhg = 0.5;
   o->velocity_noise_m_s = 0.03;
 }
 

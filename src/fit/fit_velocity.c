@@ -17,7 +17,7 @@
 #include "fit/fit_problem.h"
 #include "pulsefit/model.h"
 
-#define SIGMA_P_DEFAULT 0.5   /* mmHg: pf_fit_options_init's default */
+#define SIGMA_P_DEFAULT PF_FIT_PRESSURE_SIGMA_DEFAULT_MMHG
 #define SIGMA_U_DEFAULT 0.03  /* m/s */
 
 /* The Bessel cache of one term at one channel's times. */
@@ -75,11 +75,12 @@ enum pf_status pf_fv_check(const struct pf_params *p, const struct pf_fit_data *
       }
     }
   }
-  if (any && !(opt->pressure_noise_mmhg > 0 && isfinite(opt->pressure_noise_mmhg) &&
-               opt->velocity_noise_m_s > 0 && isfinite(opt->velocity_noise_m_s)))
+  double sp = pf_fv_sigma_p_mmhg(opt);
+  if (any && !(sp > 0 && isfinite(sp) && opt->velocity_noise_m_s > 0 &&
+               isfinite(opt->velocity_noise_m_s)))
     return pf_error_set(err, PF_ERR_INVALID, NULL, 0,
                         "the pressure and velocity noise levels must be positive (%g mmHg, "
-                        "%g m/s)", opt->pressure_noise_mmhg, opt->velocity_noise_m_s);
+                        "%g m/s)", sp, opt->velocity_noise_m_s);
   return PF_OK;
 }
 
@@ -251,8 +252,11 @@ double pf_fv_result_ssr(const struct pf_fit_result *r, double w) {
   return ss;
 }
 
+double pf_fv_sigma_p_mmhg(const struct pf_fit_options *opt) {
+  return opt->noise_mmhg > 0 ? opt->noise_mmhg : SIGMA_P_DEFAULT;
+}
+
 double pf_fv_opt_weight(const struct pf_fit_options *opt) {
-  return opt->pressure_noise_mmhg > 0 && opt->velocity_noise_m_s > 0
-             ? opt->pressure_noise_mmhg / opt->velocity_noise_m_s
-             : 0;
+  double sp = pf_fv_sigma_p_mmhg(opt);
+  return sp > 0 && opt->velocity_noise_m_s > 0 ? sp / opt->velocity_noise_m_s : 0;
 }

@@ -59,6 +59,10 @@ double pf_fv_result_ssr(const struct pf_fit_result *r, double w);
 /* sigma_P / sigma_u of opt (0 when either is not positive). */
 double pf_fv_opt_weight(const struct pf_fit_options *opt);
 
+/* sigma_P of the objective: opt->noise_mmhg (--noise-mmHg) when given,
+ * else PF_FIT_PRESSURE_SIGMA_DEFAULT_MMHG. */
+double pf_fv_sigma_p_mmhg(const struct pf_fit_options *opt);
+
 /* Velocity RMSE and largest |residual| (m/s) of data set d at p into q. */
 enum pf_status pf_fv_site_quality(const struct pf_params *p, const struct pf_fit_data *d,
                                   struct pf_fit_site *q);

@@ -14,6 +14,7 @@
 
 #include "base/util.h"
 #include "fit/fit_problem.h"
+#include "fit/fit_velocity.h"
 #include "pulsefit/model.h"
 #include "fit/profile_global.h"
 #include "pulsefit/recover.h"
@@ -278,10 +279,10 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
   struct pf_fit_options fo = o->fit;
   int vel = o->velocity_noise_m_s > 0;
   if (vel) {
-    fo.pressure_noise_mmhg = o->noise_mmhg > 0 ? o->noise_mmhg : fo.pressure_noise_mmhg;
+    fo.noise_mmhg = o->noise_mmhg > 0 ? o->noise_mmhg : fo.noise_mmhg;
     fo.velocity_noise_m_s = o->velocity_noise_m_s;
   }
-  double vw = fo.pressure_noise_mmhg / fo.velocity_noise_m_s;
+  double vw = pf_fv_opt_weight(&fo);
   struct pf_fit_velocity vch[2] = {{0, NULL, NULL}, {0, NULL, NULL}};
   double *vbuf = NULL;
   int found = 0;

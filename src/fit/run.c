@@ -74,7 +74,7 @@ enum pf_status pf_run_setup_coarse(struct run *R, const struct pf_params *p,
   }
   enum pf_status st = pf_fp_init(&R->coarse, p, cd, n_data, w_max, err);
   if (st == PF_OK)
-    pf_fv_set_noise(&R->coarse, R->opt->pressure_noise_mmhg, R->opt->velocity_noise_m_s);
+    pf_fv_set_noise(&R->coarse, pf_fv_sigma_p_mmhg(R->opt), R->opt->velocity_noise_m_s);
   R->have_coarse = st == PF_OK;
   if (st == PF_OK && R->coarse.n_rows < (size_t)R->coarse.n_coord + 1) {
     /* Too few samples left for the LM runs on them: all samples it is. */

@@ -396,7 +396,7 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   double rate = data[0].beat->rate_hz;
   double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
   enum pf_status s = pf_fp_init(&R->fp, p, data, n_data, w_max, err);
-  if (s == PF_OK) pf_fv_set_noise(&R->fp, opt->pressure_noise_mmhg, opt->velocity_noise_m_s);
+  if (s == PF_OK) pf_fv_set_noise(&R->fp, pf_fv_sigma_p_mmhg(opt), opt->velocity_noise_m_s);
   R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
   if (s == PF_OK && R->r == NULL) s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   /* Coarse samples only in a fit of one stage: in every stage of a staged

@@ -316,7 +316,7 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
 void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
                        const struct pf_fit_options *opt) {
   double ssr = 0, noise = opt->noise_mmhg;
-  double vw = opt->velocity_noise_m_s > 0 ? opt->pressure_noise_mmhg / opt->velocity_noise_m_s : 0;
+  double vw = pf_fv_opt_weight(opt);
   size_t N = 0;
   for (int d = 0; d < res->n_sites; d++) {
     const struct pf_fit_site *q = &res->site[d];
