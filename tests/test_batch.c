@@ -191,6 +191,30 @@ static void assert_same_outputs(const char *a, const char *b, const char *id) {
   }
 }
 
+/* The progress line says what summary.csv says: a flagged fit (the demo
+ * beat: degenerate, at a bound) was "ok" on the line and "flagged" in the
+ * table. */
+static void test_batch_progress_line_has_the_rows_status(void **state) {
+  (void)state;
+  const char *dir = pf_test_temp_dir(), *out = pf_test_temp_dir();
+  char cmd[1200];
+  snprintf(cmd, sizeof cmd, "cp datasets/pwdb_subj0244_aortic_root.csv '%s'/demo.csv", dir);
+  assert_int_equal(system(cmd), 0);
+  struct pf_run r = pf_run_cli("batch", dir, "--params", AORTA, "-o", out, "--no-profile", NULL);
+  assert_int_equal(r.status, 0);
+  char *sum = slurp(out, "summary.csv");
+  const char *row = strstr(sum, "\ndemo,");
+  assert_non_null(row);
+  const char *status = strstr(row, ",flagged,") ? "flagged" : strstr(row, ",ok,") ? "ok" : NULL;
+  assert_non_null(status);
+  char want[64];
+  snprintf(want, sizeof want, "batch: 1/1 demo: %s\n", status);
+  assert_non_null(strstr(r.err, want));
+  assert_string_equal(status, "flagged"); /* the case this test is about */
+  free(sum);
+  pf_run_free(&r);
+}
+
 static void test_batch_j1_and_j2_give_identical_outputs(void **state) {
   (void)state;
   const char *dir = make_folder(3, 1), *o1 = pf_test_temp_dir(), *o2 = pf_test_temp_dir();
@@ -653,6 +677,7 @@ static void test_batch_shards_merge_to_the_unsharded_summary_with_an_export(void
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_batch_mixed_folder_rows_in_id_order_and_exit_4),
+      cmocka_unit_test(test_batch_progress_line_has_the_rows_status),
       cmocka_unit_test(test_batch_j1_and_j2_give_identical_outputs),
       cmocka_unit_test(test_batch_resume_after_kill9_loses_and_duplicates_nothing),
       cmocka_unit_test(test_batch_changed_settings_refit_on_resume),

@@ -133,6 +133,8 @@ struct pf_batch_progress {
   size_t done, total;            /* inputs finished, inputs of the run */
   size_t failed, skipped;        /* of the finished: not ok, up to date */
   double elapsed_s;              /* since the workers started */
+  const char *status;            /* PF_BATCH_OK: the fit's status as summary.csv has it ("ok",
+                                  * "flagged"); NULL otherwise */
 };
 
 typedef void (*pf_batch_progress_fn)(void *user, const struct pf_batch_progress *p);

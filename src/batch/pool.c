@@ -193,7 +193,8 @@ static void report(struct pf_batch *b, size_t i, enum pf_batch_outcome outcome,
   struct pf_batch_progress p = {i, b->list.item[i].id, outcome, r->up_to_date_ok,
                                 outcome == PF_BATCH_FAILED || outcome == PF_BATCH_NO_ROW
                                     ? r->message : "",
-                                b->done, b->list.n, b->failed, b->skipped, pf_now_s() - b->t_start};
+                                b->done, b->list.n, b->failed, b->skipped, pf_now_s() - b->t_start,
+                                outcome == PF_BATCH_OK ? r->status : NULL};
   b->progress(b->progress_user, &p);
 }
 

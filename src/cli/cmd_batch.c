@@ -124,7 +124,7 @@ static void on_progress(void *user, const struct pf_batch_progress *p) {
   double rate = p->elapsed_s > 0 ? (double)(p->done - p->skipped) / p->elapsed_s : 0;
   if (!isatty(2)) {
     const char *what = p->outcome == PF_BATCH_UP_TO_DATE ? "up to date"
-                       : p->outcome == PF_BATCH_OK       ? "ok"
+                       : p->outcome == PF_BATCH_OK       ? (p->status ? p->status : "ok")
                        : p->outcome == PF_BATCH_FAILED   ? "failed"
                                                          : "error";
     char id[1024], why[1200];
