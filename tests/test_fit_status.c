@@ -31,35 +31,45 @@ static void test_demo_beat_is_flagged_degenerate(void **state) {
   pf_run_free(&r);
 }
 
-/* PWDB subject 0762's aortic beat (../shared) with fits/aorta.ini ends
- * with u_c at the kappa-reality cap (seeds 1-3; 1518 did before the seeds
- * gave unrelated starts, util.c) (the tutorial's radial fit, which did
- * with --confirm-runs 0, had R1.gamma = 9.995e-8 below its bound 1e-7 and
- * now fits elsewhere, inside its bounds). */
+/* Several PWDB aortic beats (../shared) with fits/aorta.ini end with u_c
+ * at the kappa-reality cap; which ones moves with the search and its
+ * seeds (1518 did, then 0762 with seeds 1-3, then 0327 and 1469 once the
+ * confirmation runs got seeds of their own), so the test fits four and
+ * checks every one that ends at the cap, asking for at least one. (The
+ * tutorial's radial fit, which did with --confirm-runs 0, had R1.gamma =
+ * 9.995e-8 below its bound 1e-7 and now fits elsewhere, inside its
+ * bounds.) */
 static void test_kappa_cap_is_a_bound(void **state) {
   (void)state;
-  const char *out = pf_test_temp_dir();
-  char beat[600];
-  snprintf(beat, sizeof beat,
-           "%s/datasets/raw/pwdb-sample/per_subject/PWs_AorticRoot_P_sample_subj0762.csv",
-           pf_test_shared_dir());
-  struct pf_run r = pf_run_cli("fit", beat, "--params", "fits/aorta.ini", "-o", out, "--profile",
-                               "off", NULL);
-  assert_int_equal(r.status, 0);
-  const char *line = strstr(r.out, "\naorta.u_c ");
-  assert_non_null(line);
-  const char *eol = strchr(line + 1, '\n');
-  assert_non_null(eol);
-  char buf[256];
-  snprintf(buf, sizeof buf, "%.*s", (int)(eol - line - 1), line + 1);
-  assert_non_null(strstr(buf, "(at bound: the kappa cap"));
-  /* the interval ends at the cap (the value), not past it */
-  double v = 0, lo = 0, hi = 0;
-  assert_int_equal(sscanf(buf, "aorta.u_c %lf %*f [ %lf , %lf ]", &v, &lo, &hi), 3);
-  assert_true(hi <= v * (1 + 1e-4));
-  assert_non_null(strstr(r.out, "flag: at_bound"));
-  assert_non_null(strstr(r.out, "kappa-reality cap"));
-  pf_run_free(&r);
+  const char *subjects[] = {"0327", "0762", "1469", "1518"};
+  int at_cap = 0;
+  for (size_t k = 0; k < sizeof subjects / sizeof subjects[0]; k++) {
+    const char *out = pf_test_temp_dir();
+    char beat[600];
+    snprintf(beat, sizeof beat,
+             "%s/datasets/raw/pwdb-sample/per_subject/PWs_AorticRoot_P_sample_subj%s.csv",
+             pf_test_shared_dir(), subjects[k]);
+    struct pf_run r = pf_run_cli("fit", beat, "--params", "fits/aorta.ini", "-o", out,
+                                 "--profile", "off", NULL);
+    assert_int_equal(r.status, 0);
+    const char *line = strstr(r.out, "\naorta.u_c ");
+    assert_non_null(line);
+    const char *eol = strchr(line + 1, '\n');
+    assert_non_null(eol);
+    char buf[256];
+    snprintf(buf, sizeof buf, "%.*s", (int)(eol - line - 1), line + 1);
+    if (strstr(buf, "(at bound: the kappa cap") != NULL) {
+      at_cap++;
+      /* the interval ends at the cap (the value), not past it */
+      double v = 0, lo = 0, hi = 0;
+      assert_int_equal(sscanf(buf, "aorta.u_c %lf %*f [ %lf , %lf ]", &v, &lo, &hi), 3);
+      assert_true(hi <= v * (1 + 1e-4));
+      assert_non_null(strstr(r.out, "flag: at_bound"));
+      assert_non_null(strstr(r.out, "kappa-reality cap"));
+    }
+    pf_run_free(&r);
+  }
+  assert_true(at_cap >= 1);
 }
 
 /* The aortic recovery preset with a lower bound of gamma above where

@@ -290,7 +290,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
                                 struct pf_fit_result *res, struct pf_error *err) {
   int tries = opt->tries > 1 ? (opt->tries < PF_FIT_MAX_TRIES ? opt->tries : PF_FIT_MAX_TRIES) : 1;
   /* Without --tries, confirmation runs: while the optimum is unconfirmed,
-   * up to confirm_runs more runs with the next seed, all-at-once and
+   * up to confirm_runs more runs with seeds of their own, all-at-once and
    * staged alternately (they are trapped in different cases, issue 12),
    * until two runs agree. */
   int confirming = tries == 1 && opt->confirm_runs > 0;
@@ -317,7 +317,11 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   double time_s = res->time_s;
   int run = 1;
   for (int k = 1; k < tries && s == PF_OK; k++, run++) {
-    o.seed = opt->seed + (unsigned long)k;
+    /* --tries: seed + k. Confirmation runs: a seed of their own,
+     * seed ^ (k << 40), so that --seed s and s + 1 do not share runs
+     * (with seed + k, seeds 1 and 3 both ran seeds 3 and 4, and the seed
+     * table's rows agreed by construction). */
+    o.seed = confirming ? opt->seed ^ ((unsigned long long)k << 40) : opt->seed + (unsigned long)k;
     if (confirming) { /* the runs share --maxeval */
       o.staged = k % 2 ? !opt->staged : opt->staged;
       o.maxeval = opt->maxeval - evals;
