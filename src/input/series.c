@@ -42,6 +42,13 @@ int pf_blank(const char *text) {
   return *text == '\0';
 }
 
+int pf_row_is_header(size_t n, const char *const *f, int decimal_comma) {
+  double v;
+  for (size_t i = 0; i < n; i++)
+    if (!pf_blank(f[i]) && pf_parse_number(f[i], decimal_comma, &v) != 0) return 1;
+  return 0;
+}
+
 int pf_parse_number(const char *text, int decimal_comma, double *out) {
   char buf[128];
   while (*text == ' ' || *text == '\t') text++;

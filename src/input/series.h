@@ -39,6 +39,10 @@ int pf_parse_number(const char *text, int decimal_comma, double *out);
 /* 1 when text (ignoring spaces) is empty. */
 int pf_blank(const char *text);
 
+/* 1 when some non-blank field of the row f[0..n) is not a number
+ * (pf_parse_number): a header row. */
+int pf_row_is_header(size_t n, const char *const *f, int decimal_comma);
+
 /* Case-insensitive comparisons (ASCII). */
 int pf_streq_ci(const char *a, const char *b);
 int pf_contains_ci(const char *hay, const char *needle);

@@ -115,12 +115,6 @@ static enum pf_status header(struct vel_state *st, size_t n, const char *const *
   return PF_OK;
 }
 
-static int is_header(size_t n, const char *const *f, int dc) {
-  double v;
-  for (size_t i = 0; i < n; i++)
-    if (!pf_blank(f[i]) && pf_parse_number(f[i], dc, &v) != 0) return 1;
-  return 0;
-}
 
 static enum pf_status cell(struct vel_state *st, size_t n, const char *const *f, long col,
                            const char *what, long line, double *v, struct pf_error *err) {
@@ -141,7 +135,7 @@ static enum pf_status on_row(void *user, long line, size_t n, const char *const 
   if (!st->started) {
     st->started = 1;
     st->n_cols = n;
-    if (is_header(n, f, st->decimal_comma)) return header(st, n, f, line, err);
+    if (pf_row_is_header(n, f, st->decimal_comma)) return header(st, n, f, line, err);
     if (n < 2)
       return pf_error_set(err, PF_ERR_INVALID, st->path, line,
                           "a velocity file needs a time and a velocity column");

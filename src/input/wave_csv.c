@@ -226,13 +226,6 @@ static enum pf_status plain_columns(struct csv_state *st, size_t n,
   return PF_OK;
 }
 
-/* 1 when some field of the row is not a number (a header). */
-static int is_header(size_t n, const char *const *f, int dc) {
-  double v;
-  for (size_t i = 0; i < n; i++)
-    if (!pf_blank(f[i]) && pf_parse_number(f[i], dc, &v) != 0) return 1;
-  return 0;
-}
 
 /* Parses the cell of column col as a number or fails naming the line. */
 static enum pf_status cell(struct csv_state *st, size_t n, const char *const *f,
@@ -259,7 +252,7 @@ static enum pf_status on_row(void *user, long line, size_t n,
   if (!st->started) {
     st->started = 1;
     st->n_cols = n;
-    int hdr = is_header(n, f, st->decimal_comma);
+    int hdr = pf_row_is_header(n, f, st->decimal_comma);
     enum pf_status r = hdr ? header_columns(st, n, f, line, err)
                            : plain_columns(st, n, f, line, err);
     if (r != PF_OK) return r;
