@@ -103,6 +103,36 @@ static void test_quiet_and_version_on_every_command(void **state) {
   pf_run_free(&r);
 }
 
+/* --profile NAME (docs/cli.md): a name that is no free parameter of the
+ * file is a usage error (exit 2) naming it and the free ones, before any
+ * fit or output; a value that is neither a mode nor SECTION.KEY too; the
+ * same for batch. */
+static void test_profile_name_must_be_free(void **state) {
+  (void)state;
+  const char *out = pf_test_temp_dir();
+  struct pf_run r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "-p", "fits/aorta.ini",
+                               "-o", out, "--profile", "F.nosuch", NULL);
+  expect_status(&r, 2);
+  assert_non_null(strstr(r.err, "--profile F.nosuch: no such parameter"));
+  assert_non_null(strstr(r.err, "F.gamma"));
+  assert_string_equal(r.out, "");
+  pf_run_free(&r);
+  r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "-p", "fits/aorta.ini", "-o", out,
+                 "--profile", "F.n", NULL);
+  expect_status(&r, 2);
+  assert_non_null(strstr(r.err, "F.n: not a free parameter"));
+  pf_run_free(&r);
+  r = pf_run_cli("fit", "datasets/mimic_041s01_abp_beat1.csv", "-p", "fits/aorta.ini", "-o", out,
+                 "--profile", "wide", NULL);
+  expect_status(&r, 2);
+  assert_non_null(strstr(r.err, "not 'wide'"));
+  pf_run_free(&r);
+  r = pf_run_cli("batch", "datasets", "-p", "fits/aorta.ini", "-o", out, "--profile", "G.c", NULL);
+  expect_status(&r, 2);
+  assert_non_null(strstr(r.err, "--profile G.c: no such parameter"));
+  pf_run_free(&r);
+}
+
 static void test_recover_refuses_zero_trials(void **state) {
   (void)state;
   struct pf_run r = pf_run_cli("recover", "--trials", "0", "fits/paper-radial.ini", NULL);
@@ -298,6 +328,7 @@ int main(void) {
       cmocka_unit_test(test_every_output_option_says_file_or_folder),
       cmocka_unit_test(test_misplaced_files_are_named),
       cmocka_unit_test(test_a_warning_is_printed_once),
+      cmocka_unit_test(test_profile_name_must_be_free),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

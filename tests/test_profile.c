@@ -176,10 +176,95 @@ static void test_set_rebuilt_from_a_curve(void **state) {
   free(s);
 }
 
+/* The gap rule (docs/fitting.md, "Gaps of one point"): one point above
+ * the threshold between two inside, by less than the threshold's rise,
+ * is bridged; by more, or two points, it splits the set. */
+static void test_gap_of_one_point_is_bridged(void **state) {
+  (void)state;
+  const double u[] = {0, 1, 2, 3, 4, 5, 6};
+  double f[] = {30, 10.5, 10, 11.5, 10.2, 10.6, 30};
+  double thr = 11.0; /* rise 1.0 above the minimum 10 */
+  struct pg_set g;
+  pf_pg_set_from_curve(u, f, 7, thr, &g);
+  assert_int_equal(g.n, 1); /* 11.5 is 0.5 above: bridged */
+  assert_close(g.set[0][0], 0 + (30 - thr) / (30 - 10.5), 1e-12);
+  assert_close(g.set[0][1], 5 + (thr - 10.6) / (30 - 10.6), 1e-12);
+  f[3] = 12.5; /* 1.5 above: a barrier */
+  pf_pg_set_from_curve(u, f, 7, thr, &g);
+  assert_int_equal(g.n, 2);
+  assert_close(g.set[0][1], 2 + (thr - 10) / (12.5 - 10), 1e-12);
+  f[3] = 11.5;
+  f[4] = 11.5; /* two points above: not one re-fit, split */
+  pf_pg_set_from_curve(u, f, 7, thr, &g);
+  assert_int_equal(g.n, 2);
+  f[4] = 10.2;
+  f[3] = INFINITY; /* no model there: never bridged */
+  pf_pg_set_from_curve(u, f, 7, thr, &g);
+  assert_int_equal(g.n, 2);
+  assert_int_equal(g.touch_lo + g.touch_hi, 0);
+}
+
+/* --profile NAME on a well-determined parameter of a synthetic beat: its
+ * set is one interval around the estimate that agrees with the Wald
+ * interval (quadratic there), the curve is consistent with its
+ * threshold (GSL's F quantile), and the cost stays in its budget. Small
+ * searches (2 starts a fit) keep it short under valgrind. */
+static void test_named_profile_agrees_with_wald(void **state) {
+  (void)state;
+  struct pf_params *p = pf_test_load_params(RECOVERY);
+  struct pf_beat *b = NULL;
+  struct pf_error err;
+  assert_int_equal(pf_synth_beat(p, 0, 128, 0.8, 0.5, 7, &b, &err), PF_OK);
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  o.n_starts = 2;
+  o.confirm_runs = 0;
+  assert_int_equal(pf_fit_add_profile_param(&o, "aorta.P_ref"), 0);
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r, &err), PF_OK);
+  assert_int_equal(r->status, PF_FIT_OK);
+  assert_int_equal(r->n_profiled, 1);
+  const struct pf_fit_param_profile *g = &r->profiled[0];
+  const struct pf_fit_param *e = param(r, "aorta.P_ref");
+  assert_string_equal(g->qname, "aorta.P_ref");
+  assert_true(g->fits >= 16 && g->fits <= PF_FIT_NAMED_PROFILE_FITS);
+  assert_int_equal(g->n_sets, 1);
+  assert_int_equal(g->ident, PF_UC_IDENTIFIED);
+  assert_true(g->set[0][0] < e->value && e->value < g->set[0][1]);
+  double half = 0.5 * (e->ci95_hi - e->ci95_lo);
+  fprintf(stderr, "P_ref %.6g wald [%.6g, %.6g] profile [%.6g, %.6g]\n", e->value, e->ci95_lo,
+          e->ci95_hi, g->set[0][0], g->set[0][1]);
+  assert_close(g->set[0][0], e->ci95_lo, 0.25 * half);
+  assert_close(g->set[0][1], e->ci95_hi, 0.25 * half);
+  double mn = INFINITY;
+  for (int i = 0; i < g->n; i++) {
+    mn = fmin(mn, g->ssr[i]);
+    if (i > 0) assert_true(g->v[i] > g->v[i - 1]);
+  }
+  assert_close(g->ssr_min, mn, 1e-12 * mn);
+  assert_close(g->threshold, mn * (1 + gsl_cdf_fdist_Pinv(0.95, 1, r->dof) / r->dof), 1e-9 * mn);
+  assert_close(g->v[0], e->lo, 1e-12 * fabs(e->lo));
+  assert_close(g->v[g->n - 1], e->hi, 1e-12 * fabs(e->hi));
+  /* an unknown name is refused before any fit */
+  struct pf_fit_result *r2 = pf_fit_result_alloc();
+  pf_fit_add_profile_param(&o, "F.nosuch");
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, r2, &err), PF_ERR_INVALID);
+  assert_non_null(strstr(err.msg, "F.nosuch: no such parameter"));
+  assert_int_equal(pf_fit_add_profile_param(&o, "a,b"), -1);
+  pf_fit_result_free(r2);
+  pf_fit_result_free(r);
+  pf_beat_free(b);
+  free(p);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_verdict_rules),
       cmocka_unit_test(test_set_rebuilt_from_a_curve),
+      cmocka_unit_test(test_gap_of_one_point_is_bridged),
+      cmocka_unit_test(test_named_profile_agrees_with_wald),
       cmocka_unit_test(test_global_profile_identifies_a_pinned_u_c),
       cmocka_unit_test(test_global_profile_does_not_identify_a_hidden_u_c),
       cmocka_unit_test(test_local_and_off_modes),

@@ -36,6 +36,9 @@ extern "C" {
 #define PF_FIT_UC_MAX_SETS 8    /* disjoint intervals of u_c's 95% set */
 #define PF_FIT_PROFILE_MAX 64   /* points of u_c's profile curve */
 #define PF_FIT_MAX_VELOCITY 4   /* velocity recordings of one site */
+#define PF_FIT_MAX_PROFILED 8   /* parameters --profile NAME profiles in one fit */
+#define PF_FIT_PROFILED_CHARS 512 /* pf_fit_options.profile_params, with the NUL */
+#define PF_FIT_NAMED_PROFILE_FITS 25 /* whole fits one named profile costs at most */
 
 /* How u_c's 95% set is found (pf_fit_options.profile_u_c). */
 enum pf_fit_profile_mode {
@@ -104,6 +107,9 @@ struct pf_fit_options {
   int terms_auto;               /* 1 (--terms auto): fit 1..K terms per site, keep the lowest BIC */
   int profile_check;            /* 1 (default): the global profile is checked by whole fits at
                                  * fixed u_c (docs/fitting.md); 0: the curve alone */
+  char profile_params[PF_FIT_PROFILED_CHARS]; /* --profile NAME: the free parameters to profile
+                                 * globally by whole fits (docs/fitting.md, "Profiles of other
+                                 * parameters"), comma separated "SECTION.KEY"; "" = none */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);
@@ -203,6 +209,31 @@ struct pf_fit_site {
   double chi2;                  /* its chi^2: ssr / sigma^2 (sigma = noise_mmhg or 1 mmHg) */
 };
 
+/* The global profile of one named free parameter (--profile NAME;
+ * docs/fitting.md, "Profiles of other parameters"): the parameter held at
+ * each value v of a grid across its bounds, everything else re-fitted by
+ * a whole fit (warm from the neighbouring point, plus the fit's own random
+ * starts); the 95% set is where the objective stays below the threshold,
+ * with the same F form as u_c's. */
+struct pf_fit_param_profile {
+  char qname[PF_NAME_MAX + 16]; /* "SECTION.KEY" */
+  double value;                 /* the fit's estimate */
+  int n;                        /* points of the curve */
+  double v[PF_FIT_PROFILE_MAX];   /* values held, SI, ascending */
+  double ssr[PF_FIT_PROFILE_MAX]; /* objective there, mmHg^2 (inf: no fit there) */
+  double threshold;             /* the 95% set's threshold, mmHg^2 */
+  double ssr_min;               /* lowest objective on the curve (the fit's included), mmHg^2 */
+  int n_sets;                   /* disjoint intervals of the set */
+  double set[PF_FIT_UC_MAX_SETS][2]; /* [lo, hi] each, SI, ascending */
+  int touches_lo, touches_hi;   /* 1: the set reaches the lower / upper bound */
+  enum pf_uc_ident ident;       /* the verdict, by u_c's rules (docs/fitting.md) */
+  int fits;                     /* whole fits it took (<= PF_FIT_NAMED_PROFILE_FITS) */
+  long evaluations;             /* model evaluations of those fits */
+  double time_s;                /* their wall time */
+  int found_lower;              /* 1: a point fits better than the fit's optimum (by > 0.1%) */
+  double lower_v, lower_ssr;    /* the best such point */
+};
+
 /* One candidate of --terms auto: a fit with terms[d] terms at site d. */
 #define PF_FIT_MAX_TERM_MODELS 16
 struct pf_fit_term_model {
@@ -251,10 +282,23 @@ struct pf_fit_result {
   int n_term_models;            /* --terms auto: candidates fitted (0: not asked) */
   struct pf_fit_term_model term_model[PF_FIT_MAX_TERM_MODELS]; /* in fitting order */
   int term_model_kept;          /* the index of the kept one (the lowest BIC) */
+  int n_profiled;               /* named profiles (--profile NAME), in the order asked */
+  struct pf_fit_param_profile profiled[PF_FIT_MAX_PROFILED];
   double free_rmse_mmhg;        /* RMSE of the search's optimum where it mapped a c, gamma or
                                  * kappa past its bounds, before the fit was held inside them
                                  * (what the bounds cost); NaN when it stayed inside */
 };
+
+/* Checks opt->profile_params (--profile NAME) against start: every name a
+ * free parameter of start, at most PF_FIT_MAX_PROFILED, none twice.
+ * Returns PF_OK or PF_ERR_INVALID with a message naming the bad name and
+ * the free parameters. pf_fit_run checks the same. */
+PF_API enum pf_status pf_fit_check_profile_params(const struct pf_params *start,
+                                                  const char *names, struct pf_error *err);
+
+/* Appends name to opt->profile_params. Returns 0, or -1 when it does not
+ * fit or holds a comma or space. */
+PF_API int pf_fit_add_profile_param(struct pf_fit_options *opt, const char *name);
 
 PF_API struct pf_fit_result *pf_fit_result_alloc(void);
 PF_API void pf_fit_result_free(struct pf_fit_result *r);

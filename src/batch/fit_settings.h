@@ -5,8 +5,9 @@
  * handler switches on), a term of the settings text whose hash --resume
  * compares, and a key of summary.json's "settings" (src/batch/settings.c
  * switches on the ids with no default, so -Wswitch names a setting left
- * out). PF_FIT_FIXED_SETTINGS are the fit options no command sets: hashed
- * and written too, for programs that change them.
+ * out). PF_FIT_FIXED_SETTINGS are the fit options no option of their own
+ * sets: hashed and written too, for programs that change them (and
+ * profile_params, the names --profile NAME collects).
  *
  * The help texts are expanded only in the CLI (fit_opts.h), where
  * CLI_INPUT_FORMATS (cli.h) is defined.
@@ -30,8 +31,9 @@
     "maxeval")                                                                                    \
   X(MAX_OMEGA, "max-omega", "RAD_S", "cap on eps_b/(2 t_b) (default Nyquist/8)",                  \
     "max_omega_rad_s")                                                                            \
-  X(PROFILE, "profile", "MODE",                                                                  \
-    "u_c's 95% set: global (profile across its bounds), local (inside the fitted basin) or off",  \
+  X(PROFILE, "profile", "MODE|NAME",                                                             \
+    "u_c's 95% set: global (profile across its bounds), local (inside the fitted basin) or off; " \
+    "or a free parameter SECTION.KEY (e.g. F.c) to profile globally too (repeatable)",            \
     "profile_u_c")                                                                                \
   X(NO_PROFILE, "no-profile", NULL, "the same as --profile off", NULL)                            \
   X(NO_STAGES, "no-stages", NULL, "fit all terms at once instead of term by term", "staged")      \
@@ -65,6 +67,7 @@
   Y(POLISH_MAXITER, "polish_maxiter")                                                             \
   Y(FTOL_REL, "ftol_rel")                                                                         \
   Y(XTOL_REL, "xtol_rel")                                                                         \
-  Y(DENSE_FACTOR, "dense_factor")
+  Y(DENSE_FACTOR, "dense_factor")                                                                 \
+  Y(PROFILE_PARAMS, "profile_params")
 
 #endif

@@ -62,6 +62,7 @@ static struct value setting_value(const struct pf_batch_options *a, enum setting
     case S_FTOL_REL: return num(o->ftol_rel);
     case S_XTOL_REL: return num(o->xtol_rel);
     case S_DENSE_FACTOR: return num(o->dense_factor);
+    case S_PROFILE_PARAMS: return text(o->profile_params);
     case N_SETTINGS: break;
   }
   return text(NULL);

@@ -219,6 +219,26 @@ static int report_end(const struct batch_args *a, const struct pf_batch_counts *
   return c->failed || c->not_run || c->summary_failed ? CLI_EXIT_NOCONV : CLI_EXIT_OK;
 }
 
+/* --profile NAME: each name a free parameter of --params and of
+ * --pair-params (every fit profiles them). Returns -1 to go on, or an exit
+ * code. */
+static int check_profile_params(const struct batch_args *a) {
+  if (a->o.fit.profile_params[0] == '\0') return -1;
+  const char *path[2] = {a->o.params_path, a->o.pair_params_path};
+  struct pf_params *p = malloc(sizeof *p);
+  int rc = p ? -1 : CLI_EXIT_RUNTIME;
+  for (int k = 0; k < 2 && rc < 0; k++) {
+    if (path[k] == NULL) continue;
+    struct pf_error err = {0};
+    int c = cli_read_params(path[k], p);
+    if (c != 0) rc = c;
+    else if (pf_fit_check_profile_params(p, a->o.fit.profile_params, &err) != PF_OK)
+      rc = cli_usage_error(&cmd_batch, "%s: %s", path[k], err.msg);
+  }
+  free(p);
+  return rc;
+}
+
 /* Selects the inputs, fits them, writes the summary. Returns an exit code. */
 static int run(struct pf_batch *b, struct batch_args *a, const char *dir) {
   struct pf_error err = {0};
@@ -250,6 +270,7 @@ static int run_batch(int argc, char **argv) {
   if (r >= 0) return r;
   if ((r = check_args(&a, argv + first, argc - first)) >= 0) return r;
   a.o.plot_svg = a.plot_fmt == PF_PLOT_SVG;
+  if ((r = check_profile_params(&a)) >= 0) return r;
   struct pf_error err = {0};
   struct pf_batch *b = NULL;
   enum pf_status st = pf_batch_create(&a.o, &b, &err);

@@ -259,6 +259,15 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
     fprintf(f, "%-16s %14.6g %12.4g   [%11.5g, %11.5g] %12.5g %s%s\n", p->qname, p->value,
             p->stderr_, p->ci95_lo, p->ci95_hi, p->init, p->info->si_unit, bound_note(p));
   }
+  for (int k = 0; k < res->n_profiled; k++) { /* --profile NAME */
+    const struct pf_fit_param_profile *g = &res->profiled[k];
+    fprintf(f, "%-16s 95%% set (global profile, %d fits)", g->qname, g->fits);
+    for (int j = 0; j < g->n_sets; j++)
+      fprintf(f, "%s[%.5g, %.5g]", j ? " u " : " ", g->set[j][0], g->set[j][1]);
+    fprintf(f, "%s: %s\n", g->n_sets ? "" : " none", pf_uc_ident_name(g->ident));
+  }
+  if (res->n_profiled > 0)
+    fprintf(f, "(the other parameters' 95%% CI: Wald, the Student t interval of the stderr)\n");
   print_correlations(f, res);
   if (res->degeneracy[0]) fprintf(f, "warning: %s: not recovered by the data\n", res->degeneracy);
   for (int b = 0; b < PF_FIT_N_FLAGS; b++) {
@@ -282,6 +291,7 @@ static void print_summary(FILE *f, const struct pf_fit_result *res, const char *
           res->evaluations, res->time_s);
   int prof = 0;
   for (int d = 0; d < res->n_sites; d++) prof |= res->site[d].u_c_n_profile > 0;
+  for (int k = 0; k < res->n_profiled; k++) prof |= res->profiled[k].n > 0;
   const char *ext = plot_fmt == PF_PLOT_SVG ? "svg" : "png";
   fprintf(f, "wrote %s/%s.{json,ini,residuals.csv%s%s%s%s}\n", outdir, stem,
           res->status == PF_FIT_FAILED ? "" : ",", res->status == PF_FIT_FAILED ? "" : ext,
@@ -423,6 +433,11 @@ static int run_fit(int argc, char **argv) {
   int made = 0, rc = p ? spool_stdin(&a, pargs, n, stdin_path, sizeof stdin_path)
                        : CLI_EXIT_RUNTIME;
   if (rc == CLI_EXIT_OK) rc = cli_read_params(a.params, p);
+  if (rc == CLI_EXIT_OK) { /* --profile NAME: a free parameter of the file */
+    struct pf_error perr = {0};
+    if (pf_fit_check_profile_params(p, a.fo.profile_params, &perr) != PF_OK)
+      rc = cli_usage_error(&cmd_fit, "%s: %s", a.params, perr.msg);
+  }
   if (rc == CLI_EXIT_OK) catch_signals(); /* before the output folder exists */
   if (rc == CLI_EXIT_OK) rc = prepare_outdir(a.outdir, &made);
   if (rc == CLI_EXIT_OK) rc = load_all(&a, p, pargs, n, stdin_path, in);

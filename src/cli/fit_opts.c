@@ -38,7 +38,10 @@ int cli_fit_opt(const struct cli_command *cmd, const struct cli_fit_targets *t, 
       if (strcmp(arg, "off") == 0) fo->profile_u_c = PF_FIT_PROFILE_OFF;
       else if (strcmp(arg, "local") == 0) fo->profile_u_c = PF_FIT_PROFILE_LOCAL;
       else if (strcmp(arg, "global") == 0) fo->profile_u_c = PF_FIT_PROFILE_GLOBAL;
-      else return cli_usage_error(cmd, "--profile is off, local or global, not '%s'", arg);
+      else if (strchr(arg, '.') == NULL || pf_fit_add_profile_param(fo, arg) != 0)
+        return cli_usage_error(cmd, "--profile is off, local, global (u_c's profile) or a free "
+                               "parameter SECTION.KEY (e.g. F.c; at most %d), not '%s'",
+                               PF_FIT_MAX_PROFILED, arg);
       return 0;
     case CLI_FIT_NO_STAGES: fo->staged = 0; return 0;
     case CLI_FIT_TERMS:

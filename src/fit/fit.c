@@ -10,6 +10,7 @@
 #include "fit/optim.h"
 #include "fit/fit_velocity.h"
 #include "fit/profile_global.h"
+#include "fit/profile_named.h"
 #include "fit/run.h"
 #include "base/util.h"
 #include "pulsefit/fit.h"
@@ -920,7 +921,12 @@ enum pf_status pf_fit_run(const struct pf_params *start, const struct pf_fit_dat
   if (!(opt->noise_mmhg >= 0) || !isfinite(opt->noise_mmhg))
     return pf_error_set(err, PF_ERR_INVALID, NULL, 0, "the noise sigma must be a number >= 0 "
                         "mmHg (0: estimated), not %g", opt->noise_mmhg);
+  enum pf_status s = pf_fit_check_profile_params(start, opt->profile_params, err);
+  if (s != PF_OK) return s;
   if (opt->terms_auto && n_data >= 1 && n_data <= PF_FIT_MAX_DATA)
-    return fit_terms_auto(start, data, n_data, opt, res, err);
-  return fit_counted(start, data, n_data, opt, res, err);
+    s = fit_terms_auto(start, data, n_data, opt, res, err);
+  else
+    s = fit_counted(start, data, n_data, opt, res, err);
+  if (s == PF_OK) s = pf_run_profile_named(data, n_data, opt, res, pf_fit_run, err); /* --profile NAME */
+  return s;
 }

@@ -322,55 +322,90 @@ enum pf_uc_ident pf_pg_verdict(const double (*set)[2], int n, double u_hat, int 
   return fabs(u_hat) > 0 && w <= 0.5 * fabs(u_hat) ? PF_UC_IDENTIFIED : PF_UC_UNIDENTIFIED;
 }
 
-/* Where the profile crosses thr between a (inside) and b (outside):
- * linear in the sum of squares; the midpoint when b is infeasible. */
-static double crossing(const struct ppt *a, const struct ppt *b, double thr) {
-  if (!(b->f < 1e29)) return 0.5 * (a->u + b->u);
-  double t = (thr - a->f) / (b->f - a->f);
-  return a->u + fmin(fmax(t, 0.0), 1.0) * (b->u - a->u);
+/* Where the curve (u[i], f[i]) crosses thr between i (inside) and j
+ * (outside): linear in the sum of squares; the midpoint when j is
+ * infeasible. */
+static double crossing_at(const double *u, const double *f, int i, int j, double thr) {
+  if (!(f[j] < 1e29)) return 0.5 * (u[i] + u[j]);
+  double t = (thr - f[i]) / (f[j] - f[i]);
+  return u[i] + fmin(fmax(t, 0.0), 1.0) * (u[j] - u[i]);
+}
+
+void pf_pg_set_from_curve(const double *u, const double *f_in, int n, double thr,
+                          struct pg_set *out) {
+  memset(out, 0, sizeof *out);
+  double f[PF_FIT_PROFILE_MAX];
+  if (n > PF_FIT_PROFILE_MAX) n = PF_FIT_PROFILE_MAX;
+  for (int i = 0; i < n; i++) f[i] = isfinite(f_in[i]) ? f_in[i] : 1e30;
+  /* The gap rule (docs/fitting.md, "Gaps of one point"): one point above
+   * the threshold between two points inside, less than the threshold's
+   * rise (thr - min) above it, is one re-fit that missed its neighbours'
+   * basin, not a barrier between two: it counts as inside. */
+  double fmin_ = INFINITY;
+  for (int i = 0; i < n; i++) fmin_ = fmin(fmin_, f[i]);
+  double rise = thr - fmin_;
+  int bridged[PF_FIT_PROFILE_MAX] = {0};
+  for (int i = 1; i + 1 < n; i++)
+    bridged[i] = f[i] > thr && f[i] < 1e29 && f[i - 1] <= thr && f[i + 1] <= thr &&
+                 f[i] - thr < rise;
+  int touch_lo = 0, touch_hi = 0, m = 0;
+  double lo = NAN;
+#define IN(k) (f[k] <= thr || bridged[k])
+  for (int i = 0; i < n; i++) {
+    int in = IN(i);
+    int prev_in = i > 0 && IN(i - 1);
+    if (in && !prev_in) {
+      if (i == 0) {
+        lo = u[0];
+        touch_lo = 1;
+      } else {
+        lo = crossing_at(u, f, i, i - 1, thr);
+        touch_lo |= m == 0 && !(f[i - 1] < 1e29); /* the model ends below */
+      }
+    }
+    int next_in = i + 1 < n && IN(i + 1);
+    if (in && !next_in) {
+      double hi = i + 1 == n ? u[i] : crossing_at(u, f, i, i + 1, thr);
+      if (i + 1 == n) touch_hi = 1;
+      else if (!(f[i + 1] < 1e29)) {
+        int all_infeasible = 1; /* the model ends above: nothing feasible beyond */
+        for (int j = i + 1; j < n; j++) all_infeasible &= !(f[j] < 1e29);
+        touch_hi |= all_infeasible;
+      }
+      if (m < PF_FIT_UC_MAX_SETS) {
+        out->set[m][0] = lo;
+        out->set[m][1] = hi;
+        m++;
+      } else {
+        out->set[m - 1][1] = hi; /* more pieces than slots: the last absorbs the rest */
+      }
+    }
+  }
+#undef IN
+  out->n = m;
+  out->touch_lo = touch_lo;
+  out->touch_hi = touch_hi;
 }
 
 /* The set, its bound contacts and the verdict from the points. */
 static void build_set(const struct ppt *pt, int n, double thr, double u_hat,
                       struct pf_fit_site *s) {
-  int touch_lo = 0, touch_hi = 0, m = 0;
-  double lo = NAN;
+  double u[PF_FIT_PROFILE_MAX], f[PF_FIT_PROFILE_MAX];
+  if (n > PF_FIT_PROFILE_MAX) n = PF_FIT_PROFILE_MAX;
   for (int i = 0; i < n; i++) {
-    int in = pt[i].f <= thr;
-    int prev_in = i > 0 && pt[i - 1].f <= thr;
-    if (in && !prev_in) {
-      if (i == 0) {
-        lo = pt[0].u;
-        touch_lo = 1;
-      } else {
-        lo = crossing(&pt[i], &pt[i - 1], thr);
-        touch_lo |= m == 0 && !(pt[i - 1].f < 1e29); /* the model ends below */
-      }
-    }
-    int next_in = i + 1 < n && pt[i + 1].f <= thr;
-    if (in && !next_in) {
-      double hi = i + 1 == n ? pt[i].u : crossing(&pt[i], &pt[i + 1], thr);
-      if (i + 1 == n) touch_hi = 1;
-      else if (!(pt[i + 1].f < 1e29)) {
-        int all_infeasible = 1; /* the model ends above: nothing feasible beyond */
-        for (int j = i + 1; j < n; j++) all_infeasible &= !(pt[j].f < 1e29);
-        touch_hi |= all_infeasible;
-      }
-      if (m < PF_FIT_UC_MAX_SETS) {
-        s->u_c_set[m][0] = lo;
-        s->u_c_set[m][1] = hi;
-        m++;
-      } else {
-        s->u_c_set[m - 1][1] = hi; /* more pieces than slots: the last absorbs the rest */
-      }
-    }
+    u[i] = pt[i].u;
+    f[i] = pt[i].f;
   }
+  struct pg_set g;
+  pf_pg_set_from_curve(u, f, n, thr, &g);
+  int m = g.n;
+  memcpy(s->u_c_set, g.set, sizeof g.set);
   s->u_c_n_sets = m;
-  s->u_c_set_touches_lo = touch_lo;
-  s->u_c_set_touches_hi = touch_hi;
+  s->u_c_set_touches_lo = g.touch_lo;
+  s->u_c_set_touches_hi = g.touch_hi;
   s->u_c_profile_lo = m > 0 ? s->u_c_set[0][0] : NAN;
   s->u_c_profile_hi = m > 0 ? s->u_c_set[m - 1][1] : NAN;
-  s->u_c_ident = pf_pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, touch_lo, touch_hi);
+  s->u_c_ident = pf_pg_verdict((const double(*)[2])s->u_c_set, m, u_hat, g.touch_lo, g.touch_hi);
 }
 
 /* Sets up G for holding fp->lin[lin] (its data set, the coordinates of

@@ -45,4 +45,18 @@ void pf_pg_rebuild_set(struct pf_fit_site *s, double u_hat, int dof);
 enum pf_uc_ident pf_pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
                             int touch_hi);
 
+/* A 95% set: disjoint ascending intervals and its bound contacts. */
+struct pg_set {
+  int n;                                /* intervals */
+  double set[PF_FIT_UC_MAX_SETS][2];    /* [lo, hi] each */
+  int touch_lo, touch_hi;               /* reaches the lower / upper bound (or the model's end) */
+};
+
+/* The set of the curve (u[i] ascending, f[i] its sum of squares, >= 1e29
+ * or inf: infeasible) below thr, n <= PF_FIT_PROFILE_MAX points; the ends
+ * interpolated linearly in f; a gap of one point less than thr - min(f)
+ * above thr is bridged (docs/fitting.md, "Gaps of one point"). */
+void pf_pg_set_from_curve(const double *u, const double *f, int n, double thr,
+                          struct pg_set *out);
+
 #endif

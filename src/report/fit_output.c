@@ -37,6 +37,65 @@ static enum pf_status add_pair(struct pf_json *o, const char *key, double a, dou
   return st;
 }
 
+/* The named profile of qname (--profile NAME), or NULL. */
+static const struct pf_fit_param_profile *named_profile(const struct pf_fit_result *res,
+                                                        const char *qname) {
+  for (int i = 0; i < res->n_profiled; i++)
+    if (strcmp(res->profiled[i].qname, qname) == 0) return &res->profiled[i];
+  return NULL;
+}
+
+/* A list of [lo, hi] intervals under key. */
+static enum pf_status add_intervals(struct pf_json *o, const char *key, const double (*set)[2],
+                                    int n) {
+  struct pf_json *arr = pf_json_array();
+  enum pf_status st = arr ? PF_OK : PF_ERR_NOMEM;
+  for (int k = 0; k < n && st == PF_OK; k++) {
+    struct pf_json *iv = pf_json_array();
+    st = iv ? pf_json_add_number(iv, NULL, set[k][0]) : PF_ERR_NOMEM;
+    if (st == PF_OK) st = pf_json_add_number(iv, NULL, set[k][1]);
+    if (st == PF_OK) st = pf_json_add(arr, NULL, iv);
+    else pf_json_free(iv);
+  }
+  if (st == PF_OK) return pf_json_add(o, key, arr);
+  pf_json_free(arr);
+  return st;
+}
+
+/* A named profile's keys in parameter object o: ci95_set, identifiability
+ * and the curve under "profile" (docs/formats.md). */
+static enum pf_status add_named_profile(struct pf_json *o, const struct pf_fit_param_profile *g) {
+  enum pf_status st = add_intervals(o, "ci95_set", (const double(*)[2])g->set, g->n_sets);
+  if (st == PF_OK) st = pf_json_add_string(o, "ci95_method", "profile_global");
+  if (st == PF_OK) st = pf_json_add_string(o, "identifiability", pf_uc_ident_name(g->ident));
+  struct pf_json *pr = pf_json_object(), *pts = pf_json_array();
+  if (st == PF_OK && (pr == NULL || pts == NULL)) st = PF_ERR_NOMEM;
+  for (int i = 0; i < g->n && st == PF_OK; i++) {
+    struct pf_json *pt = pf_json_array();
+    st = pt ? pf_json_add_number(pt, NULL, g->v[i]) : PF_ERR_NOMEM;
+    /* a point where no fit succeeded is written as null */
+    if (st == PF_OK) st = pf_json_add_number(pt, NULL, isfinite(g->ssr[i]) ? g->ssr[i] : NAN);
+    if (st == PF_OK) st = pf_json_add(pts, NULL, pt);
+    else pf_json_free(pt);
+  }
+  if (st == PF_OK) st = pf_json_add_string(pr, "method", "global: whole fits with the parameter held");
+  if (st == PF_OK) st = pf_json_add_string(pr, "columns", "value_si, ssr_mmHg2");
+  if (st == PF_OK) { st = pf_json_add(pr, "points", pts); pts = NULL; }
+  if (st == PF_OK) st = pf_json_add_number(pr, "threshold_ssr_mmHg2", g->threshold);
+  if (st == PF_OK) st = pf_json_add_number(pr, "ssr_min_mmHg2", g->ssr_min);
+  if (st == PF_OK) st = pf_json_add_bool(pr, "touches_lower_bound", g->touches_lo);
+  if (st == PF_OK) st = pf_json_add_bool(pr, "touches_upper_bound", g->touches_hi);
+  if (st == PF_OK) st = pf_json_add_number(pr, "fits", g->fits);
+  if (st == PF_OK) st = pf_json_add_number(pr, "evaluations", (double)g->evaluations);
+  if (st == PF_OK)
+    st = g->found_lower ? add_pair(pr, "lower_point", g->lower_v, g->lower_ssr)
+                        : pf_json_add_null(pr, "lower_point");
+  if (st == PF_OK) { st = pf_json_add(o, "profile", pr); pr = NULL; }
+  pf_json_free(pts);
+  pf_json_free(pr);
+  return st;
+}
+
 /* One parameter object. */
 static enum pf_status add_param(struct pf_json *params, const char *qname,
                                 const struct pf_key_info *key, const struct pf_param *p,
@@ -59,6 +118,8 @@ static enum pf_status add_param(struct pf_json *params, const char *qname,
                ? pf_json_add_string(o, "wanted_past_bound", f->wanted_past_bound < 0 ? "lower" : "upper")
                : pf_json_add_null(o, "wanted_past_bound");
   }
+  const struct pf_fit_param_profile *g = f ? named_profile(res, qname) : NULL;
+  if (st == PF_OK && g) st = add_named_profile(o, g);
   if (st == PF_OK) return pf_json_add(params, qname, o);
   pf_json_free(o);
   return st;
@@ -597,6 +658,8 @@ static int has_profile(const struct pf_fit_result *res) {
   int any = 0;
   for (int d = 0; d < res->n_sites; d++)
     any |= res->site[d].u_c_n_profile > 0 && res->site[d].u_c_profile_ssr_min > 0 && res->dof > 0;
+  for (int k = 0; k < res->n_profiled; k++)
+    any |= res->profiled[k].n > 0 && res->profiled[k].ssr_min > 0 && res->dof > 0;
   return any;
 }
 
@@ -606,11 +669,12 @@ static enum pf_status profile_plot(struct pf_out *out, const char *path, enum pf
                                    const struct pf_fit_run_info *info, struct pf_error *err) {
   /* Per site: the profile as the F statistic (SSR - SSR_min)/(SSR_min/dof),
    * its threshold F(0.95; 1, dof), and the set drawn along the axis. */
-  struct pf_plot_series s[PF_FIT_MAX_DATA][3];
-  struct pf_plot_panel pan[PF_FIT_MAX_DATA];
+#define NPAN (PF_FIT_MAX_DATA + PF_FIT_MAX_PROFILED)
+  struct pf_plot_series s[NPAN][3];
+  struct pf_plot_panel pan[NPAN];
   if (!has_profile(res)) return PF_OK;
-  double *buf = malloc(sizeof(double) * PF_FIT_MAX_DATA * (2 * PF_FIT_PROFILE_MAX + 2 + 6 * PF_FIT_UC_MAX_SETS));
-  char ylab[PF_FIT_MAX_DATA][96], lab[PF_FIT_MAX_DATA][300];
+  double *buf = malloc(sizeof(double) * NPAN * (2 * PF_FIT_PROFILE_MAX + 2 + 6 * PF_FIT_UC_MAX_SETS));
+  char ylab[NPAN][96], lab[NPAN][300], xlab[NPAN][PF_NAME_MAX + 40];
   if (buf == NULL) return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
   int n = 0;
   double *q = buf;
@@ -647,9 +711,49 @@ static enum pf_status profile_plot(struct pf_out *out, const char *path, enum pf
     pan[n] = (struct pf_plot_panel){"u_c (m/s)", ylab[n], s[n], 3, 1.0, 1};
     n++;
   }
+  /* The named profiles (--profile NAME), a panel each while there is room. */
+  for (int k = 0; k < res->n_profiled && n < PF_PLOT_MAX_PANELS && n < NPAN; k++) {
+    const struct pf_fit_param_profile *g = &res->profiled[k];
+    if (g->n == 0 || !(g->ssr_min > 0) || res->dof <= 0) continue;
+    double scale = g->ssr_min / res->dof, *F = q, *tx = F + g->n, *ty = tx + 2,
+           *sx = ty + 2, *sy = sx + 3 * PF_FIT_UC_MAX_SETS;
+    q = sy + 3 * PF_FIT_UC_MAX_SETS;
+    double cap = 25.0 * (g->threshold - g->ssr_min) / scale;
+    for (int i = 0; i < g->n; i++) F[i] = fmin((g->ssr[i] - g->ssr_min) / scale, cap);
+    tx[0] = g->v[0];
+    tx[1] = g->v[g->n - 1];
+    ty[0] = ty[1] = (g->threshold - g->ssr_min) / scale;
+    int m = 0;
+    size_t len = 0;
+    char set[200] = "";
+    for (int j = 0; j < g->n_sets; j++) {
+      sx[m] = g->set[j][0];
+      sx[m + 1] = g->set[j][1];
+      sx[m + 2] = NAN;
+      sy[m] = sy[m + 1] = 0;
+      sy[m + 2] = NAN;
+      m += 3;
+      if (len < sizeof set)
+        len += (size_t)snprintf(set + len, sizeof set - len, "%s[%.3g, %.3g]", j ? " u " : "",
+                                g->set[j][0], g->set[j][1]);
+    }
+    const struct pf_fit_param *e = free_entry(res, g->qname);
+    snprintf(lab[n], sizeof lab[n], "95%% set %s, %s", g->n_sets ? set : "none",
+             pf_uc_ident_name(g->ident));
+    snprintf(xlab[n], sizeof xlab[n], "%s (%s)", g->qname,
+             e && e->info && e->info->si_unit[0] ? e->info->si_unit : "1");
+    snprintf(ylab[n], sizeof ylab[n], "%s: SSR rise / residual variance (capped)", g->qname);
+    s[n][0] = (struct pf_plot_series){"profile (everything else re-fitted)", g->v, F,
+                                      (size_t)g->n, PF_PLOT_LINE, 1};
+    s[n][1] = (struct pf_plot_series){"95% threshold", tx, ty, 2, PF_PLOT_DASHED, -1};
+    s[n][2] = (struct pf_plot_series){lab[n], sx, sy, (size_t)m, PF_PLOT_LINE, 3};
+    pan[n] = (struct pf_plot_panel){xlab[n], ylab[n], s[n], 3, 1.0, 1};
+    n++;
+  }
+#undef NPAN
   enum pf_status st = PF_OK;
   char title[300];
-  snprintf(title, sizeof title, "%s: profile likelihood of u_c",
+  snprintf(title, sizeof title, res->n_profiled ? "%s: profile likelihoods" : "%s: profile likelihood of u_c",
            info->n_inputs > 0 ? base_name(info->input[0].path) : "pulsefit fit");
   if (n > 0)
     st = out != NULL ? pf_plot_write_staged(out, path, fmt, title, pan, n, err)
