@@ -19,7 +19,11 @@ static void test_demo_beat_is_flagged_degenerate(void **state) {
   assert_non_null(strstr(r.out, "status: flagged"));
   assert_null(strstr(r.out, "status: ok"));
   assert_non_null(strstr(r.out, "flag: degenerate"));
-  assert_non_null(strstr(r.out, "aorta.u_c and F.c move together"));
+  /* the pairs (u_c, F.c), (u_c, F.kappa), (F.c, F.kappa) as one set */
+  assert_non_null(strstr(r.out, "aorta.u_c, F.c and F.kappa move together"));
+  /* u_c ends just below its bound 10, which its interval reaches: at its bound */
+  assert_non_null(strstr(r.out, "aorta.u_c = "));
+  assert_non_null(strstr(strstr(r.out, "aorta.u_c = "), " at its bound [0, 10]"));
   char path[600];
   snprintf(path, sizeof path, "%s/pwdb_subj0244_aortic_root.json", out);
   char *json = pf_test_read_file(path);

@@ -245,6 +245,17 @@ struct pf_fit_term_model {
   unsigned flags;               /* its fit's flags */
 };
 
+/* The text of pf_fit_result.degeneracy and .flag_detail, complete for
+ * PF_FIT_MAX_FREE parameters: the flat directions name each parameter
+ * once; the flag detail names each at most once among the sets that move
+ * together (|r| >= 0.99), once at its bound (up to about 200 characters
+ * with the bounds) and once past it (about 120), besides the degeneracy
+ * text and a few lines per fit and site. */
+#define PF_FIT_DEGENERACY_MAX (PF_FIT_MAX_FREE * (PF_NAME_MAX + 18) + 64)
+#define PF_FIT_FLAG_DETAIL_MAX \
+  (PF_FIT_DEGENERACY_MAX + PF_FIT_MAX_FREE * (3 * (PF_NAME_MAX + 18) + 384) + \
+   PF_FIT_MAX_DATA * 256 + 1024)
+
 /* Everything a fit reports. Large: allocate it (pf_fit_result_alloc). */
 struct pf_fit_result {
   enum pf_fit_status status;    /* ok / not converged / failed */
@@ -262,14 +273,16 @@ struct pf_fit_result {
   double start_rmse_min, start_rmse_median, start_rmse_max; /* optima spread, mmHg */
   char local_result[48];        /* NLopt result of the best start */
   char polish_result[48];       /* LM outcome */
-  char degeneracy[512];         /* flat directions found, "" = none */
+  char degeneracy[PF_FIT_DEGENERACY_MAX]; /* flat directions found, "" = none */
   double rank_cond;             /* condition number of the Jacobian */
   int n_data_total;             /* samples in all */
   int dof;                      /* degrees of freedom N - n_free */
   int tries;                    /* seeded fits run (the result is the best) */
   double try_rmse_mmhg[PF_FIT_MAX_TRIES]; /* RMSE over all samples of each try */
   unsigned flags;               /* PF_FIT_FLAG_* bits: why a converged fit is not plain "ok" */
-  char flag_detail[1024];       /* what each flag found, "; "-separated ("" = none) */
+  char flag_detail[PF_FIT_FLAG_DETAIL_MAX]; /* what each flag found, "; "-separated ("" =
+                                 * none); complete: sized for every flag of PF_FIT_MAX_FREE
+                                 * parameters (each named at most three times) */
   int optimum_confirmed_by;     /* starts of the final stage that reached the best optimum */
   /* lmfit-style statistics (docs/fitting.md, "Statistics"); NaN when failed */
   double ssr_mmhg2;             /* sum of squared residuals over all samples, mmHg^2 */

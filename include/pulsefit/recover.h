@@ -116,6 +116,20 @@ struct pf_recover_case {
   int terms_found;              /* fit.terms_auto: the terms kept at the (radial) site, from 1 to
                                  * terms + 1 (the fit's file declares one more than the truth);
                                  * else terms */
+  /* fit.terms_auto: is every drawn term detectable (docs/validation.md, "The number of
+   * terms")? bic_fewer is the lowest BIC of any fit found with fewer terms at the (radial)
+   * site: the fit under test's candidates and local fits from the truth without some of
+   * its terms; detectable = bic_ref < bic_fewer, so BIC prefers the truth's count at the
+   * truth's own optimum. term_snr_min is the smallest over the site's drawn terms of the
+   * RMS of the term's noise-free pressure contribution against sigma sqrt(k_j ln N / N),
+   * k_j its free parameters: below 1 the term cannot pay its BIC penalty even if no other
+   * term absorbs any of it. ssr_search_k / bic_search_k: the fit's own candidate with the
+   * truth's count (NaN: none), against ssr_ref: the search's K-term fit worse than the
+   * truth-started one is a miss of the search, not of the criterion. */
+  int detectable;
+  double bic_fewer;
+  double term_snr_min;
+  double ssr_search_k, bic_search_k;
   double ssr_u_c_truth[PF_FIT_MAX_DATA];      /* the profile at the true u_c, found from the
                                                * truth: a local fit from it with that site's
                                                * u_c held (NaN when u_c is not free) */

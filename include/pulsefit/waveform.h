@@ -54,6 +54,10 @@ struct pf_read_opts {
   double jitter_tol;        /* largest |dt - median dt| / median dt that is
                                resampled; beyond it the file is rejected.
                                0 = default PF_JITTER_TOL_DEFAULT */
+  int one_beat;             /* 1: the file is one beat (as `recover --dump`
+                               and `inspect --beat-out` write it): no beat
+                               detection, the samples used whole (fit
+                               --one-beat) */
 };
 
 #define PF_JITTER_TOL_DEFAULT 0.05 /* 5 % of the sampling step */

@@ -16,12 +16,14 @@
 #include "report/fit_output.h"
 #include "pulsefit/waveform.h"
 
-enum fit_opt { FIT_PARAMS = 1, FIT_OUTPUT, FIT_QUIET };
+enum fit_opt { FIT_PARAMS = 1, FIT_OUTPUT, FIT_ONE_BEAT, FIT_QUIET };
 
 static const struct cli_opt fit_opts[] = {
     {FIT_PARAMS, "params", 'p', "FILE", "parameter file with free parameters (fit LO HI); required"},
     {FIT_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
     CLI_FIT_OPTS
+    {FIT_ONE_BEAT, "one-beat", 0, NULL, "each pressure file is one beat (as recover --dump and "
+     "inspect --beat-out write it): no beat detection, used whole"},
     {FIT_QUIET, "quiet", 'q', NULL, "print nothing but errors"},
     CLI_OPT_END};
 
@@ -90,6 +92,7 @@ static int handle(void *user, int id, const char *arg) {
   switch ((enum fit_opt)id) {
     case FIT_PARAMS: a->params = arg; return 0;
     case FIT_OUTPUT: a->outdir = arg; return 0;
+    case FIT_ONE_BEAT: a->ro.one_beat = 1; return 0;
     case FIT_QUIET: a->quiet = 1; return 0;
   }
   const struct cli_fit_targets t = {&a->fo, &a->ro, &a->resample_hz, &a->plot_fmt};

@@ -90,6 +90,41 @@ static void col_bic(const struct pf_recover_case *c, int n, char *buf, size_t si
   else snprintf(buf, size, "%d/%d, right %d", le, of, right);
 }
 
+/* --terms-auto: the right count among the cases whose every drawn term
+ * is detectable (recover.h: the truth-started fit's BIC below that of
+ * every fit found with fewer terms), and how many cases are. */
+static void col_terms_detectable(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int hit = 0, of = 0, any = 0;
+  for (int i = 0; i < n; i++) {
+    if (!c[i].terms_auto) continue;
+    any++;
+    if (!c[i].detectable) continue;
+    of++;
+    hit += c[i].terms_found == c[i].terms_truth;
+  }
+  if (any == 0) snprintf(buf, size, "-");
+  else share(hit, of, buf, size);
+}
+
+/* --terms-auto: the cases whose own candidate with the truth's count has
+ * a sum of squares more than 1% above the truth-started fit's (a miss of
+ * the search, not of the criterion), and of those the ones that kept
+ * another count; the cases with a drawn term whose contribution cannot
+ * pay its BIC penalty (term_snr_min < 1). */
+static void col_terms_search(const struct pf_recover_case *c, int n, char *buf, size_t size) {
+  int worse = 0, wrong = 0, weak = 0, any = 0;
+  for (int i = 0; i < n; i++) {
+    if (!c[i].terms_auto) continue;
+    any++;
+    int w = !(c[i].ssr_search_k <= 1.01 * c[i].ssr_ref);
+    worse += w;
+    wrong += w && c[i].terms_found != c[i].terms_truth;
+    weak += c[i].term_snr_min < 1;
+  }
+  if (any == 0) snprintf(buf, size, "-");
+  else snprintf(buf, size, "%d (%d) / %d", worse, wrong, weak);
+}
+
 /* The worst ratio of the fit's sum of squares to the reference's. */
 static void col_worst(const struct pf_recover_case *c, int n, char *buf, size_t size) {
   double w = 0;
@@ -245,6 +280,8 @@ static const struct class_col CLASS_COLS[] = {
     {"time_s_median/max", 17, col_time, 0},
     {"terms_right(-fewer,+more)", 25, col_terms, 0},
     {"bic<=ref(right)", 18, col_bic, 0},
+    {"right_if_detectable", 19, col_terms_detectable, 0},
+    {"K_fit_worse(wrong)/weak", 23, col_terms_search, 0},
 };
 
 static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
@@ -391,8 +428,10 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
              c[i].ssr_ref, c[i].ssr_fit / c[i].ssr_ref, c[i].starts_at_best, c[i].confirmed_by,
              c[i].tries, c[i].time_s, held_note(&c[i]));
     if (show_cases && c[i].terms_auto)
-      printf(" terms %d kept %d bic %.2f ref %.2f", c[i].terms_truth, c[i].terms_found,
-             c[i].bic_fit, c[i].bic_ref);
+      printf(" terms %d kept %d bic %.2f ref %.2f fewer %.2f %s; K-term search ssr %.4g bic "
+             "%.2f; term snr_min %.3g", c[i].terms_truth, c[i].terms_found, c[i].bic_fit,
+             c[i].bic_ref, c[i].bic_fewer, c[i].detectable ? "detectable" : "undetectable",
+             c[i].ssr_search_k, c[i].bic_search_k, c[i].term_snr_min);
     if (show_cases) printf("\n");
     for (int d = 0; show_cases && d < c[i].n_sites; d++) { /* u_c's set against its truth */
       const struct pf_fit_site *s = &c[i].site[d];

@@ -68,6 +68,55 @@ static void add_flag(struct pf_fit_result *res, unsigned bit, const char *fmt, .
   va_end(ap);
 }
 
+/* The pairs with |r| >= DEGEN_R, as the sets of parameters they connect
+ * (a set of two reads "A and B move together (r = ...)", a larger one
+ * names each member once with its number of pairs and their r): each
+ * parameter is named once, so the detail is bounded by
+ * PF_FIT_FLAG_DETAIL_MAX; every pair with its r is in the report's
+ * statistics.high_correlations. A list of pairs ran past the detail's
+ * 1024 characters on fits with many correlated pairs and dropped the flags
+ * after it (the kappa cap's). */
+#define DEGEN_R 0.99
+static void degenerate_sets(struct pf_fit_result *res) {
+  int p = res->n_free, set[PF_FIT_MAX_FREE];
+  for (int i = 0; i < p; i++) set[i] = i;
+  for (int i = 0; i < p; i++)
+    for (int j = i + 1; j < p; j++)
+      if (fabs(res->corr[i * p + j]) >= DEGEN_R && set[j] != set[i])
+        for (int k = 0, from = set[j]; k < p; k++)
+          if (set[k] == from) set[k] = set[i];
+  for (int a = 0; a < p; a++) {
+    int n = 0, pairs = 0, last = a;
+    double rlo = INFINITY, rhi = -INFINITY;
+    for (int i = 0; i < p; i++) {
+      if (set[i] != a) continue;
+      n++;
+      last = i;
+      for (int j = i + 1; j < p; j++) {
+        double r = res->corr[i * p + j];
+        if (set[j] != a || !(fabs(r) >= DEGEN_R)) continue;
+        pairs++;
+        rlo = fmin(rlo, r);
+        rhi = fmax(rhi, r);
+      }
+    }
+    if (n < 2) continue;
+    if (n == 2) {
+      add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s and %s move together (r = %.3f)",
+               res->param[a].qname, res->param[last].qname, rlo);
+      continue;
+    }
+    char names[PF_FIT_MAX_FREE * (PF_NAME_MAX + 18) + 8];
+    size_t len = 0;
+    for (int i = 0, k = 0; i < p; i++)
+      if (set[i] == a)
+        len += (size_t)snprintf(names + len, sizeof names - len, "%s%s", k++ == 0 ? ""
+                                : i == last ? " and " : ", ", res->param[i].qname);
+    add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s move together (%d pairs with |r| >= %.2f, r from "
+             "%.3f to %.3f)", names, pairs, DEGEN_R, rlo, rhi);
+  }
+}
+
 /* The beat lengths of a joint fit: beats of one heartbeat have about one
  * length. Longer / shorter > PERIOD_REFUSE is refused (PF_ERR_INVALID),
  * > PERIOD_WARN flagged (issue 12: a 0.39 s radial beat was fitted with a
@@ -401,9 +450,8 @@ static int refuse_outside(struct pf_fit_result *res) {
  * parameters (|r| >= 0.99 or a flat direction), parameters at a bound
  * (the kappa cap on u_c, and values the fit wanted past one), the dense
  * grid, and a joint fit's beat lengths. */
-#define DEGEN_R 0.99
 #define DENSE_EXCESS_MMHG 1.0
-static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_params *start,
+enum pf_status pf_run_set_flags(struct pf_fit_result *res, const struct pf_params *start,
                                 const struct pf_fit_data *data, int n_data, int dense,
                                 double ratio, int lo_d, int hi_d) {
   res->flags = 0;
@@ -427,13 +475,7 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
              PF_FIT_CONFIRM);
   int p = res->n_free;
   if (res->degeneracy[0]) add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s", res->degeneracy);
-  for (int i = 0; i < p; i++)
-    for (int j = i + 1; j < p; j++) {
-      double r = res->corr[i * p + j];
-      if (fabs(r) >= DEGEN_R)
-        add_flag(res, PF_FIT_FLAG_DEGENERATE, "%s and %s move together (r = %.3f)",
-                 res->param[i].qname, res->param[j].qname, r);
-    }
+  degenerate_sets(res);
   for (int k = 0; k < p; k++) {
     const struct pf_fit_param *e = &res->param[k];
     if (!e->at_bound) continue;
@@ -445,8 +487,9 @@ static enum pf_status set_flags(struct pf_fit_result *res, const struct pf_param
                "shape coordinate's, set at the start; inside its bounds [%.4g, %.4g])", e->qname,
                e->value, e->bound_side < 0 ? "lower" : "upper", e->lo, e->hi);
     else
-      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at its bound [%.4g, %.4g]", e->qname,
-               e->value, e->lo, e->hi);
+      add_flag(res, PF_FIT_FLAG_AT_BOUND, "%s = %.4g at its bound [%.4g, %.4g]%s", e->qname,
+               e->value, e->lo, e->hi, e->value == (e->bound_side < 0 ? e->lo : e->hi) ? ""
+               : " (its 95% interval reaches it)");
     /* The sum of squares falls past the bound: the fit wanted to go there. */
     if (e->wanted_past_bound)
       add_flag(res, PF_FIT_FLAG_PAST_BOUND, "%s: the fit wanted %s its %s %.4g", e->qname,
@@ -662,7 +705,7 @@ static enum pf_status fit_counted(const struct pf_params *start, const struct pf
                   opt->profile_check; d++)
     s = check_site(start, data, n_data, opt, d, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
-  if (s == PF_OK) s = set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
+  if (s == PF_OK) s = pf_run_set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
   if (s == PF_OK) pf_run_statistics(res, start, opt);
   if (s == PF_ERR_NOMEM) pf_error_set(err, s, NULL, 0, "out of memory");
   else if (s != PF_OK && err && !err->msg[0])

@@ -98,11 +98,32 @@ static enum pf_status add_structured(struct fit_problem *fp, int i,
   double a_lo = -A_PEAK_MAX, a_hi = A_PEAK_MAX;
   double w_lo = fmax(omega_of_kappa(kap->lo, d.u_b_m_s, t_b, d.k, R0), W_MIN);
   double w_hi = fmin(omega_of_kappa(kap->hi, d.u_b_m_s, t_b, d.k, R0), fp->w_max);
-  if (!(w_lo < fp->w_max))
-    return pf_error_set(err, PF_ERR_INVALID, fp->p.file, kap->line,
-                        "term %s: the bounds of kappa force an oscillation rate "
-                        "eps_b/(2 t_b) >= %.4g rad/s, above the %.4g rad/s the data "
-                        "can show (model-notes §4)", t->name, w_lo, fp->w_max);
+  if (!(w_lo < fp->w_max)) {
+    /* At the start's shape the lower bound of kappa is past the cap. It
+     * was refused there, and a large u_c (an earlier stage's, with u_c
+     * bounded at 1000 m/s: k = u_c/u_b >> 1) put it past the cap, so seeds
+     * 2 and 4 of a radial fit exited 3 and seeds 1 and 3 did not. u_c and
+     * P_ref are solved linearly and move with the seed; so the refusal is
+     * decided at the lowest rate they allow: u_c at its smallest |u_c| in
+     * its bounds, P_ref at its lower bound (u_b^2 is proportional to P_ref,
+     * Eq. 58; w grows with u_b at u_c = 0), kappa at its lower bound, the
+     * term's own gamma and t_b (the file's for a new term; an earlier
+     * stage's term fitted with kappa inside its bounds passes). If that
+     * rate is below the cap the box of w opens down to it, and the linear
+     * solve keeps kappa inside its bounds through u_c (solve_linear). */
+    const struct pf_param *pr = &s->p[PF_SITE_P_REF], *uc = &s->p[PF_SITE_U_C];
+    double pr_lo = pr->is_free ? fmin(fmax(pr->lo, 0), P_ref) : P_ref;
+    double uc_min = !uc->is_free ? uc->value : uc->lo <= 0 && uc->hi >= 0 ? 0
+                    : fmin(fabs(uc->lo), fabs(uc->hi));
+    double ub = d.u_b_m_s * sqrt(pr_lo / P_ref);
+    double w_floor = fmax(omega_of_kappa(kap->lo, ub, t_b, uc_min / ub, R0), W_MIN);
+    if (!(w_floor < fp->w_max))
+      return pf_error_set(err, PF_ERR_INVALID, fp->p.file, kap->line,
+                          "term %s: the bounds of kappa force an oscillation rate "
+                          "eps_b/(2 t_b) >= %.4g rad/s, above the %.4g rad/s the data "
+                          "can show (model-notes §4)", t->name, w_floor, fp->w_max);
+    w_lo = w_floor;
+  }
   st = add_coord(fp, FP_AMP, i, &t->p[PF_TERM_C], a_lo, a_hi, 0, err);
   if (st == PF_OK && t->p[PF_TERM_Q].is_free)
     st = add_coord(fp, FP_Q, i, &t->p[PF_TERM_Q], t->p[PF_TERM_Q].lo,

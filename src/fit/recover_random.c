@@ -250,6 +250,83 @@ const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *
   return buf;
 }
 
+/* Is every drawn term detectable (recover.h, docs/validation.md "The number
+ * of terms")? For --terms auto: out->bic_fewer gets the lowest BIC of the
+ * fits with fewer terms at the last data set's site than the truth: the
+ * candidates of the fit under test (fr) and local fits from the truth
+ * without some of that site's terms (every proper non-empty subset, kept
+ * in file order, fitted as the reference is: options lo); out->detectable
+ * = bic_ref < bic_fewer. out->term_snr_min: the smallest RMS of a drawn
+ * term's noise-free pressure contribution (the clean beat minus the beat
+ * synthesised without it) against sigma sqrt(k_j ln N / N). */
+static enum pf_status detectability(const struct pf_params *truth, const struct pf_fit_data *data,
+                                    int n_data, const struct pf_beat *const *clean,
+                                    const struct pf_recover_random_opts *o,
+                                    const struct pf_fit_options *lo,
+                                    const struct pf_fit_result *fr, struct pf_recover_case *out,
+                                    struct pf_error *err) {
+  int d = n_data - 1, site = data[d].site, K = 0, idx[PF_MAX_TERMS];
+  for (int t = 0; t < truth->n_terms; t++)
+    if (truth->term[t].site == site) idx[K++] = t;
+  out->bic_fewer = INFINITY;
+  out->ssr_search_k = out->bic_search_k = NAN;
+  out->term_snr_min = INFINITY;
+  for (int i = 0; i < fr->n_term_models; i++) {
+    const struct pf_fit_term_model *m = &fr->term_model[i];
+    if (m->terms[d] < K && isfinite(m->bic)) out->bic_fewer = fmin(out->bic_fewer, m->bic);
+    if (m->terms[d] == K) {
+      out->ssr_search_k = m->ssr_mmhg2;
+      out->bic_search_k = m->bic;
+    }
+  }
+  struct pf_params *sub = malloc(sizeof *sub);
+  struct pf_fit_result *r = pf_fit_result_alloc();
+  enum pf_status st = sub && r ? PF_OK : pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  size_t N = 0;
+  for (int e = 0; e < n_data; e++) N += data[e].beat->n;
+  for (unsigned mask = 1; st == PF_OK && K <= 6 && mask + 1 < (1u << K); mask++) {
+    *sub = *truth;
+    sub->n_terms = 0;
+    for (int t = 0, j = 0; t < truth->n_terms; t++) {
+      int at = truth->term[t].site == site, keep = !at || (mask >> j & 1u);
+      j += at;
+      if (keep) sub->term[sub->n_terms++] = truth->term[t];
+    }
+    struct pf_error e = {0};
+    enum pf_status s = pf_fit_run(sub, data, n_data, lo, r, &e);
+    if (s == PF_ERR_NOMEM) st = pf_error_set(err, s, NULL, 0, "out of memory");
+    else if (s == PF_OK && r->status != PF_FIT_FAILED && isfinite(r->bic))
+      out->bic_fewer = fmin(out->bic_fewer, r->bic);
+  }
+  for (int j = 0; j < K && st == PF_OK; j++) { /* each term's own contribution */
+    *sub = *truth;
+    sub->n_terms = 0;
+    int kj = 0;
+    for (int t = 0; t < truth->n_terms; t++)
+      if (t != idx[j]) sub->term[sub->n_terms++] = truth->term[t];
+      else
+        for (int k = 0; k < PF_TERM_NKEYS; k++) kj += truth->term[t].p[k].is_free;
+    struct pf_beat *w = NULL;
+    if (pf_synth_beat(sub, d, o->rate_hz, out->period_s, 0.0, 0, &w, NULL) != PF_OK) {
+      pf_beat_free(w);
+      continue;
+    }
+    double ss = 0;
+    for (size_t i = 0; i < w->n && i < clean[d]->n; i++) {
+      double c = clean[d]->p_mmhg[i] - w->p_mmhg[i];
+      ss += c * c;
+    }
+    pf_beat_free(w);
+    double thr = o->noise_mmhg * sqrt((double)kj * log((double)N) / (double)N);
+    double rms = sqrt(ss / (double)clean[d]->n);
+    if (thr > 0) out->term_snr_min = fmin(out->term_snr_min, rms / thr);
+  }
+  out->detectable = out->bic_ref < out->bic_fewer;
+  free(sub);
+  pf_fit_result_free(r);
+  return st;
+}
+
 enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, int index,
                                       struct pf_recover_case *out, struct pf_error *err) {
   memset(out, 0, sizeof *out);
@@ -432,6 +509,16 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     out->u_c_fit[0] = out->u_c_fit[1] = NAN;
     for (int d = 0; d < fr->n_sites; d++)
       out->u_c_fit[d] = fr->fitted.site[fr->site[d].site].p[PF_SITE_U_C].value;
+  }
+  if (st == PF_OK && fr->n_term_models > 0) {
+    struct pf_fit_options lo = fo; /* as the reference's local fit */
+    lo.n_starts = 1;
+    lo.staged = 0;
+    lo.tries = 1;
+    lo.profile_u_c = 0;
+    lo.terms_auto = 0;
+    const struct pf_beat *cl[2] = {clean[0], clean[1]};
+    st = detectability(truth, data, n_data, cl, o, &lo, fr, out, err);
   }
   /* The same beats, each site fitted alone (the pair against its parts). */
   for (int d = 0; d < n_data && st == PF_OK && o->single && n_data > 1; d++) {

@@ -95,6 +95,12 @@ enum pf_status pf_run_all_quality(struct pf_fit_result *res, const struct pf_fit
 void pf_run_statistics(struct pf_fit_result *res, const struct pf_params *start,
                        const struct pf_fit_options *opt);
 
+/* fit.c: the flags of a converged fit and their detail (docs/cli.md, "Fit
+ * status"), from res's statistics; ratio, lo_d, hi_d of check_periods. */
+enum pf_status pf_run_set_flags(struct pf_fit_result *res, const struct pf_params *start,
+                                const struct pf_fit_data *data, int n_data, int dense,
+                                double ratio, int lo_d, int hi_d);
+
 enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_problem *fp,
                                   const struct pf_fit_data *data, int n_data, double ssr);
 

@@ -156,6 +156,30 @@ static int bound_side(double v, double lo, double hi, int log_scale) {
   return v - lo <= tol ? -1 : hi - v <= tol ? +1 : 0;
 }
 
+/* Within reach of a bound (docs/fitting.md, "at_bound"): a value inside
+ * AT_BOUND_REL is at its bound; so is one within NEAR_BOUND_REL of the
+ * range (the same scale) whose 95% Wald interval, unclipped, reaches past
+ * that bound (half-width tq*se at least the distance; a parameter of a
+ * flat direction, se unknown, reaches any bound): the data cannot tell it
+ * from the bound. The demo beat's u_c = 9.970 in [0, 10], 0.3% of the
+ * range below 10 with se 576 m/s (|r| = 1 with F.c), is at its bound; a
+ * well-determined value 0.3% from a bound is not. Returns the side. */
+#define NEAR_BOUND_REL 1e-2
+static int reach_side(double v, double lo, double hi, int log_scale, double half) {
+  double dl = v - lo, dh = hi - v, rl, rh;
+  if (log_scale && lo > 0 && v > 0) {
+    rl = log(v / lo) / log(hi / lo);
+    rh = log(hi / v) / log(hi / lo);
+  } else {
+    rl = dl / (hi - lo);
+    rh = dh / (hi - lo);
+  }
+  int reach_l = !(half < dl), reach_h = !(half < dh); /* NaN half-width reaches */
+  if (rl <= NEAR_BOUND_REL && reach_l && (rl <= rh)) return -1;
+  if (rh <= NEAR_BOUND_REL && reach_h) return +1;
+  return 0;
+}
+
 /* 1 when the sum of squares falls past the bound on side (-1 lower, +1
  * upper) of parameter k: its first-order change 2 r.J_k per unit step
  * outwards is negative and not rounding (cosine of r and J_k below
@@ -254,6 +278,11 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     fpp->wanted_past_bound = side != 0 && jac_ok && wants_out(J, r0, n, p, k, side) ? side : 0;
     double var = st == PF_OK && res->dof > 0 ? cov[k * p + k] : NAN;
     fpp->stderr_ = degen[k] || !(var >= 0) ? NAN : sqrt(var);
+    if (side == 0 && st == PF_OK && res->dof > 0) { /* within reach of a bound */
+      side = reach_side(fpp->value, fpp->lo, fpp->hi, lg, tq * fpp->stderr_);
+      fpp->at_bound = side != 0;
+      fpp->bound_side = side;
+    }
     /* The Wald interval, clipped to the bounds (the parameter space). */
     fpp->ci95_lo = fmax(fpp->value - tq * fpp->stderr_, fpp->lo);
     fpp->ci95_hi = fmin(fpp->value + tq * fpp->stderr_, fpp->hi);
@@ -279,7 +308,10 @@ enum pf_status pf_run_uncertainty(struct pf_fit_result *res, const struct fit_pr
     for (int i = 0; i < p; i++) {
       struct pf_fit_param *e = &res->param[i];
       if (strcmp(e->qname, q) != 0 || !(cap < e->hi)) continue;
-      e->at_cap = e->value >= cap - 1e-6 * (e->hi - e->lo);
+      double gap = cap - e->value; /* at the cap, or within reach of it (reach_side) */
+      e->at_cap = gap <= 1e-6 * (e->hi - e->lo) ||
+                  (st == PF_OK && res->dof > 0 && gap <= NEAR_BOUND_REL * (e->hi - e->lo) &&
+                   !(tq * e->stderr_ < gap));
       e->at_bound |= e->at_cap;
       if (e->at_cap) e->bound_side = +1;
       e->ci95_hi = fmin(e->ci95_hi, cap);

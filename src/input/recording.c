@@ -405,8 +405,9 @@ static enum pf_status recording_read(const char *path, const struct pf_read_opts
     rep->rate_hz = (*out)->rate_hz;
     rep->n_samples = (*out)->n;
     rep->duration_s = (double)(*out)->n / (*out)->rate_hz;
-    rep->continuous = !s.single_beat;
-    (*out)->single_beat = s.single_beat;
+    int one = s.single_beat || (o != NULL && o->one_beat);
+    rep->continuous = !one;
+    (*out)->single_beat = one;
   }
   pf_series_clear(&s);
   return st;
