@@ -5,7 +5,10 @@
  *   kappa-reality cap (Eq. 24), which no paper parameter set represents;
  * - --tries kept a not-converged try over converged ones;
  * - --maxeval was not a cap;
- * - a joint fit of beats whose periods differ by more than 10% passed. */
+ * - a joint fit of beats whose periods differ by more than 10% passed;
+ * - the u_c profile ran inside every confirmation run and its evaluations
+ *   counted in the budget the runs share, so a first run's profile could
+ *   starve the runs meant to rescue it. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -179,6 +182,42 @@ static void test_joint_beats_of_different_lengths(void **state) {
   free(p);
 }
 
+/* The u_c profile is the kept run's report and does not change the search:
+ * the confirmation runs, their number and their sums of squares are the
+ * same with the global profile as without it. Before, the first run's
+ * profile evaluations (tens of thousands) counted in the --maxeval the
+ * runs share, and with a budget that the search alone keeps to, the
+ * profiled fit stopped after its first, unconfirmed run. */
+static void test_profile_does_not_starve_confirmation_runs(void **state) {
+  (void)state;
+  struct pf_params *p = pf_test_load_params(RECOVERY);
+  struct pf_beat *b = synth(p, 0, 0.8);
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
+  struct pf_fit_result *a = pf_fit_result_alloc(), *g = pf_fit_result_alloc();
+  struct pf_error err;
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.n_starts = 1; /* one start: the first run is unconfirmed */
+  o.profile_check = 0;
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, a, &err), PF_OK);
+  assert_true(a->tries >= 2); /* the case runs confirmation runs */
+  o.maxeval = a->evaluations + 200; /* enough for the search alone */
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, a, &err), PF_OK);
+  o.profile_u_c = PF_FIT_PROFILE_GLOBAL;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, g, &err), PF_OK);
+  assert_true(g->site[0].u_c_n_profile > 0);            /* profiled */
+  assert_true(g->evaluations > a->evaluations + 1000);  /* and its cost is counted */
+  assert_int_equal(g->tries, a->tries);
+  for (int k = 0; k < a->tries; k++)
+    assert_true(fabs(g->try_rmse_mmhg[k] - a->try_rmse_mmhg[k]) <= 1e-9 * a->try_rmse_mmhg[k]);
+  assert_true(g->ssr_mmhg2 <= a->ssr_mmhg2 * (1 + 1e-9)); /* the kept run, or a lower point the profile found */
+  pf_fit_result_free(a);
+  pf_fit_result_free(g);
+  pf_beat_free(b);
+  free(p);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_fixed_u_c_points_map_to_parameters),
@@ -186,6 +225,7 @@ int main(void) {
       cmocka_unit_test(test_tries_prefers_a_converged_try),
       cmocka_unit_test(test_maxeval_is_a_cap),
       cmocka_unit_test(test_joint_beats_of_different_lengths),
+      cmocka_unit_test(test_profile_does_not_starve_confirmation_runs),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -345,6 +345,15 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
    * until two runs agree. */
   int confirming = tries == 1 && opt->confirm_runs > 0;
   if (confirming) tries = 1 + (opt->confirm_runs < PF_FIT_MAX_TRIES - 1 ? opt->confirm_runs : PF_FIT_MAX_TRIES - 1);
+  /* The u_c profile is the report of the kept run, not part of the
+   * search: the first run computes it (it is usually the one kept), the
+   * later runs do not, and their budget is the first run's search
+   * evaluations only. A later run that wins is repeated with the profile
+   * (a run is deterministic in its start and options). With the profile
+   * in every run and its evaluations in the shared --maxeval, a
+   * mis-staged first run's profile left the next run 20% of the budget,
+   * and the fit ended at the cap at 18x the optimum's sum of squares
+   * (recover --random --pair --seed 1, case 0). */
   enum pf_status s = fit_once(start, data, n_data, opt, res, err);
   double vw = pf_fv_opt_weight(opt);
   double try_rmse[PF_FIT_MAX_TRIES], best = result_ssr(res, vw), rows = (double)pf_fv_rows(data, n_data);
@@ -362,10 +371,12 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
    * once at the end if the best is not in res. */
   struct pf_fit_result *tmp = pf_fit_result_alloc(), *bestr = res, *spare = tmp;
   if (tmp == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
-  struct pf_fit_options o = *opt;
-  long evals = res->evaluations;
+  struct pf_fit_options o = *opt, o_best = *opt;
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  long evals = res->evaluations, evals_report = 0, search_evals = res->evaluations;
+  for (int d = 0; d < res->n_sites; d++) search_evals -= res->site[d].u_c_profile_evals;
   double time_s = res->time_s;
-  int run = 1;
+  int run = 1, best_run = 0;
   for (int k = 1; k < tries && s == PF_OK; k++, run++) {
     /* --tries: seed + k. Confirmation runs: a seed of their own,
      * seed ^ (k << 40), so that --seed s and s + 1 do not share runs
@@ -374,7 +385,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     o.seed = confirming ? opt->seed ^ ((unsigned long long)k << 40) : opt->seed + (unsigned long)k;
     if (confirming) { /* the runs share --maxeval */
       o.staged = k % 2 ? !opt->staged : opt->staged;
-      o.maxeval = opt->maxeval - evals;
+      o.maxeval = opt->maxeval - search_evals;
       if (o.maxeval <= 0) break;
     }
     s = fit_once(start, data, n_data, &o, spare, err);
@@ -386,11 +397,14 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     }
     if (s != PF_OK) break;
     evals += spare->evaluations;
+    search_evals += spare->evaluations;
     time_s += spare->time_s;
     double f = result_ssr(spare, vw);
     try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
     if (better_try(spare->status, f, bestr->status, best)) {
       best = f;
+      best_run = k;
+      o_best = o;
       keep_spare(&bestr, &spare);
     }
     if (confirming) { /* two runs at the best optimum: confirmed */
@@ -404,6 +418,18 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     }
   }
   tries = run;
+  if (s == PF_OK && best_run > 0 && opt->profile_u_c != PF_FIT_PROFILE_OFF &&
+      bestr->status != PF_FIT_FAILED) {
+    /* the kept run again, with the profile (its search is the same) */
+    o_best.profile_u_c = opt->profile_u_c;
+    struct pf_fit_result *again = bestr == res ? tmp : res;
+    s = fit_once(start, data, n_data, &o_best, again, err);
+    if (s == PF_OK) {
+      evals_report = again->evaluations;
+      time_s += again->time_s;
+      bestr = again;
+    }
+  }
   if (bestr != res) memcpy(res, bestr, sizeof *res);
   pf_fit_result_free(tmp);
   /* Tries that reached the reported optimum (within 0.5%) confirm it too. */
@@ -411,7 +437,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
   for (int k = 0; k < tries; k++)
     agree += isfinite(try_rmse[k]) && try_rmse[k] * try_rmse[k] * fmax(rows, 1) <= 1.005 * best;
   if (agree > res->optimum_confirmed_by) res->optimum_confirmed_by = agree;
-  res->evaluations = evals;
+  res->evaluations = evals + evals_report;
   res->time_s = time_s;
   res->tries = tries;
   memcpy(res->try_rmse_mmhg, try_rmse, sizeof(double) * (size_t)tries);
