@@ -61,7 +61,9 @@ static enum pf_status add_coord(struct fit_problem *fp, enum fp_kind kind, int t
     hi = lo * (1 + 1e-9) + 1e-300;
   }
   if (log_scale && !(lo > 0)) log_scale = 0;
-  fp->coord[fp->n_coord++] = (struct fp_coord){kind, term, param, lo, hi, log_scale};
+  fp->coord[fp->n_coord++] = (struct fp_coord){kind, term, param, lo, hi, log_scale,
+                                               log_scale ? log(lo) : 0.0,
+                                               log_scale ? log(hi) - log(lo) : 0.0};
   return PF_OK;
 }
 
@@ -320,25 +322,32 @@ void pf_fp_free(struct fit_problem *fp) {
   pf_fv_free(fp);
 }
 
+/* fmin(fmax(y, 0), 1) without the two calls: a NaN goes to 0 as there. */
+static double clamp_unit(double y) {
+  y = y > 0.0 ? y : 0.0;
+  return y < 1.0 ? y : 1.0;
+}
+
 double pf_fp_to_unit(const struct fit_problem *fp, int i, double x) {
   const struct fp_coord *c = &fp->coord[i];
-  double y = c->log ? (log(x) - log(c->lo)) / (log(c->hi) - log(c->lo))
-                    : (x - c->lo) / (c->hi - c->lo);
-  return fmin(fmax(y, 0.0), 1.0);
+  double y = c->log ? (log(x) - c->log_lo) / c->log_span : (x - c->lo) / (c->hi - c->lo);
+  return clamp_unit(y);
 }
 
 double pf_fp_from_unit(const struct fit_problem *fp, int i, double y) {
   const struct fp_coord *c = &fp->coord[i];
-  y = fmin(fmax(y, 0.0), 1.0);
-  return c->log ? exp(log(c->lo) + y * (log(c->hi) - log(c->lo)))
-                : c->lo + y * (c->hi - c->lo);
+  y = clamp_unit(y);
+  return c->log ? exp(c->log_lo + y * c->log_span) : c->lo + y * (c->hi - c->lo);
 }
 
 /* Largest |g| of term i (after term_shape). */
 static double shape_peak(const struct fit_problem *fp, int i) {
   const struct fp_term *t = &fp->term[i];
   double m = 0;
-  for (size_t j = 0; j < fp->data[t->data].n; j++) m = fmax(m, fabs(t->g[j]));
+  for (size_t j = 0; j < fp->data[t->data].n; j++) { /* fmax(m, |g|): a NaN is skipped */
+    double a = fabs(t->g[j]);
+    m = a > m ? a : m;
+  }
   return m;
 }
 

@@ -30,6 +30,7 @@ struct fp_coord {
   struct pf_param *param;  /* the paper parameter it stands for (in p) */
   double lo, hi;           /* bounds in internal units */
   int log;                 /* 1: searched on a log scale */
+  double log_lo, log_span; /* log: log(lo) and log(hi) - log(lo), formed once */
 };
 
 /* Kind of a linear parameter (solved by variable projection). */

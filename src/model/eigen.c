@@ -20,12 +20,18 @@
 #define MARCH_MAX_STEP 1.0
 #define MARCH_TERMS 48
 
-/* 1/((k+2)(k+1)) for k = 0 .. MARCH_TERMS-1, the step's divisors. */
-#define INV2(k) (1.0 / (((k) + 2.0) * ((k) + 1.0)))
-#define INV2_8(k) INV2(k), INV2(k + 1), INV2(k + 2), INV2(k + 3), INV2(k + 4), \
-                  INV2(k + 5), INV2(k + 6), INV2(k + 7)
-static const double INV_PAIR[MARCH_TERMS] = {INV2_8(0),  INV2_8(8),  INV2_8(16),
-                                             INV2_8(24), INV2_8(32), INV2_8(40)};
+/* The step's coefficients for k = 0 .. MARCH_TERMS-1: -1/((k+2)(k+1))
+ * (the divisor with the recurrence's sign: -(x) * c and x * (-c) are the
+ * same double), (k+1)(2k+1) and k^2 (exact integers, as the products the
+ * loop formed from k before). */
+#define NINV2(k) (-1.0 / (((k) + 2.0) * ((k) + 1.0)))
+#define ODD2(k) (((k) + 1.0) * (2.0 * (k) + 1.0))
+#define SQ(k) ((double)(k) * (double)(k))
+#define TAB8(F, k) F(k), F(k + 1), F(k + 2), F(k + 3), F(k + 4), F(k + 5), F(k + 6), F(k + 7)
+#define TAB48(F) TAB8(F, 0), TAB8(F, 8), TAB8(F, 16), TAB8(F, 24), TAB8(F, 32), TAB8(F, 40)
+static const double NEG_INV_PAIR[MARCH_TERMS] = {TAB48(NINV2)};
+static const double ODD_PAIR[MARCH_TERMS] = {TAB48(ODD2)};
+static const double K_SQ[MARCH_TERMS] = {TAB48(SQ)};
 
 /* G_nu(s) = sum_m (-s^2/4)^m / (m! Gamma(m+nu+1)) = J_nu(s) / (s/2)^nu for
  * nu > -1, given ginv = 1/Gamma(nu+1): term_m = term_{m-1} x / (m (m + nu)). */
@@ -120,11 +126,10 @@ static void bessel_taylor_step(double nu, double s0, double h, double *y, double
   double bm2 = 0.0, bm1 = 0.0, b0 = *y, b1 = *dy * h;
   double sum = b0 + b1, dsum = b1, tol = 1e-17 * (fabs(b0) + fabs(b1));
   for (int k = 0; k < MARCH_TERMS; k++) {
-    double kk = (double)k;
-    double b2 = -((kk + 1.0) * (2.0 * kk + 1.0) * u * b1 + (kk * kk * u2 + c0) * b0 +
-                  c1 * bm1 + c2 * bm2) * INV_PAIR[k];
+    double b2 = (ODD_PAIR[k] * u * b1 + (K_SQ[k] * u2 + c0) * b0 + c1 * bm1 + c2 * bm2) *
+                NEG_INV_PAIR[k];
     sum += b2;
-    dsum += (kk + 2.0) * b2;
+    dsum += ((double)k + 2.0) * b2;
     bm2 = bm1;
     bm1 = b0;
     b0 = b1;
@@ -138,7 +143,9 @@ static void bessel_taylor_step(double nu, double s0, double h, double *y, double
 /* Carries (J_nu, J_nu') from s0 to s >= s0 in steps of bessel_taylor_step. */
 static void bessel_march(double nu, double s0, double s, double *y, double *dy) {
   while (s0 < s) {
-    double h = fmin(s - s0, fmin(MARCH_MAX_FRAC * s0, MARCH_MAX_STEP));
+    /* fmin's values without its call (all positive and finite here) */
+    double h = MARCH_MAX_FRAC * s0 < MARCH_MAX_STEP ? MARCH_MAX_FRAC * s0 : MARCH_MAX_STEP;
+    if (s - s0 < h) h = s - s0;
     if (s - s0 - h < 1e-3 * h) h = s - s0; /* no sliver of a last step */
     bessel_taylor_step(nu, s0, h, y, dy);
     s0 = h == s - s0 ? s : s0 + h;
