@@ -408,28 +408,20 @@ static enum pf_status derive_shape(struct fit_problem *fp, int i) {
   return PF_OK;
 }
 
-/* Fills the Bessel cache of term i if (q, T, w) changed, then its shape. */
-static enum pf_status term_shape(struct fit_problem *fp, int i) {
+/* The cache slot of term i that holds its current (q, T, w), or -1. Two
+ * slots: a finite-difference Jacobian moves one coordinate at a time, so
+ * the base point stays cached while q, T or w is perturbed. */
+static int cached_slot(const struct fp_term *t) {
+  for (int s = 0; s < 2; s++)
+    if (t->valid[s] && t->key[s][0] == t->q && t->key[s][1] == t->T && t->key[s][2] == t->w)
+      return s;
+  return -1;
+}
+
+/* Term i's shape g from its Bessel parts in slot k. */
+static void shape_from_slot(struct fit_problem *fp, int i, int k) {
   struct fp_term *t = &fp->term[i];
   const struct fp_data *d = &fp->data[t->data];
-  /* Two slots: a finite-difference Jacobian moves one coordinate at a
-   * time, so the base point stays cached while q, T or w is perturbed. */
-  int k = -1;
-  for (int s = 0; s < 2 && k < 0; s++)
-    if (t->valid[s] && t->key[s][0] == t->q && t->key[s][1] == t->T && t->key[s][2] == t->w)
-      k = s;
-  if (k < 0) {
-    k = 1 - t->last;
-    t->valid[k] = 0;
-    /* Eq. (24): tau_b = w t, eta_b = w T, along the (increasing) times. */
-    if (pf_eigen_bessel3_grid(t->q, t->w, t->T, d->t_s, d->n, t->slot[k][0],
-                              t->slot[k][1], t->slot[k][2]) != PF_OK)
-      return PF_ERR_DOMAIN;
-    t->key[k][0] = t->q;
-    t->key[k][1] = t->T;
-    t->key[k][2] = t->w;
-    t->valid[k] = 1;
-  }
   t->last = k;
   t->B0 = t->slot[k][0];
   t->B1 = t->slot[k][1];
@@ -444,6 +436,78 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
     t->g[j] = env * (0.5 * (t->B0[j] - t->B2[j]) - inv_eps * t->B1[j]);
     env *= step;
   }
+}
+
+/* Marks term i's slot k as holding its current (q, T, w). */
+static void slot_filled(struct fp_term *t, int k) {
+  t->key[k][0] = t->q;
+  t->key[k][1] = t->T;
+  t->key[k][2] = t->w;
+  t->valid[k] = 1;
+}
+
+/* Fills the Bessel cache of term i if (q, T, w) changed, then its shape. */
+static enum pf_status term_shape(struct fit_problem *fp, int i) {
+  struct fp_term *t = &fp->term[i];
+  const struct fp_data *d = &fp->data[t->data];
+  int k = cached_slot(t);
+  if (k < 0) {
+    k = 1 - t->last;
+    t->valid[k] = 0;
+    /* Eq. (24): tau_b = w t, eta_b = w T, along the (increasing) times. */
+    if (pf_eigen_bessel3_grid(t->q, t->w, t->T, d->t_s, d->n, t->slot[k][0],
+                              t->slot[k][1], t->slot[k][2]) != PF_OK)
+      return PF_ERR_DOMAIN;
+    slot_filled(t, k);
+  }
+  shape_from_slot(fp, i, k);
+  return PF_OK;
+}
+
+/* term_shape of every term: the terms of a data set whose (q, T, w)
+ * changed are filled PF_EIGEN_LANES at a time (pf_eigen_bessel3_grid_lanes:
+ * the same values as one at a time, in less time). */
+static enum pf_status all_shapes(struct fit_problem *fp) {
+  int slot[PF_MAX_TERMS];
+  for (int i = 0; i < fp->n_terms; i++) {
+    struct fp_term *t = &fp->term[i];
+    slot[i] = cached_slot(t);
+    if (slot[i] < 0) {
+      slot[i] = -2 - (1 - t->last); /* to fill: slot 1 - last */
+      t->valid[1 - t->last] = 0;
+    }
+  }
+  for (int d = 0; d < fp->n_data; d++) {
+    const struct fp_data *fd = &fp->data[d];
+    int i = 0;
+    while (i < fp->n_terms) {
+      int idx[PF_EIGEN_LANES], L = 0, ok[PF_EIGEN_LANES];
+      double q[PF_EIGEN_LANES], w[PF_EIGEN_LANES], T[PF_EIGEN_LANES];
+      double *b0[PF_EIGEN_LANES], *b1[PF_EIGEN_LANES], *b2[PF_EIGEN_LANES];
+      for (; i < fp->n_terms && L < PF_EIGEN_LANES; i++) {
+        struct fp_term *t = &fp->term[i];
+        if (t->data != d || slot[i] >= 0) continue;
+        int k = -2 - slot[i];
+        idx[L] = i;
+        q[L] = t->q;
+        w[L] = t->w;
+        T[L] = t->T;
+        b0[L] = t->slot[k][0];
+        b1[L] = t->slot[k][1];
+        b2[L] = t->slot[k][2];
+        L++;
+      }
+      if (L == 0) break;
+      enum pf_status st = pf_eigen_bessel3_grid_lanes(L, q, w, T, fd->t_s, fd->n, b0, b1, b2, ok);
+      for (int l = 0; l < L; l++) {
+        int k = -2 - slot[idx[l]];
+        if (ok[l]) slot_filled(&fp->term[idx[l]], k);
+        slot[idx[l]] = k;
+      }
+      if (st != PF_OK) return PF_ERR_DOMAIN;
+    }
+  }
+  for (int i = 0; i < fp->n_terms; i++) shape_from_slot(fp, i, slot[i]);
   return PF_OK;
 }
 
@@ -568,15 +632,29 @@ static void normal_equations(struct fit_problem *fp, double *G, double *c) {
   int L = fp->n_lin;
   const double iM = 1.0 / MMHG;
   if (!fp->gram_valid) {
-    double S[4][4] = {{0}};
+    /* S[a][b] = sum_j v_a v_b, v = (b1, b2, b3 basis, 1), each sum in a
+     * register of its own (the same additions in the same order as a
+     * loop over an array, which went through memory every sample). */
+    double s00 = 0, s10 = 0, s11 = 0, s20 = 0, s21 = 0, s22 = 0, s30 = 0, s31 = 0, s32 = 0,
+           s33 = 0;
     for (int d = 0; d < fp->n_data; d++) {
       const struct fp_data *fd = &fp->data[d];
+      const double *p0 = fd->basis, *p1 = fd->basis + fd->n, *p2 = fd->basis + 2 * fd->n;
       for (size_t j = 0; j < fd->n; j++) {
-        double v[4] = {fd->basis[j], fd->basis[fd->n + j], fd->basis[2 * fd->n + j], 1.0};
-        for (int a = 0; a < 4; a++)
-          for (int b = 0; b <= a; b++) S[a][b] += v[a] * v[b];
+        double v0 = p0[j], v1 = p1[j], v2 = p2[j];
+        s00 += v0 * v0;
+        s10 += v1 * v0;
+        s11 += v1 * v1;
+        s20 += v2 * v0;
+        s21 += v2 * v1;
+        s22 += v2 * v2;
+        s30 += v0; /* 1.0 * v[b] */
+        s31 += v1;
+        s32 += v2;
+        s33 += 1.0;
       }
     }
+    const double S[4][4] = {{s00, 0, 0, 0}, {s10, s11, 0, 0}, {s20, s21, s22, 0}, {s30, s31, s32, s33}};
     for (int a = 0; a < 4; a++)
       for (int b = 0; b <= a; b++) fp->gram[a][b] = fp->gram[b][a] = S[a][b] * iM * iM;
     fp->gram_valid = 1;
@@ -782,14 +860,14 @@ enum pf_status pf_fp_residuals(struct fit_problem *fp, const double *y, double *
 static enum pf_status residuals(struct fit_problem *fp, const double *y, double *r) {
   fp->evals++;
   apply_coords(fp, y);
-  for (int i = 0; i < fp->n_terms; i++) {
+  for (int i = 0; i < fp->n_terms; i++)
     if (!fp->term[i].structured && derive_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
-    if (term_shape(fp, i) != PF_OK) return PF_ERR_DOMAIN;
+  if (all_shapes(fp) != PF_OK) return PF_ERR_DOMAIN;
+  for (int i = 0; i < fp->n_terms; i++)
     if (fp->term[i].structured) {
       double gm = shape_peak(fp, i);
       fp->term[i].A = gm > 0 ? fp->term[i].a_peak / gm : 0.0;
     }
-  }
   sum_flow(fp);
   update_basis(fp);
   if (solve_linear(fp) != PF_OK) return PF_ERR_DOMAIN;
