@@ -448,6 +448,52 @@ static void test_grid_accepts_unsorted_times(void **state) {
                    PF_ERR_DOMAIN);
 }
 
+/* pf_eigen_bessel3_grid_lanes gives each lane the very doubles of its own
+ * pf_eigen_bessel3_grid (the fitter's cache of several terms relies on it:
+ * a fit is chaotic in the last digits): every pair and triple of the scipy
+ * cases above, on a sorted and on an unsorted grid (restarts), and a lane
+ * with q < 0 fails alone (PF_ERR_DOMAIN, its ok 0) while the others are
+ * still filled. */
+static void test_grid_lanes_equal_single_grids(void **state) {
+  (void)state;
+  enum { N = 96 };
+  static double t[N], one[3][3][N], many[3][3][N];
+  const size_t nc = sizeof GRID_REFS / sizeof GRID_REFS[0];
+  for (int pass = 0; pass < 2; pass++) {
+    for (int j = 0; j < N; j++) t[j] = pass == 0 ? j / 128.0 : fmod(0.37 * j, 0.75);
+    for (size_t a = 0; a < nc; a++)
+      for (size_t b = a + 1; b < nc; b++)
+        for (size_t c = b; c <= nc; c++) { /* c == b: a pair; c == nc: triple with q < 0 */
+          size_t pick[3] = {a, b, c};
+          int L = c == b ? 2 : 3, ok[3] = {-1, -1, -1};
+          double q[3], w[3], T[3];
+          double *b0[3], *b1[3], *b2[3];
+          for (int l = 0; l < L; l++) {
+            const struct grid_ref *g = &GRID_REFS[pick[l] < nc ? pick[l] : 0];
+            q[l] = pick[l] < nc ? g->q : -0.5;
+            w[l] = g->w;
+            T[l] = g->T;
+            b0[l] = many[l][0];
+            b1[l] = many[l][1];
+            b2[l] = many[l][2];
+            if (pick[l] < nc)
+              assert_int_equal(pf_eigen_bessel3_grid(q[l], w[l], T[l], t, N, one[l][0],
+                                                     one[l][1], one[l][2]), PF_OK);
+          }
+          enum pf_status st = pf_eigen_bessel3_grid_lanes(L, q, w, T, t, N, b0, b1, b2, ok);
+          assert_int_equal(st, c == nc ? PF_ERR_DOMAIN : PF_OK);
+          for (int l = 0; l < L; l++) {
+            assert_int_equal(ok[l], pick[l] < nc);
+            if (pick[l] < nc)
+              assert_memory_equal(many[l], one[l], sizeof one[l]);
+          }
+        }
+  }
+  double q1 = 1.0, w1 = 1.0, T1 = 0.0, *p = many[0][0];
+  assert_int_equal(pf_eigen_bessel3_grid_lanes(0, &q1, &w1, &T1, t, N, &p, &p, &p, NULL),
+                   PF_ERR_INVALID);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   const struct CMUnitTest tests[] = {
@@ -458,6 +504,7 @@ int main(void) {
       cmocka_unit_test(test_negative_orders_match_scipy_and_closed_form),
       cmocka_unit_test(test_negative_orders_satisfy_the_wronskian),
       cmocka_unit_test(test_bessel_domain_errors),
+      cmocka_unit_test(test_grid_lanes_equal_single_grids),
       cmocka_unit_test(test_integer_orders_are_continuous),
       cmocka_unit_test(test_series_and_gsl_branches_agree_at_s_equal_1),
       cmocka_unit_test(test_series_region_matches_direct_eq29),

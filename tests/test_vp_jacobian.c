@@ -174,9 +174,60 @@ static void test_u_c_at_its_cap(void **state) {
   assert_true(s.at_cap >= 3);
 }
 
+/* The Bessel cache (two slots per term, the terms whose (q, T, w) moved
+ * filled together: pf_eigen_bessel3_grid_lanes) changes no residual: a
+ * problem walked through points that move one term's coordinates, one
+ * coordinate, or all of them gives at each point the very doubles of a
+ * fresh problem (empty cache) at that point. Three terms on one site, and
+ * the joint preset (terms on two sites, filled per data set). */
+static void cached_equals_fresh(const char *path) {
+  struct pf_beat *b[PF_FIT_MAX_DATA] = {NULL}, *b2[PF_FIT_MAX_DATA] = {NULL};
+  struct fit_problem *fp = problem(path, 0.5, b);
+  size_t n = fp->n_rows, p = (size_t)fp->n_coord;
+  double *r = malloc(sizeof(double) * n), *r2 = malloc(sizeof(double) * n), y[PF_FIT_MAX_FREE];
+  assert_non_null(r);
+  assert_non_null(r2);
+  unsigned long long seed = 99;
+  for (size_t i = 0; i < p; i++) y[i] = 0.05 + 0.9 * uniform(&seed);
+  int compared = 0;
+  for (int step = 0; step < 24; step++) {
+    int how = step % 3, term = (int)(uniform(&seed) * fp->n_terms), one = (int)(uniform(&seed) * (double)p);
+    for (size_t i = 0; i < p; i++)
+      if (how == 2 || (how == 0 && fp->coord[i].term == term) || (how == 1 && (int)i == one))
+        y[i] = 0.05 + 0.9 * uniform(&seed);
+    enum pf_status st = pf_fp_residuals(fp, y, r);
+    struct fit_problem *fresh = problem(path, 0.5, b2);
+    assert_int_equal(pf_fp_residuals(fresh, y, r2), st);
+    if (st == PF_OK) {
+      assert_memory_equal(r, r2, sizeof(double) * n);
+      compared++;
+    }
+    pf_fp_free(fresh);
+    free(fresh);
+    for (int k = 0; k < PF_FIT_MAX_DATA; k++) {
+      pf_beat_free(b2[k]);
+      b2[k] = NULL;
+    }
+  }
+  print_message("%s: %d feasible points compared\n", path, compared);
+  assert_true(compared >= 8);
+  free(r);
+  free(r2);
+  pf_fp_free(fp);
+  free(fp);
+  for (int k = 0; k < PF_FIT_MAX_DATA; k++) pf_beat_free(b[k]);
+}
+
+static void test_cached_shapes_equal_fresh(void **state) {
+  (void)state;
+  cached_equals_fresh("fits/radial.ini");
+  cached_equals_fresh("fits/pair.ini");
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_cached_shapes_equal_fresh),
       cmocka_unit_test(test_one_term),
       cmocka_unit_test(test_three_terms),
       cmocka_unit_test(test_joint),

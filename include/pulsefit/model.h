@@ -91,6 +91,19 @@ PF_API enum pf_status pf_eigen_bessel3(double q, double tau, double eta, double 
 PF_API enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
                                             size_t n, double *b0, double *b1, double *b2);
 
+/* pf_eigen_bessel3_grid for L <= PF_EIGEN_LANES terms (q[l], w[l], T[l])
+ * on the same times at once, into b0[l], b1[l], b2[l]: the lanes' Taylor
+ * steps run interleaved (one step is a chain of dependent operations, so
+ * independent lanes fill each other's wait), each lane's arithmetic
+ * exactly that of pf_eigen_bessel3_grid, so its values are the same
+ * doubles. ok[l] (may be NULL) is set to 1 for each lane filled; on a
+ * failed lane the call returns PF_ERR_DOMAIN. */
+#define PF_EIGEN_LANES 3
+PF_API enum pf_status pf_eigen_bessel3_grid_lanes(int L, const double *q, const double *w,
+                                                  const double *T, const double *t_s, size_t n,
+                                                  double *const *b0, double *const *b1,
+                                                  double *const *b2, int *ok);
+
 /* Eq. (30): Psi_q = d psi_q/d tau from psi3 = {psi_{q-1}, psi_q, psi_{q+1}}. */
 PF_API double pf_eigen_dtau(const double psi3[3], double eps);
 

@@ -468,14 +468,13 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
  * changed are filled PF_EIGEN_LANES at a time (pf_eigen_bessel3_grid_lanes:
  * the same values as one at a time, in less time). */
 static enum pf_status all_shapes(struct fit_problem *fp) {
-  int slot[PF_MAX_TERMS];
+  int slot[PF_MAX_TERMS], fill[PF_MAX_TERMS]; /* fill: slot[i] is to be filled */
   for (int i = 0; i < fp->n_terms; i++) {
     struct fp_term *t = &fp->term[i];
-    slot[i] = cached_slot(t);
-    if (slot[i] < 0) {
-      slot[i] = -2 - (1 - t->last); /* to fill: slot 1 - last */
-      t->valid[1 - t->last] = 0;
-    }
+    int k = cached_slot(t);
+    fill[i] = k < 0;
+    slot[i] = k < 0 ? 1 - t->last : k;
+    if (fill[i]) t->valid[slot[i]] = 0;
   }
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];
@@ -486,24 +485,20 @@ static enum pf_status all_shapes(struct fit_problem *fp) {
       double *b0[PF_EIGEN_LANES], *b1[PF_EIGEN_LANES], *b2[PF_EIGEN_LANES];
       for (; i < fp->n_terms && L < PF_EIGEN_LANES; i++) {
         struct fp_term *t = &fp->term[i];
-        if (t->data != d || slot[i] >= 0) continue;
-        int k = -2 - slot[i];
+        if (t->data != d || !fill[i]) continue;
         idx[L] = i;
         q[L] = t->q;
         w[L] = t->w;
         T[L] = t->T;
-        b0[L] = t->slot[k][0];
-        b1[L] = t->slot[k][1];
-        b2[L] = t->slot[k][2];
+        b0[L] = t->slot[slot[i]][0];
+        b1[L] = t->slot[slot[i]][1];
+        b2[L] = t->slot[slot[i]][2];
         L++;
       }
       if (L == 0) break;
       enum pf_status st = pf_eigen_bessel3_grid_lanes(L, q, w, T, fd->t_s, fd->n, b0, b1, b2, ok);
-      for (int l = 0; l < L; l++) {
-        int k = -2 - slot[idx[l]];
-        if (ok[l]) slot_filled(&fp->term[idx[l]], k);
-        slot[idx[l]] = k;
-      }
+      for (int l = 0; l < L; l++)
+        if (ok[l]) slot_filled(&fp->term[idx[l]], slot[idx[l]]);
       if (st != PF_OK) return PF_ERR_DOMAIN;
     }
   }

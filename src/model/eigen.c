@@ -140,18 +140,6 @@ static void bessel_taylor_step(double nu, double s0, double h, double *y, double
   *dy = dsum / h;
 }
 
-/* Carries (J_nu, J_nu') from s0 to s >= s0 in steps of bessel_taylor_step. */
-static void bessel_march(double nu, double s0, double s, double *y, double *dy) {
-  while (s0 < s) {
-    /* fmin's values without its call (all positive and finite here) */
-    double h = MARCH_MAX_FRAC * s0 < MARCH_MAX_STEP ? MARCH_MAX_FRAC * s0 : MARCH_MAX_STEP;
-    if (s - s0 < h) h = s - s0;
-    if (s - s0 - h < 1e-3 * h) h = s - s0; /* no sliver of a last step */
-    bessel_taylor_step(nu, s0, h, y, dy);
-    s0 = h == s - s0 ? s : s0 + h;
-  }
-}
-
 /* Eq. (29)'s Bessel parts b[i] = r^(nu/2) J_nu(s), nu = q-1+i, from J_q and
  * J_q' at s = sqrt(d sum), r = d/sum: J_{q+-1} = (q/s) J_q -+ J_q'. */
 static void bessel3_from(double q, double s, double d, double sum, double j,
@@ -192,48 +180,172 @@ static int bessel_start(double q, const double ginv[3], double *j, double *dj) {
   return fabs(*j) > 1e-250;
 }
 
-/* Carries (j, dj) = (J_q, J_q') from s0 to sample argument s, starting
- * afresh when *have is 0 or s < s0: from the series at s = SERIES_MAX_S,
- * or from GSL at s when J_q underflows there. */
-static enum pf_status bessel_to(double q, const double ginv[3], double s, int *have,
-                                double *s0, double *j, double *dj) {
-  if (!*have || s < *s0) {
-    *s0 = SERIES_MAX_S;
-    if (!bessel_start(q, ginv, j, dj)) {
-      double jq1;
-      if (pf_bessel_jnu_pair(q, s, j, &jq1) != PF_OK) return PF_ERR_DOMAIN;
-      *dj = (q / s) * *j - jq1;
-      *s0 = s;
-    }
-    *have = 1;
+/* One Taylor step each of up to PF_EIGEN_LANES lanes with on[l] set, in
+ * one loop: lane X's statements are bessel_taylor_step's, in its order,
+ * and a lane that meets its stopping test stops updating (its sum is
+ * frozen where bessel_taylor_step would break), so each lane ends with
+ * the same doubles as a step of its own. */
+#define LANE_SETUP(X)                                                                  \
+  double u##X = 0, u2##X = 0, c1##X = 0, c2##X = 0, c0##X = 0, bm2##X = 0, bm1##X = 0,  \
+         b0##X = 0, b1##X = 0, sum##X = 0, dsum##X = 0, tol##X = 0;                    \
+  int on##X = L > X && on[X];                                                         \
+  if (on##X) {                                                                        \
+    u##X = h[X] / s0[X], u2##X = u##X * u##X;                                         \
+    c1##X = 2.0 * h[X] * h[X] * u##X, c2##X = h[X] * h[X] * u2##X,                    \
+    c0##X = (s0[X] * s0[X] - nu[X] * nu[X]) * u2##X;                                  \
+    b0##X = y[X], b1##X = dy[X] * h[X];                                               \
+    sum##X = b0##X + b1##X, dsum##X = b1##X, tol##X = 1e-17 * (fabs(b0##X) + fabs(b1##X)); \
   }
-  bessel_march(q, *s0, s, j, dj);
-  *s0 = s;
+#define LANE_ITER(X)                                                                   \
+  if (on##X) {                                                                        \
+    double b2 = (ODD_PAIR[k] * u##X * b1##X + (K_SQ[k] * u2##X + c0##X) * b0##X +      \
+                 c1##X * bm1##X + c2##X * bm2##X) *                                   \
+                NEG_INV_PAIR[k];                                                      \
+    sum##X += b2;                                                                     \
+    dsum##X += ((double)k + 2.0) * b2;                                                \
+    bm2##X = bm1##X;                                                                  \
+    bm1##X = b0##X;                                                                   \
+    b0##X = b1##X;                                                                    \
+    b1##X = b2;                                                                       \
+    if (fabs(b1##X) + fabs(b0##X) + fabs(bm1##X) <= tol##X) on##X = 0;               \
+  }
+#define LANE_END(X)                                                                    \
+  if (L > X && on[X]) {                                                               \
+    y[X] = sum##X;                                                                    \
+    dy[X] = dsum##X / h[X];                                                           \
+  }
+static void taylor_step_lanes(int L, const int *on, const double *nu, const double *s0,
+                              const double *h, double *y, double *dy) {
+  LANE_SETUP(0)
+  LANE_SETUP(1)
+  LANE_SETUP(2)
+  for (int k = 0; k < MARCH_TERMS && (on0 | on1 | on2); k++) {
+    LANE_ITER(0)
+    LANE_ITER(1)
+    LANE_ITER(2)
+  }
+  LANE_END(0)
+  LANE_END(1)
+  LANE_END(2)
+}
+
+/* One grid's state along the samples (pf_eigen_bessel3_grid_lanes). */
+struct lane {
+  double q, w, eta, ginv[3];
+  int have;         /* 1: (j, dj) hold J_q, J_q' at s0 */
+  double s0, j, dj;
+  double s;         /* this sample's argument */
+  int march;        /* 1: this sample is marched to */
+};
+
+/* bessel_to's restart: (j, dj) from the series at SERIES_MAX_S, or from
+ * GSL at s when J_q underflows there. */
+static enum pf_status lane_restart(struct lane *a) {
+  a->s0 = SERIES_MAX_S;
+  if (!bessel_start(a->q, a->ginv, &a->j, &a->dj)) {
+    double jq1;
+    if (pf_bessel_jnu_pair(a->q, a->s, &a->j, &jq1) != PF_OK) return PF_ERR_DOMAIN;
+    a->dj = (a->q / a->s) * a->j - jq1;
+    a->s0 = a->s;
+  }
+  a->have = 1;
   return PF_OK;
+}
+
+enum pf_status pf_eigen_bessel3_grid_lanes(int L, const double *q, const double *w,
+                                           const double *T, const double *t_s, size_t n,
+                                           double *const *b0, double *const *b1,
+                                           double *const *b2, int *ok) {
+  if (L < 1 || L > PF_EIGEN_LANES) return PF_ERR_INVALID;
+  struct lane ln[PF_EIGEN_LANES];
+  int bad[PF_EIGEN_LANES] = {0}, any_bad = 0;
+  for (int l = 0; l < L; l++) {
+    struct lane *a = &ln[l];
+    a->q = q[l];
+    a->w = w[l];
+    a->eta = w[l] * T[l];
+    a->have = 0;
+    a->s0 = a->j = a->dj = 0.0;
+    bad[l] = !(q[l] >= 0.0);
+    any_bad |= bad[l];
+    for (int i = 0; i < 3 && !bad[l]; i++)
+      a->ginv[i] = pf_gammainv(q[l] - 1.0 + i == -1.0 ? 2.0 : q[l] + i);
+  }
+  for (size_t m = 0; m < n; m++) {
+    int nm = 0;
+    for (int l = 0; l < L; l++) {
+      struct lane *a = &ln[l];
+      a->march = 0;
+      if (bad[l]) continue;
+      double tau = a->w * t_s[m], d = tau - a->eta, sum = tau + a->eta; /* Eq. (24) */
+      double s = d > 0.0 ? sqrt(d * sum) : 0.0, b[3];
+      if (!(d > 0.0)) {
+        b[0] = b[1] = b[2] = 0.0; /* before the front */
+        a->have = 0;
+      } else if (s <= SERIES_MAX_S) {
+        bessel3_series(a->q, d, sum, s, a->ginv, b);
+        a->have = 0;
+      } else {
+        a->s = s;
+        if ((!a->have || s < a->s0) && lane_restart(a) != PF_OK) {
+          bad[l] = any_bad = 1;
+          continue;
+        }
+        a->march = 1;
+        nm++;
+        continue;
+      }
+      b0[l][m] = b[0];
+      b1[l][m] = b[1];
+      b2[l][m] = b[2];
+    }
+    /* bessel_march of every marching lane, their steps side by side */
+    while (nm > 0) {
+      int on[PF_EIGEN_LANES] = {0}, act = 0, only = -1;
+      double nu[PF_EIGEN_LANES], s0[PF_EIGEN_LANES], h[PF_EIGEN_LANES];
+      double y[PF_EIGEN_LANES], dy[PF_EIGEN_LANES];
+      for (int l = 0; l < L; l++) {
+        struct lane *a = &ln[l];
+        if (!a->march || !(a->s0 < a->s)) continue;
+        double hh = MARCH_MAX_FRAC * a->s0 < MARCH_MAX_STEP ? MARCH_MAX_FRAC * a->s0 : MARCH_MAX_STEP;
+        if (a->s - a->s0 < hh) hh = a->s - a->s0;
+        if (a->s - a->s0 - hh < 1e-3 * hh) hh = a->s - a->s0; /* no sliver of a last step */
+        on[l] = 1;
+        nu[l] = a->q;
+        s0[l] = a->s0;
+        h[l] = hh;
+        y[l] = a->j;
+        dy[l] = a->dj;
+        act++;
+        only = l;
+      }
+      if (act == 0) break;
+      if (act == 1) bessel_taylor_step(nu[only], s0[only], h[only], &y[only], &dy[only]);
+      else taylor_step_lanes(L, on, nu, s0, h, y, dy);
+      for (int l = 0; l < L; l++) {
+        if (!on[l]) continue;
+        struct lane *a = &ln[l];
+        a->j = y[l];
+        a->dj = dy[l];
+        a->s0 = h[l] == a->s - a->s0 ? a->s : a->s0 + h[l];
+      }
+    }
+    for (int l = 0; l < L; l++) {
+      struct lane *a = &ln[l];
+      if (!a->march) continue;
+      a->s0 = a->s;
+      double tau = a->w * t_s[m], d = tau - a->eta, sum = tau + a->eta, b[3];
+      bessel3_from(a->q, a->s, d, sum, a->j, a->dj, b);
+      b0[l][m] = b[0];
+      b1[l][m] = b[1];
+      b2[l][m] = b[2];
+    }
+  }
+  for (int l = 0; ok != NULL && l < L; l++) ok[l] = !bad[l];
+  return any_bad ? PF_ERR_DOMAIN : PF_OK;
 }
 
 enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
                                      size_t n, double *b0, double *b1, double *b2) {
-  if (!(q >= 0.0)) return PF_ERR_DOMAIN;
-  double ginv[3], eta = w * T, s0 = 0.0, j = 0.0, dj = 0.0, b[3];
-  for (int i = 0; i < 3; i++) ginv[i] = pf_gammainv(q - 1.0 + i == -1.0 ? 2.0 : q + i);
-  int have = 0; /* 1: (j, dj) hold J_q, J_q' at s0 */
-  for (size_t m = 0; m < n; m++) {
-    double tau = w * t_s[m], d = tau - eta, sum = tau + eta; /* Eq. (24) */
-    double s = d > 0.0 ? sqrt(d * sum) : 0.0;
-    if (!(d > 0.0)) {
-      b[0] = b[1] = b[2] = 0.0; /* before the front */
-      have = 0;
-    } else if (s <= SERIES_MAX_S) {
-      bessel3_series(q, d, sum, s, ginv, b);
-      have = 0;
-    } else {
-      if (bessel_to(q, ginv, s, &have, &s0, &j, &dj) != PF_OK) return PF_ERR_DOMAIN;
-      bessel3_from(q, s, d, sum, j, dj, b);
-    }
-    b0[m] = b[0];
-    b1[m] = b[1];
-    b2[m] = b[2];
-  }
-  return PF_OK;
+  return pf_eigen_bessel3_grid_lanes(1, &q, &w, &T, t_s, n, &b0, &b1, &b2, NULL);
 }
