@@ -91,7 +91,7 @@ static enum pf_status normal_subset(const double *G, const double *c, int L, con
 enum pf_status pf_lsq_bounded_normal(const double *G, const double *c, int L, const int *free,
                                      const double *lo, const double *hi, double *z) {
   if (L > LSQ_MAX_M) return PF_ERR_INTERNAL;
-  int cur[LSQ_MAX_M];
+  int cur[LSQ_MAX_M] = {0};
   for (int k = 0; k < L; k++) cur[k] = free[k] != 0;
   for (int pass = 0; pass <= L; pass++) {
     enum pf_status st = normal_subset(G, c, L, cur, z);
