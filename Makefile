@@ -199,13 +199,14 @@ bench: $(BENCH_BIN)
 	$(BUILD)/bench/bench_model fits/paper-radial.ini
 
 # Fits: one per beat, median of 3 runs, against 8x the starts (docs/performance.md).
+# BENCH_FIT_ARGS=--noprof-only: only the fits without the u_c profile (quick).
 SHARED ?= ../shared
 PWDB := $(sort $(wildcard $(SHARED)/datasets/raw/pwdb-sample/per_subject/*.csv))
 MIMIC_ABP := $(SHARED)/datasets/raw/physionet-mimicdb/041s01_ABP.csv \
              $(SHARED)/datasets/raw/physionet-mimicdb/041s02_ABP.csv \
              $(SHARED)/datasets/raw/physionet-mimicdb/03700181_ABP_0-10s.csv
 bench-fit: $(BUILD)/bench/bench_fit
-	$(BUILD)/bench/bench_fit 3 $(addprefix fits/aorta.ini:,$(PWDB)) \
+	$(BUILD)/bench/bench_fit 3 $(BENCH_FIT_ARGS) $(addprefix fits/aorta.ini:,$(PWDB)) \
 	  $(addprefix fits/radial.ini:,$(MIMIC_ABP))
 
 # The scipy peer (scripts/reference/) against pulsefit on the same beats.

@@ -175,7 +175,9 @@ static void test_u_c_at_its_cap(void **state) {
 }
 
 /* The Bessel cache (two slots per term, the terms whose (q, T, w) moved
- * filled together: pf_eigen_bessel3_grid_lanes) changes no residual: a
+ * filled together: pf_eigen_bessel3_grid_lanes) and the shape g kept
+ * while its slot, w and t_b stay change no residual (each fails this
+ * when its key misses w, or t_b): a
  * problem walked through points that move one term's coordinates, one
  * coordinate, or all of them gives at each point the very doubles of a
  * fresh problem (empty cache) at that point. Three terms on one site, and

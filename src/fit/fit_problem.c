@@ -235,6 +235,7 @@ static enum pf_status alloc_arrays(struct fit_problem *fp) {
     for (int k = 0; k < 2; k++)
       for (int a = 0; a < 3; a++, q += n) t->slot[k][a] = q;
     t->g = q;
+    t->g_slot = -1;
     q += n;
   }
   return PF_OK;
@@ -341,15 +342,7 @@ double pf_fp_from_unit(const struct fit_problem *fp, int i, double y) {
 }
 
 /* Largest |g| of term i (after term_shape). */
-static double shape_peak(const struct fit_problem *fp, int i) {
-  const struct fp_term *t = &fp->term[i];
-  double m = 0;
-  for (size_t j = 0; j < fp->data[t->data].n; j++) { /* fmax(m, |g|): a NaN is skipped */
-    double a = fabs(t->g[j]);
-    m = a > m ? a : m;
-  }
-  return m;
-}
+static double shape_peak(const struct fit_problem *fp, int i) { return fp->term[i].g_peak; }
 
 static enum pf_status term_shape(struct fit_problem *fp, int i);
 
@@ -418,7 +411,9 @@ static int cached_slot(const struct fp_term *t) {
   return -1;
 }
 
-/* Term i's shape g from its Bessel parts in slot k. */
+/* Term i's shape g from its Bessel parts in slot k, and its peak; kept
+ * while the slot, w and t_b are those it was formed from (a move of the
+ * peak flow, P_s, or another term's shape leaves it as it is). */
 static void shape_from_slot(struct fit_problem *fp, int i, int k) {
   struct fp_term *t = &fp->term[i];
   const struct fp_data *d = &fp->data[t->data];
@@ -426,6 +421,7 @@ static void shape_from_slot(struct fit_problem *fp, int i, int k) {
   t->B0 = t->slot[k][0];
   t->B1 = t->slot[k][1];
   t->B2 = t->slot[k][2];
+  if (t->g_slot == k && t->g_w == t->w && t->g_tb == t->t_b) return;
   /* Eq. (30) with the exponential of Eq. (29): eps_b = 2 w t_b. On a
    * uniform grid the envelope e^(-t/(2 t_b)) is a running product. */
   double inv_eps = 1.0 / (2.0 * t->w * t->t_b);
@@ -436,6 +432,21 @@ static void shape_from_slot(struct fit_problem *fp, int i, int k) {
     t->g[j] = env * (0.5 * (t->B0[j] - t->B2[j]) - inv_eps * t->B1[j]);
     env *= step;
   }
+  double m = 0;
+  for (size_t j = 0; j < d->n; j++) { /* fmax(m, |g|): a NaN is skipped */
+    double a = fabs(t->g[j]);
+    m = a > m ? a : m;
+  }
+  t->g_peak = m;
+  t->g_slot = k;
+  t->g_w = t->w;
+  t->g_tb = t->t_b;
+}
+
+/* Slot k of term t is about to be refilled: nothing formed from it stays. */
+static void slot_refill(struct fp_term *t, int k) {
+  t->valid[k] = 0;
+  if (t->g_slot == k) t->g_slot = -1;
 }
 
 /* Marks term i's slot k as holding its current (q, T, w). */
@@ -453,7 +464,7 @@ static enum pf_status term_shape(struct fit_problem *fp, int i) {
   int k = cached_slot(t);
   if (k < 0) {
     k = 1 - t->last;
-    t->valid[k] = 0;
+    slot_refill(t, k);
     /* Eq. (24): tau_b = w t, eta_b = w T, along the (increasing) times. */
     if (pf_eigen_bessel3_grid(t->q, t->w, t->T, d->t_s, d->n, t->slot[k][0],
                               t->slot[k][1], t->slot[k][2]) != PF_OK)
@@ -474,7 +485,7 @@ static enum pf_status all_shapes(struct fit_problem *fp) {
     int k = cached_slot(t);
     fill[i] = k < 0;
     slot[i] = k < 0 ? 1 - t->last : k;
-    if (fill[i]) t->valid[slot[i]] = 0;
+    if (fill[i]) slot_refill(t, slot[i]);
   }
   for (int d = 0; d < fp->n_data; d++) {
     const struct fp_data *fd = &fp->data[d];

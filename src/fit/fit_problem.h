@@ -61,6 +61,9 @@ struct fp_term {
   double *slot[2][3];      /* per slot: Bessel parts of orders q-1, q, q+1 */
   double *B0, *B1, *B2;    /* the slot in use */
   double *g;               /* current unit-amplitude flow shape */
+  int g_slot;              /* the slot g was formed from, -1: none (g_w, g_tb its w, t_b) */
+  double g_w, g_tb;
+  double g_peak;           /* max |g| (shape_peak), formed with g */
 };
 
 /* One data set. */

@@ -7,7 +7,10 @@
  * depend on how loaded the machine is, and the CPU time of the fit without
  * the profile (np_cpu_s), which depends on the load much less than its
  * wall time (noprof_s).
- * Usage: bench_fit REPEATS PRESET:BEAT.csv ... */
+ * Usage: bench_fit REPEATS [--noprof-only] PRESET:BEAT.csv ...
+ * --noprof-only: only the fits without the profile (the bars' columns
+ * noprof_s, np_cpu_s, evals and rmse of those fits; time_s and best8x
+ * print as 0): the quick form for comparing two builds back to back. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -84,7 +87,7 @@ static int load(const char *arg, struct pf_params *p, struct pf_beat **b, const 
 
 /* Times one beat; prints its line. */
 static void bench_one(const struct pf_params *p, const struct pf_beat *b, const char *name,
-                      int repeats, struct pf_fit_result *r) {
+                      int repeats, int noprof_only, struct pf_fit_result *r) {
   struct pf_fit_options o, on, big;
   pf_fit_options_init(&o);
   on = o;
@@ -98,6 +101,8 @@ static void bench_one(const struct pf_params *p, const struct pf_beat *b, const 
     pf_fit_run(p, &d, 1, &on, r, &err);
     cn[k] = cpu_s() - c0;
     tn[k] = r->time_s;
+    t[k] = 0;
+    if (noprof_only) continue;
     pf_fit_run(p, &d, 1, &o, r, &err);
     t[k] = r->time_s;
   }
@@ -106,10 +111,14 @@ static void bench_one(const struct pf_params *p, const struct pf_beat *b, const 
   int nt = r->fitted.n_terms;
   big.n_starts = 8 * (8 + 8 * nt);
   big.polish_count = 16;
-  pf_fit_run(p, &d, 1, &big, r, &err);
+  double rmse8 = 0;
+  if (!noprof_only) {
+    pf_fit_run(p, &d, 1, &big, r, &err);
+    rmse8 = r->site[0].rmse_mmhg;
+  }
   double tm = median(t, repeats), tnm = median(tn, repeats), cnm = median(cn, repeats);
   printf("%-44s %5d %9.4f %9.4f %8.0f %8.3f %8.3f %8.3f %10.1f %9.1f\n", name, nt, rmse,
-         r->site[0].rmse_mmhg, evals, tm, tnm, cnm, 1e6 * cost, tm / cost);
+         rmse8, evals, tm, tnm, cnm, 1e6 * cost, (noprof_only ? tnm : tm) / cost);
 }
 
 int main(int argc, char **argv) {
@@ -118,16 +127,20 @@ int main(int argc, char **argv) {
     fprintf(stderr, "usage: bench_fit REPEATS PRESET:BEAT.csv ...\n");
     return 2;
   }
-  int repeats = atoi(argv[1]);
+  int repeats = atoi(argv[1]), first = 2, noprof_only = 0;
+  if (argc > 3 && strcmp(argv[2], "--noprof-only") == 0) {
+    noprof_only = 1;
+    first = 3;
+  }
   struct pf_params *p = malloc(sizeof *p);
   struct pf_fit_result *r = pf_fit_result_alloc();
   printf("%-44s %5s %9s %9s %8s %8s %8s %8s %10s %9s\n", "beat", "terms", "rmse", "best8x",
          "evals", "time_s", "noprof_s", "np_cpu_s", "eval_us", "fit/eval");
-  for (int i = 2; i < argc; i++) {
+  for (int i = first; i < argc; i++) {
     struct pf_beat *b = NULL;
     const char *name;
     if (load(argv[i], p, &b, &name) != 0) return 1;
-    bench_one(p, b, name, repeats, r);
+    bench_one(p, b, name, repeats, noprof_only, r);
     pf_beat_free(b);
     fflush(stdout);
   }
