@@ -140,6 +140,18 @@ static void bessel_taylor_step(double nu, double s0, double h, double *y, double
   *dy = dsum / h;
 }
 
+/* Carries (J_nu, J_nu') from s0 to s >= s0 in steps of bessel_taylor_step. */
+static void bessel_march(double nu, double s0, double s, double *y, double *dy) {
+  while (s0 < s) {
+    /* fmin's values without its call (all positive and finite here) */
+    double h = MARCH_MAX_FRAC * s0 < MARCH_MAX_STEP ? MARCH_MAX_FRAC * s0 : MARCH_MAX_STEP;
+    if (s - s0 < h) h = s - s0;
+    if (s - s0 - h < 1e-3 * h) h = s - s0; /* no sliver of a last step */
+    bessel_taylor_step(nu, s0, h, y, dy);
+    s0 = h == s - s0 ? s : s0 + h;
+  }
+}
+
 /* Eq. (29)'s Bessel parts b[i] = r^(nu/2) J_nu(s), nu = q-1+i, from J_q and
  * J_q' at s = sqrt(d sum), r = d/sum: J_{q+-1} = (q/s) J_q -+ J_q'. */
 static void bessel3_from(double q, double s, double d, double sum, double j,
@@ -178,6 +190,26 @@ static int bessel_start(double q, const double ginv[3], double *j, double *dj) {
   double j1 = half * 0.5 * s * reduced_series_above(q + 1.0, s, ginv[2]);
   *dj = (q / s) * *j - j1; /* J_q' = (q/s) J_q - J_{q+1} */
   return fabs(*j) > 1e-250;
+}
+
+/* Carries (j, dj) = (J_q, J_q') from s0 to sample argument s, starting
+ * afresh when *have is 0 or s < s0: from the series at s = SERIES_MAX_S,
+ * or from GSL at s when J_q underflows there. */
+static enum pf_status bessel_to(double q, const double ginv[3], double s, int *have,
+                                double *s0, double *j, double *dj) {
+  if (!*have || s < *s0) {
+    *s0 = SERIES_MAX_S;
+    if (!bessel_start(q, ginv, j, dj)) {
+      double jq1;
+      if (pf_bessel_jnu_pair(q, s, j, &jq1) != PF_OK) return PF_ERR_DOMAIN;
+      *dj = (q / s) * *j - jq1;
+      *s0 = s;
+    }
+    *have = 1;
+  }
+  bessel_march(q, *s0, s, j, dj);
+  *s0 = s;
+  return PF_OK;
 }
 
 /* One Taylor step each of up to PF_EIGEN_LANES lanes with on[l] set, in
@@ -257,6 +289,11 @@ enum pf_status pf_eigen_bessel3_grid_lanes(int L, const double *q, const double 
                                            double *const *b0, double *const *b1,
                                            double *const *b2, int *ok) {
   if (L < 1 || L > PF_EIGEN_LANES) return PF_ERR_INVALID;
+  if (L == 1) {
+    enum pf_status st = pf_eigen_bessel3_grid(q[0], w[0], T[0], t_s, n, b0[0], b1[0], b2[0]);
+    if (ok != NULL) ok[0] = st == PF_OK;
+    return st;
+  }
   struct lane ln[PF_EIGEN_LANES];
   int bad[PF_EIGEN_LANES] = {0}, any_bad = 0;
   for (int l = 0; l < L; l++) {
@@ -345,7 +382,30 @@ enum pf_status pf_eigen_bessel3_grid_lanes(int L, const double *q, const double 
   return any_bad ? PF_ERR_DOMAIN : PF_OK;
 }
 
+/* One grid: the lanes' loop with one lane costs some 15% more instructions
+ * than this plain one (the one-term fits' case), so it stays. */
 enum pf_status pf_eigen_bessel3_grid(double q, double w, double T, const double *t_s,
                                      size_t n, double *b0, double *b1, double *b2) {
-  return pf_eigen_bessel3_grid_lanes(1, &q, &w, &T, t_s, n, &b0, &b1, &b2, NULL);
+  if (!(q >= 0.0)) return PF_ERR_DOMAIN;
+  double ginv[3], eta = w * T, s0 = 0.0, j = 0.0, dj = 0.0, b[3];
+  for (int i = 0; i < 3; i++) ginv[i] = pf_gammainv(q - 1.0 + i == -1.0 ? 2.0 : q + i);
+  int have = 0; /* 1: (j, dj) hold J_q, J_q' at s0 */
+  for (size_t m = 0; m < n; m++) {
+    double tau = w * t_s[m], d = tau - eta, sum = tau + eta; /* Eq. (24) */
+    double s = d > 0.0 ? sqrt(d * sum) : 0.0;
+    if (!(d > 0.0)) {
+      b[0] = b[1] = b[2] = 0.0; /* before the front */
+      have = 0;
+    } else if (s <= SERIES_MAX_S) {
+      bessel3_series(q, d, sum, s, ginv, b);
+      have = 0;
+    } else {
+      if (bessel_to(q, ginv, s, &have, &s0, &j, &dj) != PF_OK) return PF_ERR_DOMAIN;
+      bessel3_from(q, s, d, sum, j, dj, b);
+    }
+    b0[m] = b[0];
+    b1[m] = b[1];
+    b2[m] = b[2];
+  }
+  return PF_OK;
 }
