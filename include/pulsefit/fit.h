@@ -110,6 +110,8 @@ struct pf_fit_options {
   char profile_params[PF_FIT_PROFILED_CHARS]; /* --profile NAME: the free parameters to profile
                                  * globally by whole fits (docs/fitting.md, "Profiles of other
                                  * parameters"), comma separated "SECTION.KEY"; "" = none */
+  int hops;                     /* 1 (default): term hops after the polish (docs/fitting.md,
+                                 * step 5); 0: none (a plain local fit, as recover's reference) */
 };
 
 PF_API void pf_fit_options_init(struct pf_fit_options *o);

@@ -33,6 +33,7 @@ void pf_fit_options_init(struct pf_fit_options *o) {
   o->tries = 1;
   o->confirm_runs = 3;
   o->profile_check = 1;
+  o->hops = 1;
   o->velocity_noise_m_s = 0.03;
 }
 
@@ -334,6 +335,8 @@ static int better_try(enum pf_fit_status sa, double fa, enum pf_fit_status sb, d
   return fa < fb;
 }
 
+#define RECOMBINE_SHARE 8 /* --maxeval / this is kept for the recombination */
+
 /* The tries of a fit (--tries): the best of them in res. */
 static enum pf_status run_tries(const struct pf_params *start, const struct pf_fit_data *data,
                                 int n_data, const struct pf_fit_options *opt,
@@ -370,7 +373,17 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
    * The best stays where it is; results swap by pointer and are copied
    * once at the end if the best is not in res. */
   struct pf_fit_result *tmp = pf_fit_result_alloc(), *bestr = res, *spare = tmp;
-  if (tmp == NULL) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  /* each finished run's optimum, for the recombination below */
+  struct pf_params *opt_of = confirming ? malloc(sizeof *opt_of * (size_t)(tries + 1)) : NULL;
+  int n_opt = 0;
+  if (tmp == NULL || (confirming && opt_of == NULL)) {
+    pf_fit_result_free(tmp);
+    free(opt_of);
+    return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+  }
+  if (opt_of != NULL && isfinite(best)) opt_of[n_opt++] = res->fitted;
+  /* evaluations kept back from the confirmation runs for the recombination */
+  long reserve = confirming && start->n_terms > n_data ? opt->maxeval / RECOMBINE_SHARE : 0;
   struct pf_fit_options o = *opt, o_best = *opt;
   o.profile_u_c = PF_FIT_PROFILE_OFF;
   long evals = res->evaluations, evals_report = 0, search_evals = res->evaluations;
@@ -385,7 +398,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     o.seed = confirming ? opt->seed ^ ((unsigned long long)k << 40) : opt->seed + (unsigned long)k;
     if (confirming) { /* the runs share --maxeval */
       o.staged = k % 2 ? !opt->staged : opt->staged;
-      o.maxeval = opt->maxeval - search_evals;
+      o.maxeval = opt->maxeval - search_evals - reserve;
       if (o.maxeval <= 0) break;
     }
     s = fit_once(start, data, n_data, &o, spare, err);
@@ -401,6 +414,7 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     time_s += spare->time_s;
     double f = result_ssr(spare, vw);
     try_rmse[k] = isfinite(f) ? sqrt(f / fmax(rows, 1)) : NAN;
+    if (opt_of != NULL && isfinite(f)) opt_of[n_opt++] = spare->fitted;
     if (better_try(spare->status, f, bestr->status, best)) {
       best = f;
       best_run = k;
@@ -418,24 +432,95 @@ static enum pf_status run_tries(const struct pf_params *start, const struct pf_f
     }
   }
   tries = run;
-  if (s == PF_OK && best_run > 0 && opt->profile_u_c != PF_FIT_PROFILE_OFF &&
+  int agree = 0;
+  for (int k = 0; k < tries; k++)
+    agree += isfinite(try_rmse[k]) && try_rmse[k] * try_rmse[k] * fmax(rows, 1) <= 1.005 * best;
+  /* Runs that disagree: recombine them. The best run's optimum is fitted
+   * again with each of its terms replaced in turn by each term of the same
+   * site of every other run's optimum (pf_run_recombine); the runs of a
+   * multi-term fit often each hold some terms in their true basins and
+   * others not. Not a run of its own: it confirms nothing, and its
+   * optimum is kept only when it is lower. Without the profile, as the
+   * confirmation runs; when it wins it is run again with it (below). */
+  const struct pf_params *donor[PF_FIT_MAX_TRIES];
+  int nd = 0, recombined = 0;
+  struct pf_params *from = NULL;
+  if (s == PF_OK && confirming && agree < PF_FIT_CONFIRM && n_opt >= 2 &&
+      start->n_terms > n_data && opt->maxeval - search_evals > 0) {
+    for (int k = 0; k < n_opt; k++)
+      if (memcmp(&opt_of[k], &bestr->fitted, sizeof opt_of[k]) != 0) donor[nd++] = &opt_of[k];
+    if (nd > 0 && (from = malloc(sizeof *from)) == NULL)
+      s = pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+    if (nd > 0 && s == PF_OK) {
+      *from = bestr->fitted;
+      memset(spare, 0, sizeof *spare);
+      spare->fitted = *from;
+      spare->free_rmse_mmhg = NAN;
+      o = *opt;
+      o.profile_u_c = PF_FIT_PROFILE_OFF;
+      o.maxeval = opt->maxeval - search_evals;
+      long ev = 0;
+      double fr = INFINITY, t0 = pf_now_s();
+      enum pf_status s2 =
+          pf_run_recombine(from, donor, nd, data, n_data, &o, spare, &ev, &fr, err);
+      spare->evaluations = ev;
+      spare->time_s = pf_now_s() - t0;
+      evals += ev;
+      search_evals += ev;
+      time_s += spare->time_s;
+      if (s2 == PF_ERR_NOMEM) s = s2;
+      else if (s2 != PF_OK) {
+        if (err) memset(err, 0, sizeof *err);
+      } else if (spare->status != PF_FIT_FAILED) {
+        double f = result_ssr(spare, vw);
+        /* (a recombination that ran out of evaluations does not replace
+         * a converged run) */
+        if (f < (1 - 1e-3) * best && spare->status <= bestr->status &&
+            better_try(spare->status, f, bestr->status, best)) {
+          best = f;
+          recombined = 1;
+          o_best = o;
+          keep_spare(&bestr, &spare);
+        }
+      }
+    }
+    agree = 0;
+    for (int k = 0; k < tries; k++)
+      agree += isfinite(try_rmse[k]) && try_rmse[k] * try_rmse[k] * fmax(rows, 1) <= 1.005 * best;
+  }
+  if (s == PF_OK && (best_run > 0 || recombined) && opt->profile_u_c != PF_FIT_PROFILE_OFF &&
       bestr->status != PF_FIT_FAILED) {
     /* the kept run again, with the profile (its search is the same) */
     o_best.profile_u_c = opt->profile_u_c;
     struct pf_fit_result *again = bestr == res ? tmp : res;
-    s = fit_once(start, data, n_data, &o_best, again, err);
+    if (recombined) {
+      long ev = 0;
+      double fr = INFINITY, t0 = pf_now_s();
+      memset(again, 0, sizeof *again);
+      again->fitted = *from;
+      again->free_rmse_mmhg = NAN;
+      s = pf_run_recombine(from, donor, nd, data, n_data, &o_best, again, &ev, &fr, err);
+      again->evaluations = ev;
+      again->time_s = pf_now_s() - t0;
+    } else {
+      s = fit_once(start, data, n_data, &o_best, again, err);
+    }
     if (s == PF_OK) {
       evals_report = again->evaluations;
       time_s += again->time_s;
       bestr = again;
     }
   }
+  if (s == PF_OK && recombined) {
+    size_t len = strlen(bestr->message);
+    snprintf(bestr->message + len, sizeof bestr->message - len,
+             "%sthe optimum recombines the terms of %d runs", len ? "; " : "", nd + 1);
+  }
+  free(from);
+  free(opt_of);
   if (bestr != res) memcpy(res, bestr, sizeof *res);
   pf_fit_result_free(tmp);
   /* Tries that reached the reported optimum (within 0.5%) confirm it too. */
-  int agree = 0;
-  for (int k = 0; k < tries; k++)
-    agree += isfinite(try_rmse[k]) && try_rmse[k] * try_rmse[k] * fmax(rows, 1) <= 1.005 * best;
   if (agree > res->optimum_confirmed_by) res->optimum_confirmed_by = agree;
   res->evaluations = evals + evals_report;
   res->time_s = time_s;

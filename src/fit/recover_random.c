@@ -422,12 +422,17 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
         double e = b[d]->p_mmhg[j] - clean[d]->p_mmhg[j];
         out->ssr_truth += e * e;
       }
-    /* The reference: a local fit from the truth (one start, all terms at
-     * once, no profile), as the issue defines the optimum. */
+    /* The reference: a plain local fit from the truth, as the issue
+     * defines the optimum: one start (the truth), all terms at once, its
+     * local run and LM polish; no confirmation runs, no term hops, no
+     * profile, whatever the options under test say (they searched before:
+     * the reference then moved with the search it judged). */
     struct pf_fit_options lo = fo;
     lo.n_starts = 1;
     lo.staged = 0;
     lo.tries = 1;
+    lo.confirm_runs = 0;
+    lo.hops = 0;
     lo.profile_u_c = 0;
     lo.terms_auto = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);

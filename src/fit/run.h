@@ -42,6 +42,11 @@ struct run {
   int cap_hit;                  /* 1 once the search or polish was refused an evaluation */
   int uncapped;                 /* 1: the report's evaluations, not counted against eval_cap */
   int cand_at_best;             /* polished candidates (distinct starts) that ended at the best optimum */
+  const struct pf_params *const *donor; /* recombination (pf_run_recombine): other runs' optima */
+  int n_donors;                 /* their count; 0 in a plain stage */
+  const struct pf_fit_data *data; /* the data (donor problems are built on it) */
+  int n_data;
+  double w_max;                 /* the cap on w (donor problems) */
 };
 
 /* 1 when the search and polish may not evaluate any more (sets cap_hit). */
@@ -135,5 +140,16 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
                             int final, const struct pf_fit_data *data, int n_data,
                             const struct pf_fit_options *opt, struct pf_fit_result *res,
                             long *evals, double *ssr, struct pf_error *err);
+
+/* search.c. Recombination of runs (fit.c, after unconfirmed confirmation
+ * runs): a whole fit of p (the best run's optimum, all terms at once) whose
+ * starts are p itself and p with one term replaced by one term of the same
+ * site of a donor (another run's optimum), each start's local run (in the
+ * order of their sums of squares) and the polish as in pf_run_stage; its
+ * optimum is confirmed by none of its starts (they are not independent). */
+enum pf_status pf_run_recombine(const struct pf_params *p, const struct pf_params *const *donor,
+                                int n_donors, const struct pf_fit_data *data, int n_data,
+                                const struct pf_fit_options *opt, struct pf_fit_result *res,
+                                long *evals, double *ssr, struct pf_error *err);
 
 #endif

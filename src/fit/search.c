@@ -99,6 +99,49 @@ static void rescore_full(struct run *R, struct start *st, int n) {
   R->budget -= n;
 }
 
+/* The starts of a recombination (pf_run_recombine): the problem's start
+ * (the best run's optimum) and, for each donor and each pair of terms t of
+ * the problem and u of the donor at the same site, that start with term t's
+ * coordinates replaced by term u's (mapped through physical units: the
+ * donor's box was set at its own P_ref and u_c). Returns the count. */
+static int donor_starts(struct run *R, struct start *st, int max) {
+  struct fit_problem *fb = calloc(1, sizeof *fb);
+  int n = R->fp.n_coord, m = 1;
+  pf_fp_start_unit(&R->fp, st[0].y);
+  if (fb == NULL) {
+    R->nomem = 1;
+    return m;
+  }
+  for (int d = 0; d < R->n_donors && m < max; d++) {
+    struct pf_error e = {0};
+    if (pf_fp_init(fb, R->donor[d], R->data, R->n_data, R->w_max, &e) != PF_OK) {
+      pf_fp_free(fb);
+      memset(fb, 0, sizeof *fb);
+      continue;
+    }
+    double yb[PF_FIT_MAX_FREE];
+    pf_fp_start_unit(fb, yb);
+    for (int t = 0; t < R->fp.n_terms && fb->n_coord == n; t++)
+      for (int u = 0; u < fb->n_terms && m < max; u++) {
+        if (R->fp.term[t].data != fb->term[u].data) continue;
+        int ok = 1, j = 0;
+        memcpy(st[m].y, st[0].y, sizeof(double) * (size_t)n);
+        for (int i = 0; i < n && ok; i++) {
+          if (R->fp.coord[i].term != t) continue;
+          while (j < n && fb->coord[j].term != u) j++;
+          ok = j < n && fb->coord[j].kind == R->fp.coord[i].kind;
+          if (ok) st[m].y[i] = fmin(fmax(pf_fp_to_unit(&R->fp, i, pf_fp_from_unit(fb, j, yb[j])), 0), 1);
+          j++;
+        }
+        if (ok) m++;
+      }
+    pf_fp_free(fb);
+    memset(fb, 0, sizeof *fb);
+  }
+  free(fb);
+  return m;
+}
+
 /* Global stage: n starts, each a local NLopt run (or one global run); the
  * screening and the NLopt runs on the coarse problem (pf_run_setup_coarse). */
 static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
@@ -112,7 +155,14 @@ static enum pf_status global_stage(struct run *R, struct start *st, int *n_out,
   struct pf_rng rng;
   pf_rng_seed(&rng, o->seed, PF_RNG_STREAM_FIT);
   R->use_coarse = R->have_coarse;
-  screen(R, st, n_starts, &rng);
+  if (R->n_donors > 0 && !global) { /* the most promising recombinations first */
+    n_starts = donor_starts(R, st, MAX_STARTS - 1);
+    for (int k = 0; k < n_starts; k++) st[k].f = pf_run_ssr(st[k].y, R);
+    R->budget -= n_starts;
+    qsort(st, (size_t)n_starts, sizeof *st, cmp_start);
+  } else {
+    screen(R, st, n_starts, &rng);
+  }
   if (R->nomem) return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   for (int s = 0; s < n_starts; s++) {
     enum pf_status ost = PF_OK;
@@ -380,10 +430,11 @@ static enum pf_status keep_inside(struct run *R, struct start *st, int *n_starts
 
 /* One fit of params p (a stage, or the whole fit when final): global
  * stage, polish, and for the final stage the whole report. */
-enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, int first,
-                            int final, const struct pf_fit_data *data, int n_data,
-                            const struct pf_fit_options *opt, struct pf_fit_result *res,
-                            long *evals, double *ssr, struct pf_error *err) {
+static enum pf_status run_stage(const struct pf_params *p, const unsigned *is_new, int first,
+                                int final, const struct pf_fit_data *data, int n_data,
+                                const struct pf_fit_options *opt, struct pf_fit_result *res,
+                                long *evals, double *ssr, const struct pf_params *const *donor,
+                                int n_donors, struct pf_error *err) {
   struct run *R = calloc(1, sizeof *R);
   struct start *st = R ? calloc(MAX_STARTS, sizeof *st) : NULL;
   if (st == NULL) {
@@ -391,10 +442,15 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
     return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
   }
   R->opt = opt;
+  R->donor = donor;
+  R->n_donors = n_donors;
+  R->data = data;
+  R->n_data = n_data;
   R->budget = opt->maxeval - *evals;
   R->eval_cap = R->budget;
   double rate = data[0].beat->rate_hz;
   double w_max = opt->max_omega_rad_s > 0 ? opt->max_omega_rad_s : 3.14159265358979 * rate / 8;
+  R->w_max = w_max;
   enum pf_status s = pf_fp_init(&R->fp, p, data, n_data, w_max, err);
   if (s == PF_OK) pf_fv_set_noise(&R->fp, pf_fv_sigma_p_mmhg(opt), opt->velocity_noise_m_s);
   R->r = s == PF_OK ? malloc(sizeof(double) * R->fp.n_rows) : NULL;
@@ -413,7 +469,7 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   /* Term hops in the reported stage of a fit with more terms than sites
    * (a one-term site's hop is a new start of the whole fit), after
    * keep_inside: they search in the same (held or free) problem. */
-  if (s == PF_OK && !R->nomem && final && R->fp.n_terms > R->fp.n_data && f < 1e29 &&
+  if (s == PF_OK && !R->nomem && final && opt->hops && R->fp.n_terms > R->fp.n_data && f < 1e29 &&
       !R->cap_hit) {
     struct pf_rng hr;
     pf_rng_seed(&hr, opt->seed ^ 0x9E3779B97F4A7C15ULL, PF_RNG_STREAM_FIT);
@@ -461,7 +517,15 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
      * were re-polished inside and meet at the same bound (the tutorial's
      * radial fit was "confirmed by 2" at 0.063 mmHg, where another run
      * finds 0.005); only runs that agree confirm it (fit.c). */
-    if (isfinite(f_free) && res->optimum_confirmed_by > 1) res->optimum_confirmed_by = 1;
+    if ((isfinite(f_free) || R->n_donors > 0) && res->optimum_confirmed_by > 1)
+      res->optimum_confirmed_by = 1; /* (a recombination's starts come from the runs) */
+    /* Nor is a later stage of a staged fit: its starts redraw only the new
+     * terms and share the earlier stages' fit, so starts that meet there
+     * are one arrival at the earlier terms' basin, not independent ones
+     * (recover --random 10 --pair --seed 1, case 5: "confirmed by 3" at
+     * 1.06x the truth-started fit's sum of squares, no other run made);
+     * runs of their own (fit.c, all-at-once and staged) confirm it. */
+    if (!R->first && res->optimum_confirmed_by > 1) res->optimum_confirmed_by = 1;
     if (!(f < 1e29) || pf_fp_write_params(&R->fp, &res->fitted) != PF_OK) {
       res->status = PF_FIT_FAILED;
       snprintf(res->message, sizeof res->message, "no feasible point was found");
@@ -505,6 +569,22 @@ enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, i
   free(R);
   free(st);
   return s;
+}
+
+enum pf_status pf_run_stage(const struct pf_params *p, const unsigned *is_new, int first,
+                            int final, const struct pf_fit_data *data, int n_data,
+                            const struct pf_fit_options *opt, struct pf_fit_result *res,
+                            long *evals, double *ssr, struct pf_error *err) {
+  return run_stage(p, is_new, first, final, data, n_data, opt, res, evals, ssr, NULL, 0, err);
+}
+
+enum pf_status pf_run_recombine(const struct pf_params *p, const struct pf_params *const *donor,
+                                int n_donors, const struct pf_fit_data *data, int n_data,
+                                const struct pf_fit_options *opt, struct pf_fit_result *res,
+                                long *evals, double *ssr, struct pf_error *err) {
+  unsigned is_new[PF_MAX_TERMS];
+  for (int t = 0; t < PF_MAX_TERMS; t++) is_new[t] = 1;
+  return run_stage(p, is_new, 1, 1, data, n_data, opt, res, evals, ssr, donor, n_donors, err);
 }
 
 /* The parameters of stage k: every site keeps its first k terms. The
