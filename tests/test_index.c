@@ -138,7 +138,10 @@ static void test_index_table_has_every_value_flag_and_reason(void **state) {
   struct table t = {0};
   assert_int_equal(pf_csv_read(p, ',', 0, keep, &t, NULL), PF_OK);
   assert_int_equal(t.n, 9); /* header + 8 lines: P05 has two sites */
-  assert_int_equal(t.cols, 29); /* 26 + the summary row's date, C_AGPH and HR */
+  assert_int_equal(t.cols, 31); /* 26 + the summary row's date, C_AGPH and HR + the two
+                                   velocity columns */
+  /* a summary without velocity columns (written before them): empty cells */
+  assert_true(isnan(num(&t, "P01", "aorta", "velocity_recordings")));
   /* no patient_id column in this summary: the id stands in; no brachial values */
   assert_string_equal(t.cell[0][1], "patient_id");
   assert_string_equal(cell(&t, "P05", "radial", "patient_id"), "P05");

@@ -33,7 +33,9 @@ static const struct col COLS[PF_IX_N_COLS] = {
     {"hr_per_min", 0, "hr_per_min"}, {"aix_pct", 0, "aix_pct"}, {"aix75_pct", 0, "aix75_pct"},
     {"rmse_mmHg", 0, "rmse_mmHg"}, {"dense_max_dev_mmHg", 0, "dense_max_dev_mmHg"},
     {"r2", 0, "r2"}, {"u_c_ci95_rel_width", 0, NULL}, {"fit_status", 1, NULL},
-    {"u_c_ci95_set_m_s", 1, "u_c_ci95_set_m_s"}, {"u_c_identifiability", 1, "u_c_identifiability"}};
+    {"u_c_ci95_set_m_s", 1, "u_c_ci95_set_m_s"}, {"u_c_identifiability", 1, "u_c_identifiability"},
+    {"velocity_recordings", 0, "velocity_recordings"},
+    {"velocity_rmse_m_s", 0, "velocity_rmse_m_s"}};
 
 const char *pf_batch_index_col_name(enum pf_batch_index_col c) { return COLS[c].key; }
 int pf_batch_index_col_text(enum pf_batch_index_col c) { return COLS[c].text; }

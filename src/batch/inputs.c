@@ -2,7 +2,9 @@
  * directory (optionally recursive, narrowed by a glob), aortic-radial pairs
  * named ID_aortic.* / ID_radial.*, or a manifest CSV (id,aorta,radial);
  * each input gets a unique id, and the list is sorted by id. The
- * SphygmoCor summary exports met in the scan are listed, not fitted. */
+ * SphygmoCor summary exports met in the scan are listed, not fitted.
+ * Velocity recordings (STEM_u.csv beside STEM.csv; manifest columns
+ * SITE.u) go with their pressure recording's input. */
 #include <dirent.h>
 #include <errno.h>
 #include <fnmatch.h>
@@ -22,6 +24,7 @@
 void pf_batch_list_free(struct batch_list *l) {
   for (size_t i = 0; i < l->n; i++) {
     for (int k = 0; k < 2; k++) free(l->item[i].path[k]);
+    for (int k = 0; k < l->item[i].n_velocity; k++) free(l->item[i].vpath[k]);
     free(l->item[i].match);
   }
   for (size_t i = 0; i < l->n_summaries; i++) free(l->summary[i]);
@@ -62,6 +65,17 @@ static int recording_name(const char *name) {
          ends_ci(name, ".hea");
 }
 
+/* Length of the stem of a velocity recording's file name (STEM_u.EXT or
+ * STEM_u2 .. STEM_u4, EXT csv, tsv or txt, case ignored), 0 when name is
+ * not one. */
+static size_t velocity_stem(const char *name) {
+  if (!(ends_ci(name, ".csv") || ends_ci(name, ".tsv") || ends_ci(name, ".txt"))) return 0;
+  size_t n = strlen(name) - 4; /* before the extension */
+  if (n >= 1 && name[n - 1] >= '2' && name[n - 1] <= '0' + PF_FIT_MAX_VELOCITY) n--;
+  if (n < 3 || (name[n - 1] != 'u' && name[n - 1] != 'U') || name[n - 2] != '_') return 0;
+  return n - 2;
+}
+
 /* id of rel (a path relative to DIR): without extension, '/' as '_'. */
 static void make_id(const char *rel, char *id, size_t size) {
   size_t n = strlen(rel) < size ? strlen(rel) : size - 1;
@@ -90,6 +104,15 @@ static enum pf_status add_summary(struct batch_list *l, const char *path, struct
 static enum pf_status add_file(struct batch_list *l, const struct batch_scan *sc,
                                const char *path, const char *rel, const char *name,
                                struct pf_error *err) {
+  if (velocity_stem(name) > 0) { /* attached to its recording by attach_velocity */
+    struct batch_item *it = add_item(l);
+    if (it == NULL || (it->path[0] = strdup(path)) == NULL)
+      return pf_error_set(err, PF_ERR_NOMEM, path, 0, "out of memory");
+    it->n = 1;
+    it->orphan_velocity = sc->pattern && fnmatch(sc->pattern, name, 0) != 0 ? 2 : 1;
+    make_id(rel, it->id, sizeof it->id);
+    return PF_OK;
+  }
   enum pf_input_format f = PF_FMT_CSV;
   if (!ends_ci(path, ".hea") && pf_input_detect(path, &f, NULL) == PF_OK &&
       f == PF_FMT_SPHYGMOCOR_SUMMARY)
@@ -187,6 +210,47 @@ static enum pf_status scan_dir(struct batch_list *l, const struct batch_scan *sc
   return st;
 }
 
+/* 1 when path (DIR/NAME) without its extension is stem (stem_len chars). */
+static int has_stem(const char *path, const char *stem, size_t stem_len) {
+  const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+  size_t n = dot && dot > (slash ? slash + 1 : path) ? (size_t)(dot - path) : strlen(path);
+  return n == stem_len && strncmp(path, stem, n) == 0;
+}
+
+/* Moves each velocity item (orphan_velocity set by add_file) to the item
+ * of its recording STEM.* in the same folder; those without one stay as
+ * error items (orphan_velocity 1) or, when the pattern did not select
+ * them, are dropped. */
+static void attach_velocity(struct batch_list *l) {
+  for (size_t i = 0; i < l->n; i++) {
+    struct batch_item *v = &l->item[i];
+    if (!v->orphan_velocity) continue;
+    const char *slash = strrchr(v->path[0], '/');
+    const char *name = slash ? slash + 1 : v->path[0];
+    size_t stem_len = (size_t)(name - v->path[0]) + velocity_stem(name);
+    for (size_t j = 0; j < l->n; j++) {
+      struct batch_item *r = &l->item[j];
+      if (r->orphan_velocity || r->n != 1 || r->n_velocity == PF_FIT_MAX_VELOCITY ||
+          !has_stem(r->path[0], v->path[0], stem_len))
+        continue;
+      r->vinput[r->n_velocity] = 0;
+      r->vpath[r->n_velocity++] = v->path[0];
+      v->path[0] = NULL;
+      v->n = 0; /* removed below */
+      break;
+    }
+    if (v->n && v->orphan_velocity == 2) {
+      free(v->path[0]);
+      v->path[0] = NULL;
+      v->n = 0;
+    }
+  }
+  size_t k = 0;
+  for (size_t i = 0; i < l->n; i++)
+    if (l->item[i].n > 0) l->item[k++] = l->item[i];
+  l->n = k;
+}
+
 /* The prefix of an id ending in "_aortic" / "_radial" (len), else 0. */
 static size_t pair_prefix(const char *id, const char *tail) {
   size_t n = strlen(id), m = strlen(tail);
@@ -199,7 +263,8 @@ static void join_pairs(struct batch_list *l) {
     size_t p = pair_prefix(l->item[i].id, "_aortic");
     if (p == 0 || l->item[i].n != 1) continue;
     for (size_t j = 0; j < l->n; j++) {
-      if (j == i || l->item[j].n != 1 || pair_prefix(l->item[j].id, "_radial") != p ||
+      if (j == i || l->item[j].n != 1 || l->item[j].orphan_velocity ||
+          l->item[i].orphan_velocity || pair_prefix(l->item[j].id, "_radial") != p ||
           strncmp(l->item[i].id, l->item[j].id, p) != 0)
         continue;
       struct batch_item *a = &l->item[i], *r = &l->item[j];
@@ -207,6 +272,11 @@ static void join_pairs(struct batch_list *l) {
       a->n = 2;
       a->pair = 1;
       a->id[p] = '\0';
+      for (int k = 0; k < r->n_velocity; k++) { /* the radial recording's velocities */
+        a->vinput[a->n_velocity] = 1;
+        a->vpath[a->n_velocity++] = r->vpath[k];
+      }
+      r->n_velocity = 0;
       r->path[0] = NULL;
       r->n = 0; /* removed below */
       l->n_pairs++;
@@ -258,6 +328,7 @@ enum pf_status pf_batch_list_scan(struct batch_list *l, const struct batch_scan 
     st = pf_error_set(err, PF_ERR_NOMEM, sc->dir, 0, "out of memory");
   if (st == PF_OK) st = scan_dir(l, sc, &v, sc->dir, "", 0, err);
   free(v.f);
+  if (st == PF_OK) attach_velocity(l);
   if (st == PF_OK && sc->pairs) join_pairs(l);
   else if (st == PF_OK)
     for (size_t i = 0; i < l->n; i++)
@@ -274,6 +345,7 @@ struct manifest {
   char base[4096];       /* its directory, for relative paths */
   char real_base[PATH_MAX]; /* that directory resolved (realpath) */
   int col[3];            /* columns of id, aorta, radial (-1 = absent) */
+  int vcol[2][PF_FIT_MAX_VELOCITY]; /* columns of aorta.u, .u2 .. and radial.u, ... (-1) */
 };
 
 /* Finds the columns of the header row. */
@@ -288,6 +360,19 @@ static enum pf_status manifest_header(struct manifest *m, long line, size_t n,
   if (m->col[0] < 0 || (m->col[1] < 0 && m->col[2] < 0))
     return pf_error_set(err, PF_ERR_PARSE, m->path, line,
                         "the header needs the columns id and aorta and/or radial");
+  for (int c = 0; c < 2; c++)
+    for (int k = 0; k < PF_FIT_MAX_VELOCITY; k++) {
+      m->vcol[c][k] = -1;
+      char a[32], b[32];
+      snprintf(a, sizeof a, "%s.u%.0d", names[c + 1][0], k ? k + 1 : 0);
+      snprintf(b, sizeof b, "%s.u%.0d", names[c + 1][1], k ? k + 1 : 0);
+      for (size_t i = 0; i < n; i++)
+        if (strcmp(f[i], a) == 0 || strcmp(f[i], b) == 0) m->vcol[c][k] = (int)i;
+      if (m->vcol[c][k] >= 0 && m->col[c + 1] < 0)
+        return pf_error_set(err, PF_ERR_PARSE, m->path, line,
+                            "column %s names velocity recordings of %s, but there is no "
+                            "column %s", f[m->vcol[c][k]], names[c + 1][0], names[c + 1][0]);
+    }
   return PF_OK;
 }
 
@@ -341,6 +426,27 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
                           "(paths must stay below it)", p, m->real_base);
   }
   if (it->n == 0) return pf_error_set(err, PF_ERR_INVALID, m->path, line, "id '%s' has no file", id);
+  for (int c = 0; c < 2; c++) /* velocity recordings of the aorta, then of the radial file */
+    for (int k = 0; k < PF_FIT_MAX_VELOCITY; k++) {
+      int col = m->vcol[c][k];
+      const char *p = col >= 0 && (size_t)col < n ? f[col] : "";
+      if (p[0] == '\0') continue;
+      const char *site = c == 0 ? "aorta" : "radial";
+      int input = -1;
+      for (int j = 0; j < it->n && input < 0; j++)
+        if (strcmp(it->site_hint[j], site) == 0) input = j;
+      if (input < 0)
+        return pf_error_set(err, PF_ERR_INVALID, m->path, line,
+                            "id '%s': a velocity recording of %s (%.200s) but no %s file", id,
+                            site, p, site);
+      it->vinput[it->n_velocity] = input;
+      if ((it->vpath[it->n_velocity++] = manifest_path(m, p)) == NULL)
+        return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
+      if (!inside_manifest_dir(m, p, it->vpath[it->n_velocity - 1]))
+        return pf_error_set(err, PF_ERR_INVALID, m->path, line,
+                            "path '%.200s' is outside the manifest's directory %.200s "
+                            "(paths must stay below it)", p, m->real_base);
+    }
   it->pair = it->n == 2;
   m->l->n_pairs += it->pair;
   return PF_OK;
@@ -403,6 +509,7 @@ void pf_batch_list_shard(struct batch_list *l, const char *dir, unsigned long k,
     }
     l->n_pairs -= it->pair != 0;
     for (int j = 0; j < 2; j++) free(it->path[j]);
+    for (int j = 0; j < it->n_velocity; j++) free(it->vpath[j]);
     free(it->match);
   }
   l->n = kept;

@@ -6,9 +6,14 @@
 #include <stddef.h>
 #include <sys/types.h>
 
+#include "pulsefit/fit.h"
 #include "pulsefit/status.h"
 
-struct batch_match; /* batch_summary.h */
+struct batch_match;
+
+/* Velocity recordings of one input: up to PF_FIT_MAX_VELOCITY for each of
+ * its (at most 2) pressure recordings. */
+#define BATCH_MAX_VELOCITY (2 * PF_FIT_MAX_VELOCITY) /* batch_summary.h */
 
 /* One input of a batch: a recording, or an aortic-radial pair. */
 struct batch_item {
@@ -18,6 +23,12 @@ struct batch_item {
   const char *site_hint[2];  /* "aorta" / "radial" from a manifest, or NULL */
   int pair;                  /* 1: fit jointly with the pair parameter file */
   struct batch_match *match; /* its summary-export match (malloc'd), or NULL */
+  int n_velocity;            /* velocity recordings (docs/formats.md, "Velocity recordings in
+                                a batch"), 0 .. BATCH_MAX_VELOCITY */
+  char *vpath[BATCH_MAX_VELOCITY]; /* their files (malloc'd) */
+  int vinput[BATCH_MAX_VELOCITY];  /* the recording path[k] whose site each one is of */
+  int orphan_velocity;       /* 1: path[0] is named as a velocity recording (STEM_u.csv) with
+                                no recording STEM.* beside it: the item is an error row */
 };
 
 /* The inputs. */
@@ -45,12 +56,18 @@ void pf_batch_list_free(struct batch_list *l);
 /* Adds the recordings (.csv .tsv .txt .hea) under sc->dir whose name
  * matches sc->pattern; SphygmoCor summary exports (whatever the pattern)
  * go to l->summary instead. The id is the path below DIR without
- * its extension, '/' written '_'. PF_ERR_INVALID when two files give one id. */
+ * its extension, '/' written '_'. PF_ERR_INVALID when two files give one id.
+ * A file STEM_u.EXT (or STEM_u2 .. STEM_u4; EXT csv, tsv or txt; case
+ * ignored) is a velocity recording of the recording STEM.* in its folder
+ * (whatever the pattern); one without such a recording is kept as an
+ * item with orphan_velocity set when it matches the pattern. */
 enum pf_status pf_batch_list_scan(struct batch_list *l, const struct batch_scan *sc,
                                struct pf_error *err);
 
 /* Adds the rows of a manifest CSV with a header naming id and aorta
- * and/or radial (paths relative to the manifest's directory). */
+ * and/or radial (paths relative to the manifest's directory); the columns
+ * aorta.u (aortic.u), radial.u and SITE.u2 .. SITE.u4 name velocity
+ * recordings of that site's recording. */
 enum pf_status pf_batch_list_manifest(struct batch_list *l, const char *path,
                                    struct pf_error *err);
 

@@ -27,13 +27,24 @@ static void join_paths(const struct batch_item *it, char *buf, size_t size) {
   }
 }
 
-/* Hashes of the item's files joined by ';'. */
+/* Joins the item's velocity paths with ';' ("" when none). */
+static void join_velocity_paths(const struct batch_item *it, char *buf, size_t size) {
+  buf[0] = '\0';
+  for (int k = 0; k < it->n_velocity; k++) {
+    size_t len = strlen(buf);
+    snprintf(buf + len, size - len, "%s%s", k ? ";" : "", it->vpath[k]);
+  }
+}
+
+/* Hashes of the item's files joined by ';': the recordings, then the
+ * velocity recordings (none: as before they existed, so such rows resume). */
 static enum pf_status hash_inputs(const struct batch_item *it, char *buf, size_t size,
                                   struct pf_error *err) {
   buf[0] = '\0';
-  for (int k = 0; k < it->n; k++) {
+  for (int k = 0; k < it->n + it->n_velocity; k++) {
     char h[PF_SHA256_HEX];
-    enum pf_status st = pf_recording_sha256(it->path[k], h, err); /* WFDB: .dat too */
+    enum pf_status st = k < it->n ? pf_recording_sha256(it->path[k], h, err) /* WFDB: .dat too */
+                                  : pf_sha256_file(it->vpath[k - it->n], h, err);
     if (st != PF_OK) return st;
     size_t len = strlen(buf);
     snprintf(buf + len, size - len, "%s%s", k ? ";" : "", h);
@@ -83,6 +94,16 @@ static enum pf_status refresh_match(const char *row_path, const struct batch_mat
 static enum pf_status item_job(const struct pf_batch *b, const struct batch_item *it,
                                const char *dir, struct pf_fit_job *job, struct pf_error *err) {
   const struct pf_params *p = it->pair ? b->pair : b->params;
+  if (it->orphan_velocity) {
+    const char *slash = strrchr(it->path[0], '/'), *name = slash ? slash + 1 : it->path[0];
+    int stem = (int)strcspn(name, "."); /* NAME ends _u, _u2 .. _u4 (inputs.c) */
+    while (stem > 0 && name[stem - 1] != '_') stem--;
+    return pf_error_set(err, PF_ERR_INVALID, it->path[0], 0,
+                        "named as a velocity recording of %.*s (%s), but there is no recording "
+                        "%.*s.csv (.tsv, .txt, .hea) beside it; rename it if it is a pressure "
+                        "recording", stem > 0 ? stem - 1 : 0, name, name, stem > 0 ? stem - 1 : 0,
+                        name);
+  }
   if (p == NULL)
     return pf_error_set(err, PF_ERR_INVALID, it->path[0], 0,
                         "an aortic-radial pair needs --pair-params");
@@ -101,6 +122,10 @@ static enum pf_status item_job(const struct pf_batch *b, const struct batch_item
                           p->n_sites);
     job->input[k] = (struct pf_job_input){.path = it->path[k], .site = s};
   }
+  for (int k = 0; k < it->n_velocity; k++)
+    job->velocity[k] = (struct pf_job_velocity){.path = it->vpath[k],
+                                                .site = job->input[it->vinput[k]].site};
+  job->n_velocity = it->n_velocity;
   return PF_OK;
 }
 
@@ -108,7 +133,7 @@ static enum pf_status item_job(const struct pf_batch *b, const struct batch_item
 struct item_run {
   struct pf_fit_job job;        /* the job */
   struct pf_error err;          /* the failure, if any */
-  char inputs_sha[2 * PF_SHA256_HEX + 2]; /* input hashes */
+  char inputs_sha[(2 + BATCH_MAX_VELOCITY) * PF_SHA256_HEX + 12]; /* input hashes */
   char message[1100];           /* row message */
   const char *status;           /* row status */
   int have_res;                 /* 1 when res holds this item's result */
@@ -140,7 +165,7 @@ static enum pf_batch_outcome run_item(struct pf_batch *b, size_t i, struct pf_fi
                                       struct item_run *r) {
   const struct batch_item *it = &b->list.item[i];
   double t0 = pf_now_s();
-  char dir[4096], row_path[4400], files[8400];
+  char dir[4096], row_path[4400], files[8400], vfiles[BATCH_MAX_VELOCITY * 4200];
   snprintf(dir, sizeof dir, "%s/%s", b->o.outdir, it->id);
   snprintf(row_path, sizeof row_path, "%s/%s", dir, PF_BATCH_ROW_FILE);
   memset(r, 0, sizeof *r);
@@ -168,7 +193,8 @@ static enum pf_batch_outcome run_item(struct pf_batch *b, size_t i, struct pf_fi
     pf_error_format(&r->err, r->message, sizeof r->message);
   }
   join_paths(it, files, sizeof files);
-  struct batch_outcome o = {it->id, files, r->status, r->message, st == PF_OK ? &r->job : NULL,
+  join_velocity_paths(it, vfiles, sizeof vfiles);
+  struct batch_outcome o = {it->id, files, vfiles, r->status, r->message, st == PF_OK ? &r->job : NULL,
                             r->have_res ? res : NULL, r->inputs_sha, psha, b->settings_sha,
                             pf_now_s() - t0, it->match, r->retry};
   struct batch_row row = {0};

@@ -73,8 +73,8 @@ const char *pf_batch_row_get(const struct batch_row *r, const char *key) {
 }
 
 int pf_batch_text_column(const char *key) {
-  static const char *const text[] = {"id", "patient_id", "files", "status", "message", "flags",
-                                     "summary_match", "summary_date_time", "stem",
+  static const char *const text[] = {"id", "patient_id", "files", "velocity_files", "status",
+                                     "message", "flags", "summary_match", "summary_date_time", "stem",
                                      "outputs"};
   for (size_t i = 0; i < sizeof text / sizeof *text; i++)
     if (strcmp(key, text[i]) == 0) return 1;
@@ -168,6 +168,12 @@ static enum pf_status put_site(struct batch_row *row, const struct pf_fit_result
     snprintf(key, sizeof key, "%s.%s", name, info->key);
     st = pf_batch_row_num(row, key, have ? pf_index_value(&ix, ids[k]) * info->scale : NAN);
   }
+  /* the velocity recordings fitted with the site's pressure (0: pressure
+   * alone) and the RMSE of their residuals */
+  snprintf(key, sizeof key, "%s.velocity_recordings", name);
+  if (st == PF_OK) st = pf_batch_row_num(row, key, s->n_velocity);
+  snprintf(key, sizeof key, "%s.velocity_rmse_m_s", name);
+  if (st == PF_OK) st = pf_batch_row_num(row, key, s->n_velocity > 0 ? s->velocity_rmse_m_s : NAN);
   return st;
 }
 
@@ -200,6 +206,7 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   enum pf_status st = pf_batch_row_put(row, "id", o->id);
   if (st == PF_OK) st = pf_batch_row_put(row, "patient_id", "");
   if (st == PF_OK) st = pf_batch_row_put(row, "files", o->files);
+  if (st == PF_OK) st = pf_batch_row_put(row, "velocity_files", o->velocity_files);
   if (st == PF_OK) st = pf_batch_row_put(row, "status", o->status);
   if (st == PF_OK) st = pf_batch_row_put(row, "message", o->message);
   if (st == PF_OK) { /* why a converged fit is not plain ok, ';'-separated (docs/cli.md) */

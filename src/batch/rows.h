@@ -37,11 +37,12 @@ struct batch_match; /* batch_summary.h */
 struct batch_outcome {
   const char *id;                   /* input id */
   const char *files;                /* input paths joined by ';' */
+  const char *velocity_files;       /* velocity recordings' paths joined by ';', "" or NULL */
   const char *status;               /* ok, not_converged, failed, error */
   const char *message;              /* why, "" when ok */
   const struct pf_fit_job *job;     /* the job (inputs, hashes, stem), or NULL */
   const struct pf_fit_result *res;  /* the result, NULL when none */
-  const char *inputs_sha256;        /* input hashes joined by ';' */
+  const char *inputs_sha256;        /* input hashes joined by ';' (velocity ones last) */
   const char *params_sha256;        /* hash of the parameter file used */
   const char *settings_sha256;      /* hash of the settings */
   double time_s;                    /* wall time of the whole job */

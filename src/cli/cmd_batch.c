@@ -20,7 +20,7 @@ static const struct cli_opt batch_opts[] = {
     {BO_OUTPUT, "output", 'o', "DIR", "output folder (created, with its parents, if missing); required"},
     {BO_PATTERN, "pattern", 0, "GLOB", "only files whose name matches GLOB (e.g. '*_pwa.txt')"},
     {BO_RECURSIVE, "recursive", 'r', NULL, "descend into subdirectories"},
-    {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial (instead of DIR; - reads it from stdin)"},
+    {BO_MANIFEST, "manifest", 0, "FILE.csv", "inputs from a CSV with columns id,aorta,radial[,aorta.u,radial.u] (instead of DIR; - reads it from stdin)"},
     {BO_SUMMARY, "summary", 0, "FILE", "SphygmoCor summary export: patient ids, brachial SBP/DBP (repeatable)"},
     {BO_NO_SUMMARY, "no-summary", 0, NULL, "do not read the summary exports found in DIR (--summary still is)"},
     {BO_PAIR_PARAMS, "pair-params", 0, "FILE", "parameter file of joint aortic-radial fits (e.g. fits/pair.ini)"},
@@ -40,7 +40,10 @@ const struct cli_command cmd_batch = {
     "Fits each recording under DIR (.csv .tsv .txt .hea; --pattern, --recursive)\n"
     "or each row of --manifest, as 'pulsefit fit' would, with -j worker\n"
     "threads. ID_aortic.* and ID_radial.* (or a manifest row with both) are\n"
-    "fitted jointly with --pair-params. SphygmoCor summary exports found in DIR\n"
+    "fitted jointly with --pair-params. STEM_u.csv (STEM_u2.csv ..) beside\n"
+    "STEM.csv, or a manifest column aorta.u / radial.u, is a flow-velocity\n"
+    "recording fitted with that pressure (as 'fit SITE.u=FILE'; docs/formats.md\n"
+    "\"Velocity recordings in a batch\"). SphygmoCor summary exports found in DIR\n"
     "(whatever --pattern) or given with --summary give each input its patient\n"
     "id and brachial SBP/DBP (docs/formats.md). Writes OUTDIR/ID/ (the fit's\n"
     "files and row.csv) and OUTDIR/summary.csv and summary.json in id order.\n"
