@@ -136,6 +136,11 @@ struct pf_recover_case {
   int n_single;                               /* sites also fitted alone (single), else 0 */
   struct pf_fit_site single_site[PF_FIT_MAX_DATA]; /* each site's own fit of the same beat */
   double u_c_single[PF_FIT_MAX_DATA];         /* its fitted u_c, m/s */
+  double u_c_se_truth[PF_FIT_MAX_DATA];       /* u_c's standard error (the Jacobian's, as
+                                               * pf_fit_param.stderr_) of the reference fit,
+                                               * the local fit from the truth: the local
+                                               * (Fisher) estimate at the truth, m/s (NaN:
+                                               * none) */
 };
 
 /* Draws, synthesises and fits case `index` of the class o. Returns PF_OK

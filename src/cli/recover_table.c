@@ -442,10 +442,11 @@ int recover_random_main(const struct pf_recover_random_opts *o, int n, int show_
                                 s->u_c_set[k][0], s->u_c_set[k][1]);
       double thr = s->u_c_profile_threshold;
       printf("  site %d: u_c true %.4g fit %.4g set %s %s; PL_min %.4g thr %.4g "
-             "PL(true, from truth) %.4g%s; profile %ld evaluations\n",
+             "PL(true, from truth) %.4g%s; profile %ld evaluations; se at truth %.3g (%.1f%%)\n",
              d, c[i].u_c_truth[d], c[i].u_c_fit[d], len ? set : "-",
              pf_uc_ident_name(s->u_c_ident), s->u_c_profile_ssr_min, thr, c[i].ssr_u_c_truth[d],
-             c[i].ssr_u_c_truth[d] <= thr ? " (below thr)" : "", s->u_c_profile_evals);
+             c[i].ssr_u_c_truth[d] <= thr ? " (below thr)" : "", s->u_c_profile_evals,
+             c[i].u_c_se_truth[d], 100 * c[i].u_c_se_truth[d] / fabs(c[i].u_c_truth[d]));
       if (s->velocity_n > 0) printf("          velocity RMSE %.4f m/s\n", s->velocity_rmse_m_s);
       if (c[i].n_single > d) {
         const struct pf_fit_site *a = &c[i].single_site[d];

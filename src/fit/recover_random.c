@@ -438,6 +438,13 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
     out->bic_ref = st == PF_OK && ref->status != PF_FIT_FAILED ? ref->bic : NAN;
+    for (int d = 0; d < PF_FIT_MAX_DATA; d++) out->u_c_se_truth[d] = NAN;
+    for (int k = 0; st == PF_OK && ref->status != PF_FIT_FAILED && k < ref->n_free; k++)
+      for (int d = 0; d < n_data; d++) {
+        char qn[PF_NAME_MAX + 8];
+        snprintf(qn, sizeof qn, "%s.u_c", truth->site[d].name);
+        if (strcmp(ref->param[k].qname, qn) == 0) out->u_c_se_truth[d] = ref->param[k].stderr_;
+      }
     /* The profile at the true u_c, in the true basin: the same local fit
      * with that site's u_c held at its truth. The profile there is at most
      * this, so a set that misses the truth while this lies below its
