@@ -206,7 +206,6 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   enum pf_status st = pf_batch_row_put(row, "id", o->id);
   if (st == PF_OK) st = pf_batch_row_put(row, "patient_id", "");
   if (st == PF_OK) st = pf_batch_row_put(row, "files", o->files);
-  if (st == PF_OK) st = pf_batch_row_put(row, "velocity_files", o->velocity_files);
   if (st == PF_OK) st = pf_batch_row_put(row, "status", o->status);
   if (st == PF_OK) st = pf_batch_row_put(row, "message", o->message);
   if (st == PF_OK) { /* why a converged fit is not plain ok, ';'-separated (docs/cli.md) */
@@ -255,6 +254,9 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK) st = pf_batch_row_num(row, "time_s", o->time_s);
   if (st == PF_OK) st = pf_batch_row_put(row, "stem", o->job ? o->job->stem : "");
   if (st == PF_OK && !o->retry) st = pf_batch_row_put(row, "outputs", outputs);
+  /* after the columns of pressure-only batches, so that their positions
+   * (cut -f ...) stay as they were */
+  if (st == PF_OK) st = pf_batch_row_put(row, "velocity_files", o->velocity_files);
   if (st == PF_OK) st = pf_batch_row_put(row, "inputs_sha256", o->inputs_sha256);
   if (st == PF_OK) st = pf_batch_row_put(row, "params_sha256", o->params_sha256);
   if (st == PF_OK) st = pf_batch_row_put(row, "settings_sha256", o->settings_sha256);
