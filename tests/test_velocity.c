@@ -199,6 +199,13 @@ static void test_bad_velocity_data_is_refused(void **state) {
   free(p);
 }
 
+static const struct pf_fit_param *param_of_case(const struct pf_recover_case *c, const char *q) {
+  for (int i = 0; i < c->n_param; i++)
+    if (strcmp(c->param[i].qname, q) == 0) return &c->param[i];
+  fail_msg("no free parameter %s", q);
+  return NULL;
+}
+
 /* The benchmark's velocity channel (recover --random N --velocity-noise):
  * fitted at the noise level, and the case's sums of squares count it. */
 static void test_random_case_with_a_velocity_channel(void **state) {
@@ -221,6 +228,16 @@ static void test_random_case_with_a_velocity_channel(void **state) {
    * n (0.25 + 0.25) mmHg^2, twice the pressure's alone. */
   double n = (double)c->site[0].n;
   assert_true(c->ssr_truth > 0.35 * n && c->ssr_truth < 0.65 * n);
+  /* u_c's standard error at the truth (the reference fit's): the case's
+   * fit ends at the same optimum (ssr within 1%), so its own u_c stderr
+   * is an independent evaluation at nearly the same point. */
+  const struct pf_fit_param *uc = param_of_case(c, "aorta.u_c");
+  print_message("case 0: u_c se at the truth %.4g, at the fit %.4g m/s\n", c->u_c_se_truth[0],
+                uc->stderr_);
+  assert_true(isfinite(c->u_c_se_truth[0]) && c->u_c_se_truth[0] > 0);
+  if (c->optimum)
+    assert_true(c->u_c_se_truth[0] > 0.7 * uc->stderr_ && c->u_c_se_truth[0] < 1.4 * uc->stderr_);
+  assert_true(isnan(c->u_c_se_truth[1]));
   free(c);
 }
 
