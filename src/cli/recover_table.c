@@ -108,9 +108,11 @@ static void col_terms_detectable(const struct pf_recover_case *c, int n, char *b
 
 /* --terms-auto: the cases whose own candidate with the truth's count has
  * a sum of squares more than 1% above the truth-started fit's (a miss of
- * the search, not of the criterion), and of those the ones that kept
- * another count; the cases with a drawn term whose contribution cannot
- * pay its BIC penalty (term_snr_min < 1). */
+ * the search, not of the criterion), and of those the ones the search
+ * cost the count: detectable (BIC would keep K from the truth-started fit:
+ * its BIC is below every fewer-term fit's found) and another count kept;
+ * the cases with a drawn term whose contribution cannot pay its BIC
+ * penalty (term_snr_min < 1). */
 static void col_terms_search(const struct pf_recover_case *c, int n, char *buf, size_t size) {
   int worse = 0, wrong = 0, weak = 0, any = 0;
   for (int i = 0; i < n; i++) {
@@ -118,7 +120,7 @@ static void col_terms_search(const struct pf_recover_case *c, int n, char *buf, 
     any++;
     int w = !(c[i].ssr_search_k <= 1.01 * c[i].ssr_ref);
     worse += w;
-    wrong += w && c[i].terms_found != c[i].terms_truth;
+    wrong += w && c[i].terms_found != c[i].terms_truth && c[i].detectable;
     weak += c[i].term_snr_min < 1;
   }
   if (any == 0) snprintf(buf, size, "-");
@@ -281,7 +283,7 @@ static const struct class_col CLASS_COLS[] = {
     {"terms_right(-fewer,+more)", 25, col_terms, 0},
     {"bic<=ref(right)", 18, col_bic, 0},
     {"right_if_detectable", 19, col_terms_detectable, 0},
-    {"K_fit_worse(wrong)/weak", 23, col_terms_search, 0},
+    {"K_fit_worse(search_miss)/weak", 29, col_terms_search, 0},
 };
 
 static void pcol_wald(const struct pf_recover_case *c, int n, int k, char *buf, size_t size) {
