@@ -527,6 +527,8 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     lo.n_starts = 1;
     lo.staged = 0;
     lo.tries = 1;
+    lo.confirm_runs = 0;
+    lo.hops = 0;
     lo.profile_u_c = 0;
     lo.terms_auto = 0;
     const struct pf_beat *cl[2] = {clean[0], clean[1]};
