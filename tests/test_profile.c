@@ -204,6 +204,36 @@ static void test_gap_of_one_point_is_bridged(void **state) {
   assert_int_equal(g.touch_lo + g.touch_hi, 0);
 }
 
+/* The estimate is a point of its own profile: a curve that misses it
+ * (a fit moved after its profile) is lowered there, so an estimate
+ * about as good as the curve's minimum lies in its set; one far worse
+ * stays outside and is reported (pf_pg_include_estimate returns 0). */
+static void test_estimate_joins_its_set(void **state) {
+  (void)state;
+  struct pf_fit_site *s = calloc(1, sizeof *s);
+  assert_non_null(s);
+  const double u[] = {0.5, 1, 1.5, 2, 3}, f[] = {30, 10, 30, 30, 30};
+  s->u_c_n_profile = 5;
+  for (int i = 0; i < 5; i++) {
+    s->u_c_profile_u[i] = u[i];
+    s->u_c_profile_ssr[i] = f[i];
+  }
+  assert_int_equal(pf_pg_include_estimate(s, 2.5, 10.2, 40), 1);
+  assert_int_equal(s->u_c_n_profile, 6);
+  assert_close(s->u_c_profile_u[4], 2.5, 1e-15);
+  assert_int_equal(s->u_c_n_sets, 2);
+  assert_true(s->u_c_set[1][0] < 2.5 && 2.5 < s->u_c_set[1][1]);
+  assert_int_equal(s->u_c_ident, PF_UC_MULTIMODAL);
+  /* at a point of the curve: lowered, not inserted */
+  assert_int_equal(pf_pg_include_estimate(s, 3, 10.1, 40), 1);
+  assert_int_equal(s->u_c_n_profile, 6);
+  assert_close(s->u_c_profile_ssr[5], 10.1, 1e-15);
+  /* far worse than the curve's minimum: outside, the curve kept */
+  assert_int_equal(pf_pg_include_estimate(s, 0.5, 40, 40), 0);
+  assert_close(s->u_c_profile_ssr[0], 30, 1e-15);
+  free(s);
+}
+
 /* --profile NAME on a well-determined parameter of a synthetic beat: its
  * set is one interval around the estimate that agrees with the Wald
  * interval (quadratic there), the curve is consistent with its
@@ -264,6 +294,7 @@ int main(void) {
       cmocka_unit_test(test_verdict_rules),
       cmocka_unit_test(test_set_rebuilt_from_a_curve),
       cmocka_unit_test(test_gap_of_one_point_is_bridged),
+      cmocka_unit_test(test_estimate_joins_its_set),
       cmocka_unit_test(test_named_profile_agrees_with_wald),
       cmocka_unit_test(test_global_profile_identifies_a_pinned_u_c),
       cmocka_unit_test(test_global_profile_does_not_identify_a_hidden_u_c),

@@ -803,6 +803,42 @@ static enum pf_status check_site(const struct pf_params *start, const struct pf_
   return st;
 }
 
+/* The estimate of u_c is a point of its own profile (docs/fitting.md,
+ * "The estimate in its set"): the curve of site d is lowered to the fit's
+ * objective at the estimate, and the set rebuilt. An estimate still
+ * outside the set means the profile fits better elsewhere by more than
+ * the threshold's rise and the fit could not be moved there: the message
+ * says so, with the better point. */
+static enum pf_status estimate_in_set(const struct pf_params *start,
+                                      const struct pf_fit_options *opt, int d,
+                                      struct pf_fit_result *res) {
+  struct pf_fit_site *s = &res->site[d];
+  int site = s->site;
+  if (!start->site[site].p[PF_SITE_U_C].is_free || s->u_c_profile_mode != PF_FIT_PROFILE_GLOBAL ||
+      s->u_c_n_profile <= 0 || res->dof <= 0)
+    return PF_OK;
+  double u = res->fitted.site[site].p[PF_SITE_U_C].value, f = result_ssr(res, pf_fv_opt_weight(opt));
+  int inside = pf_pg_include_estimate(s, u, f, res->dof);
+  char q[PF_NAME_MAX + 16];
+  snprintf(q, sizeof q, "%s.u_c", start->site[site].name);
+  for (int i = 0; i < res->n_free; i++)
+    if (strcmp(res->param[i].qname, q) == 0) {
+      res->param[i].profile_lo = s->u_c_profile_lo;
+      res->param[i].profile_hi = s->u_c_profile_hi;
+    }
+  if (inside) return PF_OK;
+  int k = 0;
+  for (int i = 1; i < s->u_c_n_profile; i++)
+    if (s->u_c_profile_ssr[i] < s->u_c_profile_ssr[k]) k = i;
+  size_t len = strlen(res->message);
+  snprintf(res->message + len, sizeof res->message - len,
+           "%s%s.u_c = %.4g m/s lies outside its own 95%% set: the profile fits better at u_c = "
+           "%.4g m/s (SSR %.4g against %.4g) and the fit could not be moved there",
+           len ? "; " : "", start->site[site].name, u, s->u_c_profile_u[k],
+           s->u_c_profile_ssr[k], f);
+  return PF_OK;
+}
+
 /* One fit of the terms start declares (pf_fit_run without --terms auto). */
 static enum pf_status fit_counted(const struct pf_params *start, const struct pf_fit_data *data,
                                   int n_data, const struct pf_fit_options *opt,
@@ -815,6 +851,8 @@ static enum pf_status fit_counted(const struct pf_params *start, const struct pf
   for (int d = 0; d < res->n_sites && s == PF_OK && opt->profile_u_c == PF_FIT_PROFILE_GLOBAL &&
                   opt->profile_check; d++)
     s = check_site(start, data, n_data, opt, d, res, err);
+  for (int d = 0; d < res->n_sites && s == PF_OK && res->status != PF_FIT_FAILED; d++)
+    s = estimate_in_set(start, opt, d, res);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = pf_run_set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
   if (s == PF_OK) pf_run_statistics(res, start, opt);

@@ -582,3 +582,23 @@ void pf_pg_rebuild_set(struct pf_fit_site *s, double u_hat, int dof) {
   build_set(pt, n, thr, u_hat, s);
   free(pt);
 }
+
+int pf_pg_include_estimate(struct pf_fit_site *s, double u_hat, double f_fit, int dof) {
+  int n = s->u_c_n_profile, i = 0;
+  if (n <= 0 || dof <= 0 || !isfinite(f_fit) || !isfinite(u_hat)) return 1;
+  double tol = 1e-9 * (1 + fabs(u_hat));
+  while (i < n && s->u_c_profile_u[i] < u_hat - tol) i++;
+  if (i < n && fabs(s->u_c_profile_u[i] - u_hat) <= tol) {
+    if (!(s->u_c_profile_ssr[i] <= f_fit)) s->u_c_profile_ssr[i] = f_fit;
+  } else if (n < PF_FIT_PROFILE_MAX) {
+    memmove(&s->u_c_profile_u[i + 1], &s->u_c_profile_u[i], sizeof(double) * (size_t)(n - i));
+    memmove(&s->u_c_profile_ssr[i + 1], &s->u_c_profile_ssr[i], sizeof(double) * (size_t)(n - i));
+    s->u_c_profile_u[i] = u_hat;
+    s->u_c_profile_ssr[i] = f_fit;
+    s->u_c_n_profile = n + 1;
+  }
+  pf_pg_rebuild_set(s, u_hat, dof);
+  for (int k = 0; k < s->u_c_n_sets; k++)
+    if (s->u_c_set[k][0] - tol <= u_hat && u_hat <= s->u_c_set[k][1] + tol) return 1;
+  return 0;
+}

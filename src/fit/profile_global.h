@@ -45,6 +45,13 @@ void pf_pg_rebuild_set(struct pf_fit_site *s, double u_hat, int dof);
 enum pf_uc_ident pf_pg_verdict(const double (*set)[2], int n, double u_hat, int touch_lo,
                             int touch_hi);
 
+/* The fit itself is a point of its profile: PL(u_hat) <= its objective
+ * f_fit. Lowers (or inserts) the curve of s there, rebuilds the set and
+ * the verdict, and returns 1 when u_hat lies in the set, 0 when it does
+ * not (the profile fits better elsewhere by more than the threshold's
+ * rise, and the fit was not moved there). */
+int pf_pg_include_estimate(struct pf_fit_site *s, double u_hat, double f_fit, int dof);
+
 /* A 95% set: disjoint ascending intervals and its bound contacts. */
 struct pg_set {
   int n;                                /* intervals */
