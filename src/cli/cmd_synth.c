@@ -15,7 +15,7 @@
 enum synth_opt { SY_SITE = 1, SY_RATE, SY_DURATION, SY_NOISE_MMHG, SY_SEED, SY_OUTPUT,
                  SY_TRIALS, SY_PERTURB, SY_STARTS, SY_NO_PROFILE, SY_QUIET,
                  SY_RANDOM, SY_TERMS, SY_PAIR, SY_CASES, SY_NO_STAGES, SY_TRIES, SY_DUMP, SY_CONFIRM,
-                 SY_VELOCITY, SY_TERMS_AUTO, SY_SINGLE, SY_NO_CHECK };
+                 SY_VELOCITY, SY_TERMS_AUTO, SY_SINGLE, SY_NO_CHECK, SY_PROFILE };
 
 static const struct cli_opt synth_opts[] = {
     {SY_SITE, "site", 0, "NAME", "site to synthesise (default: the only site)"},
@@ -45,6 +45,8 @@ static const struct cli_opt recover_opts[] = {
     {SY_CASES, "cases", 0, NULL, "with --random: one line per case before the tables"},
     {SY_SINGLE, "single", 0, NULL, "with --random --pair: also fit each site's beat alone and compare"},
     {SY_NO_CHECK, "no-profile-check", 0, NULL, "the global u_c profile without its check by whole fits (to measure it)"},
+    {SY_PROFILE, "profile", 0, "NAME", "also profile the free parameter NAME (as pulsefit fit --profile NAME; "
+     "its coverage is the parameter table's profile95)"},
     {SY_NO_STAGES, "no-stages", 0, NULL, "fit all terms at once (as pulsefit fit --no-stages)"},
     {SY_TRIES, "tries", 0, "N", "keep the best of N seeded fits (as pulsefit fit --tries)"},
     {SY_DUMP, "dump", 0, "DIR", "with --random: write each case's beats, truth and start to DIR"},
@@ -116,6 +118,14 @@ static int handle(void *user, int id, const char *arg) {
     case SY_SINGLE: a->single = 1; return 0;
     case SY_NO_CHECK: a->ro.fit.profile_check = 0; return 0;
     case SY_NO_STAGES: a->ro.fit.staged = 0; return 0;
+    case SY_PROFILE:
+      if (strchr(arg, '.') == NULL || pf_fit_add_profile_param(&a->ro.fit, arg) != 0) {
+        cli_error("--profile needs a free parameter SECTION.KEY (e.g. F.q; at most %d), got '%s'",
+                  PF_FIT_MAX_PROFILED, arg);
+        fprintf(stderr, "Try 'pulsefit %s --help'.\n", cmd);
+        return CLI_EXIT_USAGE;
+      }
+      return 0;
     case SY_DUMP: a->dump = arg; return 0;
     case SY_VELOCITY:
       if ((r = number(cmd, "velocity-noise", arg, &v)) != 0) return r;

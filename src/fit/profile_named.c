@@ -307,6 +307,14 @@ enum pf_status pf_run_profile_named(const struct pf_fit_data *data, int n_data,
     if (e == NULL) continue; /* checked before the fit (pf_fit_check_profile_params) */
     struct pf_fit_param_profile *out = &res->profiled[res->n_profiled++];
     st = profile_one(&N, res, e, out);
+    /* the entry's profile interval: the set's hull (u_c's stays its own set's) */
+    size_t len_q = strlen(name);
+    int is_u_c = len_q >= 4 && strcmp(name + len_q - 4, ".u_c") == 0;
+    if (st == PF_OK && !is_u_c && out->n_sets > 0) {
+      struct pf_fit_param *w = &res->param[e - res->param];
+      w->profile_lo = out->set[0][0];
+      w->profile_hi = out->set[out->n_sets - 1][1];
+    }
     res->evaluations += out->evaluations;
     res->time_s += out->time_s;
     if (st == PF_OK && out->found_lower) {

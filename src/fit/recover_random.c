@@ -434,6 +434,7 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
     lo.confirm_runs = 0;
     lo.hops = 0;
     lo.profile_u_c = 0;
+    lo.profile_params[0] = '\0'; /* nor --profile NAME */
     lo.terms_auto = 0;
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
