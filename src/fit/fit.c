@@ -804,20 +804,71 @@ static enum pf_status check_site(const struct pf_params *start, const struct pf_
 }
 
 /* The estimate of u_c is a point of its own profile (docs/fitting.md,
- * "The estimate in its set"): the curve of site d is lowered to the fit's
+ * "the estimate in its set"). A curve whose lowest point lies more than
+ * the threshold's rise above the fit is stale and profiled again (see
+ * below). Then the curve of site d is lowered to the fit's
  * objective at the estimate, and the set rebuilt. An estimate still
  * outside the set means the profile fits better elsewhere by more than
  * the threshold's rise and the fit could not be moved there: the message
  * says so, with the better point. */
 static enum pf_status estimate_in_set(const struct pf_params *start,
+                                      const struct pf_fit_data *data, int n_data,
                                       const struct pf_fit_options *opt, int d,
-                                      struct pf_fit_result *res) {
+                                      struct pf_fit_result *res, struct pf_error *err) {
   struct pf_fit_site *s = &res->site[d];
   int site = s->site;
   if (!start->site[site].p[PF_SITE_U_C].is_free || s->u_c_profile_mode != PF_FIT_PROFILE_GLOBAL ||
       s->u_c_n_profile <= 0 || res->dof <= 0)
     return PF_OK;
-  double u = res->fitted.site[site].p[PF_SITE_U_C].value, f = result_ssr(res, pf_fv_opt_weight(opt));
+  double vw = pf_fv_opt_weight(opt);
+  double u = res->fitted.site[site].p[PF_SITE_U_C].value, f = result_ssr(res, vw);
+  double rise = s->u_c_profile_threshold - s->u_c_profile_ssr_min;
+  if (f < s->u_c_profile_ssr_min - rise) {
+    /* A stale curve: every point was re-fitted around a worse optimum (the
+     * fit moved after this site's profile, e.g. by another site's). The
+     * fit is run again from its own optimum (all terms at once, one run),
+     * which profiles the sites afresh, and kept when it is no worse. */
+    struct pf_params *p = malloc(sizeof *p);
+    struct pf_fit_result *r2 = pf_fit_result_alloc();
+    enum pf_status st = p && r2 ? PF_OK : PF_ERR_NOMEM;
+    if (st == PF_OK) {
+      *p = res->fitted;
+      struct pf_fit_options o2 = *opt;
+      o2.seed = opt->seed + 301;
+      o2.staged = 0;
+      o2.confirm_runs = 0;
+      o2.profile_params[0] = '\0';
+      enum pf_status s2 = run_tries(p, data, n_data, &o2, r2, err);
+      if (s2 == PF_ERR_NOMEM) st = s2;
+      else if (s2 != PF_OK && err) memset(err, 0, sizeof *err);
+      if (s2 == PF_OK && r2->status != PF_FIT_FAILED && result_ssr(r2, vw) <= f * (1 + 1e-3) &&
+          r2->site[d].u_c_n_profile > 0) {
+        long evals = res->evaluations + r2->evaluations;
+        double time_s = res->time_s + r2->time_s;
+        long pe = res->site[d].u_c_profile_evals + r2->evaluations;
+        double pt = res->site[d].u_c_profile_time_s + r2->time_s;
+        char msg[sizeof res->message];
+        snprintf(msg, sizeof msg, "%s", res->message);
+        *res = *r2;
+        res->evaluations = evals;
+        res->time_s = time_s;
+        res->site[d].u_c_profile_evals = pe; /* the refit is the profile's cost */
+        res->site[d].u_c_profile_time_s = pt;
+        size_t len = strlen(msg);
+        snprintf(msg + len, sizeof msg - len, "%s%s's u_c profile was computed before the fit "
+                 "moved; the fit was run again from its optimum to profile it there",
+                 len ? "; " : "", start->site[site].name);
+        snprintf(res->message, sizeof res->message, "%s", msg);
+        u = res->fitted.site[site].p[PF_SITE_U_C].value;
+        f = result_ssr(res, vw);
+      } else if (s2 == PF_OK) {
+        charge(res, d, r2);
+      }
+    }
+    free(p);
+    pf_fit_result_free(r2);
+    if (st != PF_OK) return pf_error_set(err, st, NULL, 0, "out of memory");
+  }
   int inside = pf_pg_include_estimate(s, u, f, res->dof);
   char q[PF_NAME_MAX + 16];
   snprintf(q, sizeof q, "%s.u_c", start->site[site].name);
@@ -852,7 +903,7 @@ static enum pf_status fit_counted(const struct pf_params *start, const struct pf
                   opt->profile_check; d++)
     s = check_site(start, data, n_data, opt, d, res, err);
   for (int d = 0; d < res->n_sites && s == PF_OK && res->status != PF_FIT_FAILED; d++)
-    s = estimate_in_set(start, opt, d, res);
+    s = estimate_in_set(start, data, n_data, opt, d, res, err);
   int dense = opt->dense_factor < PF_FIT_DENSE_MIN ? PF_FIT_DENSE_MIN : opt->dense_factor;
   if (s == PF_OK) s = pf_run_set_flags(res, start, data, n_data, dense, ratio, lo_d, hi_d);
   if (s == PF_OK) pf_run_statistics(res, start, opt);
