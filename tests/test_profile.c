@@ -148,9 +148,9 @@ static void test_set_rebuilt_from_a_curve(void **state) {
   (void)state;
   struct pf_fit_site *s = calloc(1, sizeof *s);
   assert_non_null(s);
-  const double u[] = {0, 1, 2, 3, 4, 5, 6}, f[] = {30, 12, 10, 30, 11, 30, INFINITY};
-  s->u_c_n_profile = 7;
-  for (int i = 0; i < 7; i++) {
+  const double u[] = {0, 1, 2, 3, 4, 5, 6, 7}, f[] = {30, 10.8, 10, 30, 11, 10.9, 30, INFINITY};
+  s->u_c_n_profile = 8;
+  for (int i = 0; i < 8; i++) {
     s->u_c_profile_u[i] = u[i];
     s->u_c_profile_ssr[i] = f[i];
   }
@@ -159,13 +159,13 @@ static void test_set_rebuilt_from_a_curve(void **state) {
   double thr = 10 * (1 + gsl_cdf_fdist_Pinv(0.95, 1, dof) / dof);
   assert_close(s->u_c_profile_ssr_min, 10, 1e-12);
   assert_close(s->u_c_profile_threshold, thr, 1e-9);
-  assert_int_equal(s->u_c_n_sets, 2); /* 12 is above the threshold (about 11.05) */
-  assert_true(thr < 12 && thr > 11);
-  assert_close(s->u_c_set[0][0], 1 + (12 - thr) / (12 - 10), 1e-9);
+  assert_int_equal(s->u_c_n_sets, 2); /* 30 is far above the threshold (about 11.02) */
+  assert_true(thr < 11.5 && thr > 11);
+  assert_close(s->u_c_set[0][0], 1 - (thr - 10.8) / (30 - 10.8), 1e-9);
   assert_close(s->u_c_set[0][1], 2 + (thr - 10) / (30 - 10), 1e-9);
   assert_close(s->u_c_set[1][0], 3 + (30 - thr) / (30 - 11), 1e-9);
   assert_int_equal(s->u_c_ident, PF_UC_MULTIMODAL);
-  /* Lowered at 1: one piece. */
+  /* Lowered at 3: one piece. */
   s->u_c_profile_ssr[1] = 10.5;
   s->u_c_profile_ssr[3] = 10.8;
   pf_pg_rebuild_set(s, 2.0, dof);
@@ -202,6 +202,20 @@ static void test_gap_of_one_point_is_bridged(void **state) {
   pf_pg_set_from_curve(u, f, 7, thr, &g);
   assert_int_equal(g.n, 2);
   assert_int_equal(g.touch_lo + g.touch_hi, 0);
+  /* An island (one point inside, both neighbours outside) beside a gap of
+   * one point: bridged whatever the gap's height; islands apart by two
+   * points stay apart. */
+  const double u2[] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+  double f2[] = {30, 10.5, 10, 20, 10.4, 20, 30, 10.8, 30};
+  pf_pg_set_from_curve(u2, f2, 9, thr, &g);
+  assert_int_equal(g.n, 2); /* [~0.97, ~4.03] and the island at 7 */
+  assert_true(g.set[0][0] < 1 && g.set[0][1] > 4 && g.set[0][1] < 5);
+  assert_true(g.set[1][0] > 6 && g.set[1][1] < 8);
+  f2[3] = 10.9; /* no island at 4 any more, the gap at 5 (20) then splits: */
+  f2[5] = 20;
+  f2[6] = 10.9; /* ... unless 6 is inside, making 4 and 6 ... */
+  pf_pg_set_from_curve(u2, f2, 9, thr, &g);
+  assert_int_equal(g.n, 2); /* 4 and 6 are no islands (3 and 7 inside): 5 splits */
 }
 
 /* The estimate is a point of its own profile: a curve that misses it

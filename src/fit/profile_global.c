@@ -339,15 +339,21 @@ void pf_pg_set_from_curve(const double *u, const double *f_in, int n, double thr
   for (int i = 0; i < n; i++) f[i] = isfinite(f_in[i]) ? f_in[i] : 1e30;
   /* The gap rule (docs/fitting.md, "Gaps of one point"): one point above
    * the threshold between two points inside, less than the threshold's
-   * rise (thr - min) above it, is one re-fit that missed its neighbours'
-   * basin, not a barrier between two: it counts as inside. */
+   * rise (thr - min) above it, or beside an island, is one re-fit that
+   * missed its neighbours' basin, not a barrier between two: it counts as
+   * inside. */
   double fmin_ = INFINITY;
   for (int i = 0; i < n; i++) fmin_ = fmin(fmin_, f[i]);
   double rise = thr - fmin_;
   int bridged[PF_FIT_PROFILE_MAX] = {0};
-  for (int i = 1; i + 1 < n; i++)
-    bridged[i] = f[i] > thr && f[i] < 1e29 && f[i - 1] <= thr && f[i + 1] <= thr &&
-                 f[i] - thr < rise;
+  for (int i = 1; i + 1 < n; i++) {
+    if (!(f[i] > thr && f[i] < 1e29 && f[i - 1] <= thr && f[i + 1] <= thr)) continue;
+    /* an island beside the gap: one point inside with both neighbours
+     * outside (a point lowered by a whole fit whose neighbours were not):
+     * the re-fits there are not to be trusted either, whatever the height */
+    int island = (i >= 2 && f[i - 2] > thr) || (i + 2 < n && f[i + 2] > thr);
+    bridged[i] = f[i] - thr < rise || island;
+  }
   int touch_lo = 0, touch_hi = 0, m = 0;
   double lo = NAN;
 #define IN(k) (f[k] <= thr || bridged[k])
