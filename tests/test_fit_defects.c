@@ -218,6 +218,46 @@ static void test_profile_does_not_starve_confirmation_runs(void **state) {
   free(p);
 }
 
+/* The same for the retries of a stalled final stage (fit.c,
+ * run_stage_retrying): a beat of one term fitted with two, so that the
+ * second stage cannot halve the sum of squares and is retried. With the
+ * global profile the fit ends where the search without it ends. (This
+ * beat's retries do not win, and the test passes on the code before the
+ * fix too; the defect was seen on recover --random 18 --terms 2 --seed 1,
+ * case 17: 1.64x the reference, now 0.997x. It guards the property.) */
+static void test_profile_does_not_starve_stage_retries(void **state) {
+  (void)state;
+  struct pf_params *p = pf_test_load_params(RECOVERY);
+  struct pf_beat *b = synth(p, 0, 0.8);
+  p->term[1] = p->term[0];
+  strcpy(p->term[1].name, "R1");
+  p->n_terms = 2;
+  struct pf_fit_data d = {0, b, NULL, 0, NULL};
+  struct pf_fit_result *a = pf_fit_result_alloc(), *g = pf_fit_result_alloc();
+  struct pf_error err;
+  struct pf_fit_options o;
+  pf_fit_options_init(&o);
+  o.confirm_runs = 0;
+  o.profile_check = 0;
+  o.profile_u_c = PF_FIT_PROFILE_OFF;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, a, &err), PF_OK);
+  o.maxeval = a->evaluations + 200; /* enough for the search alone */
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, a, &err), PF_OK);
+  o.profile_u_c = PF_FIT_PROFILE_GLOBAL;
+  assert_int_equal(pf_fit_run(p, &d, 1, &o, g, &err), PF_OK);
+  assert_true(g->site[0].u_c_n_profile > 0);
+  /* the retries ran as without the profile: the search's evaluations
+   * are at least those of the fit without it (more when a retry won and
+   * was run again with the profile) */
+  assert_true(g->evaluations - g->site[0].u_c_profile_evals >= a->evaluations);
+  assert_int_equal(g->status, a->status);
+  assert_true(g->ssr_mmhg2 <= a->ssr_mmhg2 * (1 + 1e-9));
+  pf_fit_result_free(a);
+  pf_fit_result_free(g);
+  pf_beat_free(b);
+  free(p);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_fixed_u_c_points_map_to_parameters),
@@ -226,6 +266,7 @@ int main(void) {
       cmocka_unit_test(test_maxeval_is_a_cap),
       cmocka_unit_test(test_joint_beats_of_different_lengths),
       cmocka_unit_test(test_profile_does_not_starve_confirmation_runs),
+      cmocka_unit_test(test_profile_does_not_starve_stage_retries),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

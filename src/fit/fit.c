@@ -240,21 +240,54 @@ static enum pf_status run_stage_retrying(const struct pf_params *p, const unsign
       pf_run_stage(p, is_new, k == 1, final, data, n_data, opt, res, evals, &f, err);
   /* The best run stays where it is (best), the next runs into spare; the
    * results are swapped by pointer, and copied once at the end if the
-   * best is not in res (a pf_fit_result is ~100 KB). */
+   * best is not in res (a pf_fit_result is ~100 KB). As in run_tries, the
+   * u_c profile is the report of the kept attempt: the retries of a final
+   * stage run without it, and their budget leaves out the first
+   * attempt's profile evaluations; a retry that wins is run again with
+   * the profile from the same budget (an attempt is deterministic).
+   * Before, each retry profiled and the profiles' evaluations counted in
+   * --maxeval: recover --random 18 --terms 2 --seed 1, case 17, ended
+   * not converged at 85.2 where the same search without the profile
+   * reached 39.2. */
   struct pf_fit_result *alt = NULL, *best = res, *spare = NULL;
+  long hidden = 0, win_ev_at = 0;
+  unsigned long win_seed = 0;
+  int won = 0;
   for (int a = 1; a <= STAGE_RETRIES && s == PF_OK && k > 1 && f >= (1.0 - STALL_GAIN) * *f_prev;
        a++) {
     if (alt == NULL && (alt = spare = pf_fit_result_alloc()) == NULL)
       return pf_error_set(err, PF_ERR_NOMEM, NULL, 0, "out of memory");
+    if (a == 1)
+      for (int d = 0; d < res->n_sites; d++) hidden += res->site[d].u_c_profile_evals;
+    if (a == 1) *evals -= hidden;
     struct pf_fit_options o = *opt;
     o.seed = opt->seed + 7919UL * (unsigned long)a;
+    o.profile_u_c = PF_FIT_PROFILE_OFF;
     double fa = INFINITY;
+    long ev_at = *evals;
     s = pf_run_stage(p, is_new, 0, final, data, n_data, &o, spare, evals, &fa, err);
     if (s == PF_OK && fa < f) {
       f = fa;
+      won = 1;
+      win_seed = o.seed;
+      win_ev_at = ev_at;
       keep_spare(&best, &spare);
     }
   }
+  if (s == PF_OK && won && final && opt->profile_u_c != PF_FIT_PROFILE_OFF &&
+      best->status != PF_FIT_FAILED) {
+    struct pf_fit_options o = *opt;
+    o.seed = win_seed;
+    long ev = win_ev_at;
+    double fr = INFINITY;
+    s = pf_run_stage(p, is_new, 0, final, data, n_data, &o, spare, &ev, &fr, err);
+    if (s == PF_OK) {
+      *evals += ev - win_ev_at;
+      f = fr;
+      keep_spare(&best, &spare);
+    }
+  }
+  *evals += hidden;
   if (best != res) memcpy(res, best, sizeof *res);
   pf_fit_result_free(alt);
   *f_prev = f;
