@@ -61,7 +61,7 @@ $(LIB_STAMP):
 	@rm -f $(BUILD)/lib-flags-*
 	@touch $@
 
-.PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer bench-recover clean format lint install uninstall \
+.PHONY: all test sanitize valgrind demo deps bench bench-input bench-fit bench-peer bench-recover bench-recover-velocity clean format lint install uninstall \
         fuzz fuzz-smoke fuzz-cov FORCE
 all: $(BIN) $(SO)
 
@@ -222,6 +222,13 @@ bench-recover: $(BIN)
 	$(BIN) recover --random $(RECOVER_N) --terms 2 --seed 1
 	$(BIN) recover --random $(RECOVER_N) --terms 3 --seed 1
 	$(BIN) recover --random $(RECOVER_N) --terms 2 --pair --seed 1
+
+# The same classes with a 3 cm/s velocity channel at each site (issue 13
+# §7; docs/clinical-index.md, "A velocity recording next to the pressure").
+bench-recover-velocity: $(BIN)
+	$(BIN) recover --random $(RECOVER_N) --terms 1 --velocity-noise 0.03 --seed 1
+	$(BIN) recover --random $(RECOVER_N) --terms 2 --velocity-noise 0.03 --seed 1
+	$(BIN) recover --random $(RECOVER_N) --terms 2 --pair --velocity-noise 0.03 --seed 1
 
 # Input layer: read + validate + beat-average the 600 s ABP of 03700181.
 bench-input: $(BUILD)/bench/bench_input
