@@ -250,6 +250,22 @@ const char *pf_recover_class_name(const struct pf_recover_random_opts *o, char *
   return buf;
 }
 
+/* The options of a plain local fit (the reference's, as the issue defines
+ * the optimum): fo's, with one start (the caller's), all terms at once, no
+ * tries, confirmation runs, term hops, u_c profile, --profile NAME or
+ * --terms auto. */
+static void plain_local(const struct pf_fit_options *fo, struct pf_fit_options *lo) {
+  *lo = *fo;
+  lo->n_starts = 1;
+  lo->staged = 0;
+  lo->tries = 1;
+  lo->confirm_runs = 0;
+  lo->hops = 0;
+  lo->profile_u_c = 0;
+  lo->profile_params[0] = '\0';
+  lo->terms_auto = 0;
+}
+
 /* Is every drawn term detectable (recover.h, docs/validation.md "The number
  * of terms")? For --terms auto: out->bic_fewer gets the lowest BIC of the
  * fits with fewer terms at the last data set's site than the truth: the
@@ -427,15 +443,8 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
      * local run and LM polish; no confirmation runs, no term hops, no
      * profile, whatever the options under test say (they searched before:
      * the reference then moved with the search it judged). */
-    struct pf_fit_options lo = fo;
-    lo.n_starts = 1;
-    lo.staged = 0;
-    lo.tries = 1;
-    lo.confirm_runs = 0;
-    lo.hops = 0;
-    lo.profile_u_c = 0;
-    lo.profile_params[0] = '\0'; /* nor --profile NAME */
-    lo.terms_auto = 0;
+    struct pf_fit_options lo;
+    plain_local(&fo, &lo);
     st = pf_fit_run(truth, data, n_data, &lo, ref, err);
     out->ssr_ref = st == PF_OK ? fmin(fit_ssr(ref, vw), out->ssr_truth) : out->ssr_truth;
     out->bic_ref = st == PF_OK && ref->status != PF_FIT_FAILED ? ref->bic : NAN;
@@ -524,14 +533,8 @@ enum pf_status pf_recover_random_case(const struct pf_recover_random_opts *o, in
       out->u_c_fit[d] = fr->fitted.site[fr->site[d].site].p[PF_SITE_U_C].value;
   }
   if (st == PF_OK && fr->n_term_models > 0) {
-    struct pf_fit_options lo = fo; /* as the reference's local fit */
-    lo.n_starts = 1;
-    lo.staged = 0;
-    lo.tries = 1;
-    lo.confirm_runs = 0;
-    lo.hops = 0;
-    lo.profile_u_c = 0;
-    lo.terms_auto = 0;
+    struct pf_fit_options lo; /* as the reference's local fit */
+    plain_local(&fo, &lo);
     const struct pf_beat *cl[2] = {clean[0], clean[1]};
     st = detectability(truth, data, n_data, cl, o, &lo, fr, out, err);
   }
