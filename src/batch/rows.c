@@ -117,6 +117,33 @@ static enum pf_status put_params(struct batch_row *row, const struct pf_fit_resu
   return st;
 }
 
+/* A 95% set as text: "lo..hi" pieces joined by " | " (no comma, so a cut
+ * of the CSV keeps its columns); "" when empty. */
+static void set_text(char *buf, size_t size, const double (*set)[2], int n) {
+  size_t len = 0;
+  buf[0] = '\0';
+  for (int k = 0; k < n && len < size; k++)
+    len += (size_t)snprintf(buf + len, size - len, "%s%.6g..%.6g", k ? " | " : "", set[k][0],
+                            set[k][1]);
+}
+
+/* The named profiles (--profile NAME): NAME.ci95_set and
+ * NAME.identifiability, in the order asked (docs/cli.md, `pulsefit
+ * batch`). */
+static enum pf_status put_named_profiles(struct batch_row *row, const struct pf_fit_result *res) {
+  enum pf_status st = PF_OK;
+  for (int i = 0; i < res->n_profiled && st == PF_OK; i++) {
+    const struct pf_fit_param_profile *g = &res->profiled[i];
+    char key[sizeof g->qname + 32], set[PF_FIT_UC_MAX_SETS * 64];
+    set_text(set, sizeof set, (const double(*)[2])g->set, g->n_sets);
+    snprintf(key, sizeof key, "%s.ci95_set", g->qname);
+    st = pf_batch_row_put(row, key, set);
+    snprintf(key, sizeof key, "%s.identifiability", g->qname);
+    if (st == PF_OK) st = pf_batch_row_put(row, key, pf_uc_ident_name(g->ident));
+  }
+  return st;
+}
+
 /* Per site: quality, the u_c interval (profile likelihood where it was
  * computed, else the Student-t interval of the fit) and the indices of the
  * fitted beat. */
@@ -148,13 +175,9 @@ static enum pf_status put_site(struct batch_row *row, const struct pf_fit_result
     st = pf_batch_row_put(row, key, uc == NULL ? "" : !prof ? "wald"
                        : s->u_c_profile_mode == PF_FIT_PROFILE_GLOBAL ? "profile_global"
                                                                        : "profile_local");
-  /* u_c's 95% set, "lo..hi" pieces joined by " | " (no comma, so a cut
-   * of the CSV keeps its columns), and its verdict */
-  char set[PF_FIT_UC_MAX_SETS * 64] = "";
-  size_t len = 0;
-  for (int k = 0; k < s->u_c_n_sets && len < sizeof set; k++)
-    len += (size_t)snprintf(set + len, sizeof set - len, "%s%.6g..%.6g", k ? " | " : "",
-                            s->u_c_set[k][0], s->u_c_set[k][1]);
+  /* u_c's 95% set and its verdict */
+  char set[PF_FIT_UC_MAX_SETS * 64];
+  set_text(set, sizeof set, (const double(*)[2])s->u_c_set, s->u_c_n_sets);
   snprintf(key, sizeof key, "%s.u_c_ci95_set_m_s", name);
   if (st == PF_OK) st = pf_batch_row_put(row, key, set);
   snprintf(key, sizeof key, "%s.u_c_identifiability", name);
@@ -250,6 +273,7 @@ enum pf_status pf_batch_row_from_outcome(struct batch_row *row, const struct bat
   if (st == PF_OK && o->res) st = put_params(row, o->res);
   for (int d = 0; o->res && d < o->res->n_sites && st == PF_OK; d++)
     st = put_site(row, o->res, d, job_beat(o->job, o->res->site[d].site));
+  if (st == PF_OK && o->res) st = put_named_profiles(row, o->res);
   if (st == PF_OK) st = pf_batch_row_num(row, "evaluations", o->res ? (double)o->res->evaluations : NAN);
   if (st == PF_OK) st = pf_batch_row_num(row, "time_s", o->time_s);
   if (st == PF_OK) st = pf_batch_row_put(row, "stem", o->job ? o->job->stem : "");
