@@ -62,22 +62,36 @@ static enum pf_status add_intervals(struct pf_json *o, const char *key, const do
   return st;
 }
 
+/* A profile curve as a JSON array of [value, ssr] pairs; an SSR that is
+ * not finite (no fit, or no real model, at that point) is written as
+ * null. */
+static enum pf_status curve_points(const double *x, const double *ssr, int n,
+                                   struct pf_json **out) {
+  struct pf_json *pts = pf_json_array();
+  enum pf_status st = pts ? PF_OK : PF_ERR_NOMEM;
+  for (int i = 0; i < n && st == PF_OK; i++) {
+    struct pf_json *pt = pf_json_array();
+    st = pt ? pf_json_add_number(pt, NULL, x[i]) : PF_ERR_NOMEM;
+    if (st == PF_OK) st = pf_json_add_number(pt, NULL, isfinite(ssr[i]) ? ssr[i] : NAN);
+    if (st == PF_OK) st = pf_json_add(pts, NULL, pt);
+    else pf_json_free(pt);
+  }
+  if (st != PF_OK) {
+    pf_json_free(pts);
+    pts = NULL;
+  }
+  *out = pts;
+  return st;
+}
+
 /* A named profile's keys in parameter object o: ci95_set, identifiability
  * and the curve under "profile" (docs/formats.md). */
 static enum pf_status add_named_profile(struct pf_json *o, const struct pf_fit_param_profile *g) {
   enum pf_status st = add_intervals(o, "ci95_set", (const double(*)[2])g->set, g->n_sets);
   if (st == PF_OK) st = pf_json_add_string(o, "ci95_method", "profile_global");
   if (st == PF_OK) st = pf_json_add_string(o, "identifiability", pf_uc_ident_name(g->ident));
-  struct pf_json *pr = pf_json_object(), *pts = pf_json_array();
-  if (st == PF_OK && (pr == NULL || pts == NULL)) st = PF_ERR_NOMEM;
-  for (int i = 0; i < g->n && st == PF_OK; i++) {
-    struct pf_json *pt = pf_json_array();
-    st = pt ? pf_json_add_number(pt, NULL, g->v[i]) : PF_ERR_NOMEM;
-    /* a point where no fit succeeded is written as null */
-    if (st == PF_OK) st = pf_json_add_number(pt, NULL, isfinite(g->ssr[i]) ? g->ssr[i] : NAN);
-    if (st == PF_OK) st = pf_json_add(pts, NULL, pt);
-    else pf_json_free(pt);
-  }
+  struct pf_json *pr = pf_json_object(), *pts = NULL;
+  if (st == PF_OK) st = pr ? curve_points(g->v, g->ssr, g->n, &pts) : PF_ERR_NOMEM;
   if (st == PF_OK) st = pf_json_add_string(pr, "method", "global: whole fits with the parameter held");
   if (st == PF_OK) st = pf_json_add_string(pr, "columns", "value_si, ssr_mmHg2");
   if (st == PF_OK) { st = pf_json_add(pr, "points", pts); pts = NULL; }
@@ -180,16 +194,9 @@ static enum pf_status add_uc_set(struct pf_json *o, const struct pf_fit_site *s)
   if (st == PF_OK) st = pf_json_add_string(o, "u_c_identifiability", pf_uc_ident_name(s->u_c_ident));
   if (st == PF_OK) st = pf_json_add_string(o, "u_c_profile_method", profile_mode_name(s->u_c_profile_mode));
   if (st != PF_OK || s->u_c_n_profile == 0) return st;
-  struct pf_json *pr = pf_json_object(), *pts = pf_json_array();
-  st = pr && pts ? PF_OK : PF_ERR_NOMEM;
-  for (int i = 0; i < s->u_c_n_profile && st == PF_OK; i++) {
-    struct pf_json *pt = pf_json_array();
-    st = pt ? pf_json_add_number(pt, NULL, s->u_c_profile_u[i]) : PF_ERR_NOMEM;
-    /* an infeasible point (no real model there) is written as null */
-    if (st == PF_OK) st = pf_json_add_number(pt, NULL, isfinite(s->u_c_profile_ssr[i]) ? s->u_c_profile_ssr[i] : NAN);
-    if (st == PF_OK) st = pf_json_add(pts, NULL, pt);
-    else pf_json_free(pt);
-  }
+  struct pf_json *pr = pf_json_object(), *pts = NULL;
+  st = pr ? curve_points(s->u_c_profile_u, s->u_c_profile_ssr, s->u_c_n_profile, &pts)
+          : PF_ERR_NOMEM;
   if (st == PF_OK) st = pf_json_add_string(pr, "columns", "u_c_m_s, ssr_mmHg2");
   if (st == PF_OK) { st = pf_json_add(pr, "points", pts); pts = NULL; }
   if (st == PF_OK) st = pf_json_add_number(pr, "threshold_ssr_mmHg2", s->u_c_profile_threshold);
