@@ -403,6 +403,20 @@ static int inside_manifest_dir(const struct manifest *m, const char *p, const ch
   return p[0] != '/' || below(m->real_base, p);
 }
 
+/* The manifest cell p (line `line`) as a path in *out (malloc'd, kept
+ * there even on error for the caller's cleanup), refused when it leaves
+ * the manifest's directory. */
+static enum pf_status resolve_path(const struct manifest *m, const char *p, long line, char **out,
+                                   struct pf_error *err) {
+  if ((*out = manifest_path(m, p)) == NULL)
+    return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
+  if (!inside_manifest_dir(m, p, *out))
+    return pf_error_set(err, PF_ERR_INVALID, m->path, line,
+                        "path '%.200s' is outside the manifest's directory %.200s "
+                        "(paths must stay below it)", p, m->real_base);
+  return PF_OK;
+}
+
 static enum pf_status manifest_row(void *user, long line, size_t n, const char *const *f,
                                    struct pf_error *err) {
   struct manifest *m = user;
@@ -418,12 +432,8 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
     const char *p = m->col[c] >= 0 && (size_t)m->col[c] < n ? f[m->col[c]] : "";
     if (p[0] == '\0') continue;
     it->site_hint[it->n] = c == 1 ? "aorta" : "radial";
-    if ((it->path[it->n++] = manifest_path(m, p)) == NULL)
-      return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
-    if (!inside_manifest_dir(m, p, it->path[it->n - 1]))
-      return pf_error_set(err, PF_ERR_INVALID, m->path, line,
-                          "path '%.200s' is outside the manifest's directory %.200s "
-                          "(paths must stay below it)", p, m->real_base);
+    enum pf_status st = resolve_path(m, p, line, &it->path[it->n++], err);
+    if (st != PF_OK) return st;
   }
   if (it->n == 0) return pf_error_set(err, PF_ERR_INVALID, m->path, line, "id '%s' has no file", id);
   for (int c = 0; c < 2; c++) /* velocity recordings of the aorta, then of the radial file */
@@ -440,12 +450,8 @@ static enum pf_status manifest_row(void *user, long line, size_t n, const char *
                             "id '%s': a velocity recording of %s (%.200s) but no %s file", id,
                             site, p, site);
       it->vinput[it->n_velocity] = input;
-      if ((it->vpath[it->n_velocity++] = manifest_path(m, p)) == NULL)
-        return pf_error_set(err, PF_ERR_NOMEM, m->path, line, "out of memory");
-      if (!inside_manifest_dir(m, p, it->vpath[it->n_velocity - 1]))
-        return pf_error_set(err, PF_ERR_INVALID, m->path, line,
-                            "path '%.200s' is outside the manifest's directory %.200s "
-                            "(paths must stay below it)", p, m->real_base);
+      enum pf_status st = resolve_path(m, p, line, &it->vpath[it->n_velocity++], err);
+      if (st != PF_OK) return st;
     }
   it->pair = it->n == 2;
   m->l->n_pairs += it->pair;
